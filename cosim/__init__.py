@@ -1,0 +1,1 @@
+"""uuv-cosim: the co-simulation layer (build, SSP system, master algorithm, scenarios)."""

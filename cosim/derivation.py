@@ -1,0 +1,218 @@
+"""How every derived and calibrated parameter value is obtained.
+
+The Gen2 and Gen1 parameter sets in ``fmus/<block>/parameters.json`` are
+written by this module (``uuv-cosim derive --write``) from three kinds of
+inputs, kept apart below:
+
+* ``PAPER``: numbers the paper states (``../shared/reference/paper-figures.md``);
+* ``ASSUMED``: choices the paper leaves open, each argued in ``docs/model.md``;
+* calibration: closed-form solutions of the *open-loop* steady states
+  (heave, yaw, surge) of each generation. Closed-loop runs are never used.
+
+The hull is a prolate spheroid of length L and diameter D; added mass by
+strip theory (Fossen 2011, sec. 6.4) except surge (Lamb's k1); cross-flow drag
+by strip theory with one cross-flow drag coefficient.
+"""
+import argparse
+import json
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+from fmus.fins.model import thrust_law_coefficients, zero_thrust_curvature
+
+BLOCKS_DIR = Path(__file__).resolve().parent.parent / "fmus"
+if not BLOCKS_DIR.is_dir():  # installed without the source tree: parameter files live in the package
+    import fmus
+    BLOCKS_DIR = Path(fmus.__file__).parent
+
+PAPER = {
+    "L_gen2": 1.01,                 # m, II.A
+    "L_gen1": 0.41,                 # m, II.A
+    "k_lift": -0.0038,              # N/deg, eq. 5
+    "thrust_forward": 1.76,         # N, Fig. 5 (cycle average, forward gait 1.8 Hz)
+    "thrust_balance": 0.7,          # N, III.B (each fin in the yaw test)
+    "kappa_balance": 0.4,           # III.B "a reduction in fin curvature (60 %)": 1 - 0.6
+    "Phi_heave": 45.0,              # deg, III.A / Fig. 8 / Fig. 14 (max heave rate)
+    "K_z": 3.0,                     # deg/cm, eq. 7 / Fig. 10
+    "K_psi": 5.0,                   # Fig. 11 (units lost; read as 1/rad, see docs/model.md)
+    "heave_gen2": 0.031,            # m/s, Fig. 8 simulated
+    "yaw_gen2": math.radians(37.0),  # rad/s, Fig. 9 simulated
+    "surge_gen2": 1.2,              # m/s, Fig. 13
+    "heave_gen1": 0.038,            # m/s, Fig. 14
+    "yaw_gen1": math.radians(41.0),  # rad/s, Fig. 15
+    "surge_gen1": 0.41,             # m/s, Fig. 13
+}
+
+ASSUMED = {
+    "rho": 1000.0,                  # kg/m^3, fresh-water test tank
+    "g": 9.81,                      # m/s^2
+    "D_gen2": 0.17,                 # m, hull diameter (battery cylinder of a 1.01 m vehicle)
+    "BG_fraction": 0.01 / 1.01,     # CG below CB by 1 cm on Gen2, scaled with length
+    "Cd_axial": 0.2,                # streamlined hull with fin housings, on frontal area
+    "x_fin_fraction": 0.30 / 1.01,  # fin centres of pressure at +-0.30 m on Gen2
+    "y_fin_fraction": 0.15 / 1.01,  # and +-0.15 m from the centreline (hull radius + half a fin root)
+    "h_max": 0.005,                 # s, RK4 substep
+}
+
+
+@dataclass(frozen=True)
+class Hull:
+    """Prolate-spheroid hull of length L and diameter D (m) in water of density rho."""
+    L: float
+    D: float
+    rho: float
+
+    @property
+    def a(self):
+        return self.L / 2
+
+    @property
+    def b(self):
+        return self.D / 2
+
+    @property
+    def volume(self):
+        return math.pi / 6 * self.L * self.D ** 2
+
+    def lamb_k1(self):
+        """Lamb's axial added-mass coefficient of a prolate spheroid."""
+        e = math.sqrt(1 - (self.b / self.a) ** 2)
+        log_term = math.log((1 + e) / (1 - e))
+        alpha0 = 2 * (1 - e ** 2) / e ** 3 * (0.5 * log_term - e)
+        return alpha0 / (2 - alpha0)
+
+    def strip_cross_added_mass(self):
+        """int rho pi R(x)^2 dx (kg) and int x^2 rho pi R(x)^2 dx (kg m^2)."""
+        return self.rho * self.volume, self.rho * math.pi * self.D ** 2 * self.L ** 3 / 120
+
+    def cross_flow_integrals(self):
+        """int 2R(x) dx (m^2, plan area) and int 2R(x)|x|^3 dx (m^5)."""
+        return math.pi / 4 * self.L * self.D, self.D * self.L ** 4 / 60
+
+
+def _generation(L, heave, yaw, surge, reference=None):
+    """Every block's parameter values for one vehicle of length L, calibrated to
+    its open-loop heave, yaw and surge steady states (m/s, rad/s, m/s).
+
+    ``reference`` is the Gen2 calibration (``Cd_cross``, ``Zw``): Gen1 takes its cross-flow drag
+    coefficient and scales its fin damping with fin area (assumed geometric
+    similarity), then calibrates the fin forces of its own smaller fins.
+    """
+    s = L / PAPER["L_gen2"]
+    rho, g = ASSUMED["rho"], ASSUMED["g"]
+    hull = Hull(L=L, D=ASSUMED["D_gen2"] * s, rho=rho)
+    m = rho * hull.volume
+    x_fin, y_fin = ASSUMED["x_fin_fraction"] * L, ASSUMED["y_fin_fraction"] * L
+    fins = {"x_F": x_fin, "x_B": -x_fin, "y_L": -y_fin, "y_R": y_fin, "z_P": 0.0}
+    plan_area, yaw_integral = hull.cross_flow_integrals()
+    lever_sum_y, lever_sum_x = 4 * y_fin ** 2, 4 * x_fin ** 2
+
+    if reference is None:
+        thrust_scale = 1.0
+        k_lift = PAPER["k_lift"]
+        # yaw test (III.B): four fins of +-T_balance at y = +-y_fin balance N_rr r^2
+        yaw_moment = 4 * PAPER["thrust_balance"] * y_fin
+        Nrr = -yaw_moment / yaw ** 2
+        Cd_cross = -Nrr / (0.5 * rho * yaw_integral)
+        Zww = -0.5 * rho * Cd_cross * plan_area
+        # heave test (III.A): 4 |k_lift| Phi = -Zw w - Zww w^2, Zw the fins' linear damping
+        lift = 4 * abs(k_lift) * PAPER["Phi_heave"]
+        Zw = -(lift + Zww * heave ** 2) / heave
+    else:
+        Cd_cross = reference["Cd_cross"]
+        Nrr = -0.5 * rho * Cd_cross * yaw_integral
+        Zww = -0.5 * rho * Cd_cross * plan_area
+        Zw = reference["Zw"] * s ** 2
+        yaw_moment = -Nrr * yaw ** 2
+        thrust_scale = yaw_moment / (4 * PAPER["thrust_balance"] * y_fin)
+        lift = -(Zw * heave + Zww * heave ** 2)
+        k_lift = -lift / (4 * PAPER["Phi_heave"])
+
+    Xuu = -0.5 * rho * ASSUMED["Cd_axial"] * math.pi / 4 * hull.D ** 2
+    thrust_forward = PAPER["thrust_forward"] * thrust_scale
+    # surge (Fig. 13): 4 (T_fwd + slope U) = -Xuu U^2 at kappa = 1
+    thrust_flow_slope = (-Xuu * surge ** 2 / 4 - thrust_forward) / surge
+    cross_mass, cross_inertia = hull.strip_cross_added_mass()
+    per_fin_damping = Zw / 4
+
+    vehicle = {
+        "m": m, "volume": hull.volume, "rho": rho, "g": g,
+        "Ix": 0.4 * m * hull.b ** 2, "Iy": 0.2 * m * (hull.a ** 2 + hull.b ** 2),
+        "Iz": 0.2 * m * (hull.a ** 2 + hull.b ** 2),
+        "xg": 0.0, "yg": 0.0, "zg": 0.0,
+        "xb": 0.0, "yb": 0.0, "zb": -ASSUMED["BG_fraction"] * L,
+        "Xudot": -hull.lamb_k1() * m, "Yvdot": -cross_mass, "Zwdot": -cross_mass,
+        "Kpdot": 0.0, "Mqdot": -cross_inertia, "Nrdot": -cross_inertia,
+        "Xu": 0.0, "Yv": 0.0, "Zw": Zw,
+        "Kp": per_fin_damping * lever_sum_y, "Mq": per_fin_damping * lever_sum_x, "Nr": 0.0,
+        "Xuu": Xuu, "Yvv": Zww, "Zww": Zww, "Kpp": 0.0, "Mqq": Nrr, "Nrr": Nrr,
+        "h_max": ASSUMED["h_max"],
+    }
+    fin_params = dict(fins, k_lift=k_lift, thrust_forward=thrust_forward,
+                      thrust_reverse=-PAPER["thrust_balance"] * thrust_scale,
+                      thrust_balance=PAPER["thrust_balance"] * thrust_scale,
+                      kappa_balance=PAPER["kappa_balance"],
+                      thrust_flow_slope=thrust_flow_slope)
+    coefficients = thrust_law_coefficients(fin_params["thrust_reverse"], fin_params["thrust_balance"],
+                                           fin_params["kappa_balance"], fin_params["thrust_forward"])
+    kappa_hover = zero_thrust_curvature(*coefficients)
+    controller = {"kappa_hover": kappa_hover,
+                  "kappa_turn": PAPER["kappa_balance"] - kappa_hover,
+                  "u_max": surge,
+                  "K_z": PAPER["K_z"] * 100.0}
+    return {"vehicle": vehicle, "fins": fin_params, "controller": controller,
+            "calibration": {"Cd_cross": Cd_cross, "Zw": Zw, "thrust_scale": thrust_scale}}
+
+
+def derive_all():
+    """{set: {block: {parameter: value}}} for gen2 and gen1."""
+    gen2 = _generation(PAPER["L_gen2"], PAPER["heave_gen2"], PAPER["yaw_gen2"], PAPER["surge_gen2"])
+    gen1 = _generation(PAPER["L_gen1"], PAPER["heave_gen1"], PAPER["yaw_gen1"], PAPER["surge_gen1"],
+                       reference=gen2["calibration"])
+    return {"gen2": gen2, "gen1": gen1}
+
+
+def differences(derived=None, rel_tol=1e-9):
+    """Parameter-file values that differ from the derivation: [(file, name, set, file value, derived)]."""
+    derived = derived or derive_all()
+    found = []
+    for block in ("vehicle", "fins", "controller"):
+        path = BLOCKS_DIR / block / "parameters.json"
+        document = json.loads(path.read_text(encoding="utf-8"))
+        for set_name, blocks in derived.items():
+            for name, value in blocks[block].items():
+                current = document["parameters"][name]["values"].get(set_name)
+                if current is None or not math.isclose(current, value, rel_tol=rel_tol, abs_tol=1e-15):
+                    found.append((str(path), name, set_name, current, value))
+    return found
+
+
+def write(derived=None):
+    """Write the derived values into the parameter files (metadata untouched)."""
+    derived = derived or derive_all()
+    for block in ("vehicle", "fins", "controller"):
+        path = BLOCKS_DIR / block / "parameters.json"
+        document = json.loads(path.read_text(encoding="utf-8"))
+        for set_name, blocks in derived.items():
+            for name, value in blocks[block].items():
+                document["parameters"][name]["values"][set_name] = round(value, 12)
+        path.write_text(json.dumps(document, indent=2) + "\n", encoding="utf-8")
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(prog="uuv-cosim derive",
+                                     description="Check or rewrite the derived parameter values.")
+    parser.add_argument("--write", action="store_true", help="rewrite the parameter files")
+    args = parser.parse_args(argv)
+    derived = derive_all()
+    for set_name, blocks in derived.items():
+        print(f"{set_name}: " + ", ".join(f"{k} = {v:.4g}" for k, v in blocks["calibration"].items()))
+    if args.write:
+        write(derived)
+        print("parameter files rewritten")
+        return 0
+    found = differences(derived)
+    for path, name, set_name, current, value in found:
+        print(f"{path}: {name} [{set_name}] is {current}, derivation gives {value:.12g}")
+    return 1 if found else 0

@@ -1,0 +1,113 @@
+"""Block parameter files: one ``parameters.json`` per block is the single
+source of every parameter's unit, description, valid range, value per
+parameter set (``gen2``, ``gen1``, ...) and the source of that value.
+
+File layout::
+
+    {"parameters": {
+        "m": {"unit": "kg", "description": "...",
+              "min": 0, "min_exclusive": true,          # optional range
+              "type": "Real" | "Integer" | "Boolean",   # default Real
+              "variability": "fixed" | "tunable",       # default fixed
+              "values": {"gen2": 15.7, "gen1": 1.0},
+              "sources": {"gen2": "derived: ...", "gen1": "..."}}}}
+
+Values of derived parameters are written by ``uuv-cosim derive`` (see
+:mod:`cosim.derivation`), never edited by hand.
+"""
+import json
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Dict, Optional
+
+DEFAULT_SET = "gen2"
+
+
+@dataclass(frozen=True)
+class ParameterSpec:
+    """One model parameter as the parameter file declares it."""
+    name: str
+    unit: str
+    description: str
+    values: Dict[str, float]
+    sources: Dict[str, str]
+    type: str = "Real"
+    variability: str = "fixed"
+    minimum: Optional[float] = None
+    maximum: Optional[float] = None
+    min_exclusive: bool = False
+    max_exclusive: bool = False
+
+    @property
+    def default(self):
+        """The value in the default (Gen2) set."""
+        return self.values[DEFAULT_SET]
+
+    def problem(self, value):
+        """Why ``value`` is not acceptable for this parameter, or None."""
+        if self.type == "Boolean":
+            return None
+        try:
+            number = float(value)
+        except (TypeError, ValueError):
+            return f"parameter {self.name} = {value!r} is not a number"
+        if not math.isfinite(number):
+            return f"parameter {self.name} = {value!r} is not finite"
+        if self.type == "Integer" and number != int(number):
+            return f"parameter {self.name} = {value!r} is not an integer"
+        unit = f" {self.unit}" if self.unit not in ("", "1") else ""
+        if self.minimum is not None:
+            low = self.minimum
+            if number < low or (self.min_exclusive and number == low):
+                sign = ">" if self.min_exclusive else ">="
+                return (f"parameter {self.name} = {value!r}{unit} is out of range: "
+                        f"it must be {sign} {low:g}{unit}")
+        if self.maximum is not None:
+            high = self.maximum
+            if number > high or (self.max_exclusive and number == high):
+                sign = "<" if self.max_exclusive else "<="
+                return (f"parameter {self.name} = {value!r}{unit} is out of range: "
+                        f"it must be {sign} {high:g}{unit}")
+        return None
+
+
+def load_specs(path):
+    """Read a block's parameter file into ``{name: ParameterSpec}`` (file order)."""
+    path = Path(path)
+    with open(path, encoding="utf-8") as file:
+        document = json.load(file)
+    specs = {}
+    for name, entry in document["parameters"].items():
+        specs[name] = ParameterSpec(
+            name=name, unit=entry["unit"], description=entry["description"],
+            values=dict(entry["values"]), sources=dict(entry["sources"]),
+            type=entry.get("type", "Real"), variability=entry.get("variability", "fixed"),
+            minimum=entry.get("min"), maximum=entry.get("max"),
+            min_exclusive=entry.get("min_exclusive", False),
+            max_exclusive=entry.get("max_exclusive", False))
+    return specs
+
+
+def parameter_set(specs, set_name=DEFAULT_SET):
+    """The values of one named set, ``{name: value}``."""
+    missing = [name for name, spec in specs.items() if set_name not in spec.values]
+    if missing:
+        raise KeyError(f"parameter set {set_name!r} has no value for {', '.join(missing)}")
+    return {name: spec.values[set_name] for name, spec in specs.items()}
+
+
+def resolve(specs, overrides=None, set_name=DEFAULT_SET):
+    """Values of ``set_name`` with ``overrides`` applied, checked against the specs.
+
+    Raises ValueError that names every parameter at fault and its value.
+    """
+    values = parameter_set(specs, set_name)
+    for name, value in (overrides or {}).items():
+        if name not in specs:
+            raise ValueError(f"unknown parameter {name!r}; known: {', '.join(specs)}")
+        values[name] = value
+    problems = [p for p in (specs[n].problem(v) for n, v in values.items()) if p]
+    if problems:
+        raise ValueError("; ".join(problems))
+    return values

@@ -1,0 +1,10 @@
+"""Shared fixtures: the FMUs are built once per test session."""
+import pytest
+
+from cosim.build import build_fmus
+
+
+@pytest.fixture(scope="session")
+def built_fmus(tmp_path_factory):
+    """{block: path} of freshly built FMUs (vehicle, fins, sensors, controller)."""
+    return build_fmus(tmp_path_factory.mktemp("fmus"))

@@ -1,0 +1,265 @@
+"""The Python API: build the system and run scenarios.
+
+    >>> import cosim
+    >>> result = cosim.run("dive", overrides={"controller.K_z": 200.0})
+    >>> result.results["vehicle.depth"][-1]
+"""
+import csv
+import math
+import sys
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Dict, Optional
+
+import numpy as np
+
+from . import metrics as metric_functions
+from .build import build_fmus
+from .master import Execution, GaussSeidel, Jacobi, Recorder, RunError, Schedule
+from .scenario import Scenario, ScenarioError, apply_overrides, load
+from .ssp import PARAMETER_SETS, SystemError_, bound_parameter_file, load_system, package, read_ssv
+
+
+@dataclass
+class RunResult:
+    """What a run produced: recorded results, metric values, files written."""
+    scenario: Scenario
+    results: np.ndarray
+    metrics: Dict[str, float] = field(default_factory=dict)
+    files: Dict[str, Path] = field(default_factory=dict)
+    error: Optional[str] = None
+
+
+def build(out_dir):
+    """Build the four FMUs and the system's .ssp into ``out_dir``; returns the .ssp path."""
+    out_dir = Path(out_dir)
+    fmus = build_fmus(out_dir / "fmus")
+    return package(out_dir, fmus)
+
+
+def _parameter_values(system, parameter_set, overrides):
+    """{component: {variable: value}} from the set's .ssv files plus overrides, checked by name."""
+    if parameter_set not in PARAMETER_SETS:
+        raise ScenarioError(f"parameter set {parameter_set!r} is not one of {', '.join(PARAMETER_SETS)}")
+    values = {}
+    for name in system.components:
+        path = bound_parameter_file(system, name, parameter_set)
+        values[name] = read_ssv(path) if path else {}
+    problems = []
+    for key, value in overrides.items():
+        component, variable = key.split(".")
+        if component not in system.components:
+            problems.append(f"parameter {key}: no component {component!r} (components: "
+                            + ", ".join(system.components) + ")")
+            continue
+        md = system.components[component].model_description
+        found = {v.name: v for v in md.modelVariables}.get(variable)
+        if found is None or found.causality not in ("parameter", "input"):
+            problems.append(f"parameter {key}: component {component} has no parameter or input {variable!r}")
+            continue
+        values[component][variable] = value
+    if problems:
+        raise ScenarioError("; ".join(problems))
+    return values
+
+
+def _check_targets(system, scenario):
+    problems = []
+    for change in scenario.schedule:
+        component = system.components.get(change.component)
+        variable = None
+        if component is not None:
+            variable = {v.name: v for v in component.model_description.modelVariables}.get(change.variable)
+        ok = variable is not None and (variable.causality == "input" or variable.variability == "tunable")
+        if not ok:
+            problems.append(f"{scenario.path}: schedule sets {change.component}.{change.variable}, "
+                            "which is not an input or tunable parameter of any component")
+    connected = {(c.end_element, c.end_connector) for c in system.connections}
+    for change in scenario.schedule:
+        if (change.component, change.variable) in connected:
+            problems.append(f"{scenario.path}: schedule sets {change.component}.{change.variable}, "
+                            "which a connection already drives")
+    if problems:
+        raise ScenarioError("; ".join(problems))
+
+
+def _record_list(system, scenario):
+    if scenario.record_variables is not None:
+        variables = [tuple(v.split(".")) for v in scenario.record_variables]
+    else:
+        variables = []
+        for c in system.connections:
+            if (c.start_element, c.start_connector) not in variables:
+                variables.append((c.start_element, c.start_connector))
+        for change in scenario.schedule:
+            if (change.component, change.variable) not in variables:
+                variables.append((change.component, change.variable))
+    for metric in scenario.metrics:
+        key = tuple(metric["signal"].split("."))
+        if key not in variables:
+            variables.append(key)
+    unknown = [f"{c}.{v}" for c, v in variables if c not in system.components or
+               v not in {x.name for x in system.components[c].model_description.modelVariables}]
+    if unknown:
+        raise ScenarioError(f"{scenario.path}: cannot record {', '.join(unknown)}: no such variable")
+    return variables
+
+
+def evaluate_metrics(scenario, results):
+    """{metric name: value in the metric's display unit}."""
+    values = {}
+    t = results["time"]
+    for metric in scenario.metrics:
+        y = results[metric["signal"]]
+        kind = metric["kind"]
+        function = getattr(metric_functions, kind)
+        if kind in ("completion_time", "overshoot"):
+            args = dict(t_command=metric["t_command"], start=metric["start"], target=metric["target"])
+            if kind == "completion_time" and "fraction" in metric:
+                args["fraction"] = metric["fraction"]
+            if kind == "overshoot" and "t_end" in metric:
+                args["t_end"] = metric["t_end"]
+            value = function(t, y, **args)
+        elif kind == "settling_error":
+            value = function(t, y, metric["target"], tuple(metric["window"]))
+        else:
+            value = function(t, y, tuple(metric["window"]))
+        values[metric["name"]] = value * metric.get("scale", 1.0)
+    return values
+
+
+def _progress_bar(total_seconds):
+    if total_seconds < 3 or not sys.stderr.isatty():
+        return None
+
+    def show(done, total):
+        if done % max(1, total // 50) == 0 or done == total:
+            filled = int(30 * done / total)
+            sys.stderr.write(f"\r[{'#' * filled}{'.' * (30 - filled)}] {100 * done / total:5.1f} %")
+            if done == total:
+                sys.stderr.write("\n")
+            sys.stderr.flush()
+    return show
+
+
+def run(scenario="dive", overrides=None, stop_time=None, step_size=None, algorithm=None,
+        ssp=None, out_dir=None, progress=False, write_files=True):
+    """Run a scenario and return a :class:`RunResult`.
+
+    scenario   built-in name ("dive", ...), path to a .toml file, or a Scenario
+    overrides  {"component.variable": value} start values (None: the scenario's)
+    stop_time  s; None: the scenario's
+    step_size  s, communication step; None: the scenario's
+    algorithm  "gauss-seidel" or "jacobi"; None: the scenario's
+    ssp        path of a built .ssp or an SSD; None: build the system afresh (seconds)
+    out_dir    where CSV, PNG and summary go; None: write nothing
+    progress   show a progress bar on a terminal for runs longer than a few seconds
+
+    A run that stops early (an FMU error, a non-finite output) still writes
+    what it recorded and raises RunError with ``.results`` set.
+    """
+    if not isinstance(scenario, Scenario):
+        scenario = load(scenario)
+    if overrides:
+        scenario.parameters.update(overrides)
+    if stop_time is not None:
+        scenario.stop_time = float(stop_time)
+    if step_size is not None:
+        scenario.step_size = float(step_size)
+    if algorithm is not None:
+        scenario.algorithm = algorithm
+    with tempfile.TemporaryDirectory(prefix="uuv_cosim_run_") as tmp:
+        system = load_system(ssp if ssp is not None else build(tmp))
+        parameters = _parameter_values(system, scenario.parameter_set, scenario.parameters)
+        _check_targets(system, scenario)
+        variables = _record_list(system, scenario)
+        algorithm_object = Jacobi() if scenario.algorithm == "jacobi" else GaussSeidel()
+        execution = Execution(system, algorithm_object)
+        recorder = Recorder(variables, scenario.record_interval)
+        execution.observers.append(recorder)
+        execution.manipulators.append(Schedule(scenario.schedule))
+        error = None
+        try:
+            execution.instantiate()
+            execution.apply_parameters(parameters)
+            execution.initialize()
+            bar = _progress_bar(scenario.stop_time) if progress else None
+            execution.run(scenario.stop_time, scenario.step_size, bar)
+        except RunError as failure:
+            error = str(failure)
+        finally:
+            execution.terminate()
+    result = RunResult(scenario, recorder.results(), error=error)
+    if error is None:
+        result.metrics = evaluate_metrics(scenario, result.results)
+    if out_dir is not None and write_files:
+        result.files = write_outputs(result, Path(out_dir))
+    if error is not None:
+        raise RunError(error, result)
+    return result
+
+
+def write_outputs(result, out_dir):
+    """CSV of the recorded results, a PNG plot and a summary text; {kind: path}."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    name = result.scenario.name
+    csv_path = out_dir / f"{name}.csv"
+    with open(csv_path, "w", newline="") as file:
+        writer = csv.writer(file)
+        writer.writerow(result.results.dtype.names)
+        writer.writerows(result.results.tolist())
+    files = {"csv": csv_path}
+    if len(result.results) > 1:
+        files["png"] = plot(result, out_dir / f"{name}.png")
+    summary_path = out_dir / f"{name}_summary.txt"
+    summary_path.write_text(summary(result) + "\n", encoding="utf-8")
+    files["summary"] = summary_path
+    return files
+
+
+PLOT_PANELS = (("vehicle.depth", "depth (m)", 1.0), ("vehicle.psi", "heading (deg)", 180 / math.pi),
+               ("vehicle.u", "surge speed (m/s)", 1.0), ("vehicle.w", "heave rate (cm/s)", 100.0),
+               ("vehicle.r", "yaw rate (deg/s)", 180 / math.pi), ("vehicle.theta", "pitch (deg)", 180 / math.pi),
+               ("controller.Phi_bias_LF", "stroke bias LF (deg)", 1.0), ("controller.kappa_LF", "curvature LF", 1.0),
+               ("controller.kappa_RF", "curvature RF", 1.0))
+
+
+def plot(result, path):
+    """A column of the recorded vehicle and controller signals against time."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    data = result.results
+    panels = [p for p in PLOT_PANELS if p[0] in data.dtype.names]
+    figure, axes = plt.subplots(len(panels), 1, figsize=(7, 1.8 * len(panels)), sharex=True)
+    axes = np.atleast_1d(axes)
+    for axis, (column, label, scale) in zip(axes, panels):
+        axis.plot(data["time"], data[column] * scale)
+        axis.set_ylabel(label, fontsize=8)
+        axis.grid(True, alpha=0.3)
+        if column == "vehicle.depth":
+            axis.invert_yaxis()
+    axes[-1].set_xlabel("time (s)")
+    axes[0].set_title(f"{result.scenario.name}: {result.scenario.description}", fontsize=9)
+    figure.tight_layout()
+    figure.savefig(path, dpi=110)
+    plt.close(figure)
+    return path
+
+
+def summary(result):
+    lines = [f"scenario {result.scenario.name}: {result.scenario.description}",
+             f"  parameter set {result.scenario.parameter_set}, {result.scenario.algorithm}, "
+             f"step {result.scenario.step_size:g} s, stop {result.scenario.stop_time:g} s, "
+             f"{len(result.results)} rows recorded"]
+    for metric in result.scenario.metrics:
+        value = result.metrics.get(metric["name"], float("nan"))
+        lines.append(f"  {metric['name']}: {value:.3f} {metric.get('unit', '')}".rstrip())
+    if result.error:
+        lines.append(f"  STOPPED EARLY: {result.error}")
+    return "\n".join(lines)
+
+
+__all__ = ["run", "build", "RunResult", "RunError", "ScenarioError", "SystemError_"]

@@ -1,0 +1,88 @@
+"""The ``uuv-cosim`` command line."""
+import argparse
+import sys
+from pathlib import Path
+
+from . import api, scenario as scenarios
+from .master import RunError
+from .scenario import ScenarioError
+from .ssp import SystemError_
+
+
+def _run(args):
+    try:
+        scenario = scenarios.apply_overrides(scenarios.load(args.scenario), args.set)
+        result = api.run(scenario, stop_time=args.stop_time, step_size=args.step, algorithm=args.algorithm,
+                         ssp=args.ssp, out_dir=Path(args.out), progress=True)
+    except RunError as error:
+        if error.results is not None:
+            print(api.summary(error.results))
+            for kind, path in error.results.files.items():
+                print(f"  {kind}: {path}")
+        print(f"error: {error}", file=sys.stderr)
+        return 1
+    print(api.summary(result))
+    for kind, path in result.files.items():
+        print(f"  {kind}: {path}")
+    return 0
+
+
+def _build(args):
+    path = api.build(Path(args.out))
+    print(f"built {path} and the FMUs in {Path(args.out) / 'fmus'}")
+    return 0
+
+
+def _list(args):
+    print("scenarios:")
+    for name in scenarios.builtin_names():
+        print(f"  {name:16s} {scenarios.load(name).description}")
+    print("parameter sets: gen2 (default), gen1")
+    return 0
+
+
+def _derive(args):
+    from .derivation import main
+    return main(args.rest)
+
+
+def _modelcard(args):
+    from .modelcard import main
+    return main(args.rest)
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(prog="uuv-cosim",
+                                     description="Gen2 four-fin UUV as FMI co-simulation FMUs, run from SSP.")
+    commands = parser.add_subparsers(dest="command", required=True)
+    run = commands.add_parser("run", help="run a scenario (built-in name or .toml file)")
+    run.add_argument("scenario", help="built-in scenario name (see `uuv-cosim list`) or a .toml file")
+    run.add_argument("--set", action="append", metavar="COMP.VAR=VALUE",
+                     help="start value of a parameter or input (repeatable)")
+    run.add_argument("--stop-time", type=float, help="s (default: the scenario's)")
+    run.add_argument("--step", type=float, help="communication step, s (default: the scenario's)")
+    run.add_argument("--algorithm", choices=("gauss-seidel", "jacobi"), help="stepping (default: the scenario's)")
+    run.add_argument("--ssp", help="a built .ssp to run (default: build afresh)")
+    run.add_argument("--out", default="out", help="output folder (default: out)")
+    run.set_defaults(handler=_run)
+    build = commands.add_parser("build", help="build the FMUs and the .ssp")
+    build.add_argument("--out", default="build", help="output folder (default: build)")
+    build.set_defaults(handler=_build)
+    listing = commands.add_parser("list", help="list built-in scenarios and parameter sets")
+    listing.set_defaults(handler=_list)
+    derive = commands.add_parser("derive", help="check (or --write) the derived parameter values")
+    derive.add_argument("rest", nargs=argparse.REMAINDER)
+    derive.set_defaults(handler=_derive)
+    card = commands.add_parser("modelcard", help="write (or --check) docs/model.md")
+    card.add_argument("rest", nargs=argparse.REMAINDER)
+    card.set_defaults(handler=_modelcard)
+    args = parser.parse_args(argv)
+    try:
+        return args.handler(args)
+    except (ScenarioError, SystemError_) as error:
+        print(f"error: {error}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

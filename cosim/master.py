@@ -1,0 +1,412 @@
+"""The co-simulation master on fmpy's FMU2Slave.
+
+Split as libcosim splits it:
+
+* an **algorithm** decides the stepping order (:class:`GaussSeidel` in an
+  order derived from the connection graph and the FMUs' declared output
+  dependencies, or :class:`Jacobi`);
+* **observers** only receive events and record (:class:`Recorder`);
+* **manipulators** change inputs and tunable parameters at communication
+  points (:class:`Schedule`).
+
+Time advances on an integer step counter (t = t0 + n h), never by t += h.
+"""
+import math
+from dataclasses import dataclass
+from typing import Dict, List, Optional, Tuple
+
+import numpy as np
+from fmpy import extract
+from fmpy.fmi2 import FMU2Slave
+
+from .ssp import System
+
+
+class RunError(RuntimeError):
+    """A run stopped early; ``results`` holds what was recorded up to then."""
+
+    def __init__(self, message, results=None):
+        super().__init__(message)
+        self.results = results
+
+
+class AlgebraicLoopError(ValueError):
+    """A cycle of direct feedthrough between connected variables."""
+
+
+# -- slaves -----------------------------------------------------------------
+class Slave:
+    """One FMU instance: value references by name, batched gets and sets, its log."""
+
+    def __init__(self, component, unzip_dir):
+        md = component.model_description
+        self.name = component.name
+        self.model_description = md
+        self.variables = {v.name: v for v in md.modelVariables}
+        self.log: List[Tuple[int, str]] = []
+        self.fmu = FMU2Slave(guid=md.guid, unzipDirectory=unzip_dir,
+                             modelIdentifier=md.coSimulation.modelIdentifier, instanceName=component.name)
+        self._logger_ref = None
+        self.dependencies = {}
+        for unknown in md.outputs:
+            deps = unknown.dependencies
+            names = None if deps is None else [d.name for d in deps]
+            self.dependencies[unknown.variable.name] = names
+
+    def instantiate(self):
+        from fmpy.fmi2 import fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, \
+            fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE
+        from fmpy import calloc, free
+
+        def logger(component_environment, instance_name, status, category, message):
+            self.log.append((status, message.decode(errors="replace") if message else ""))
+
+        callbacks = fmi2CallbackFunctions()
+        callbacks.logger = fmi2CallbackLoggerTYPE(logger)
+        callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+        callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+        self._logger_ref = callbacks  # ctypes callbacks must outlive the instance
+        self.fmu.instantiate(callbacks=callbacks, loggingOn=False)
+
+    def vr(self, name):
+        return self.variables[name].valueReference
+
+    def set_value(self, name, value):
+        variable = self.variables[name]
+        if variable.type == "Real":
+            self.fmu.setReal([variable.valueReference], [float(value)])
+        elif variable.type == "Integer":
+            self.fmu.setInteger([variable.valueReference], [int(value)])
+        elif variable.type == "Boolean":
+            self.fmu.setBoolean([variable.valueReference], [bool(value)])
+        else:
+            raise ValueError(f"{self.name}.{name}: type {variable.type} cannot be set")
+
+    def get_value(self, name):
+        variable = self.variables[name]
+        getter = {"Real": self.fmu.getReal, "Integer": self.fmu.getInteger,
+                  "Boolean": self.fmu.getBoolean}[variable.type]
+        return getter([variable.valueReference])[0]
+
+    def last_error(self):
+        """The most recent error or fatal message the FMU logged, or ''."""
+        for status, message in reversed(self.log):
+            if status >= 3:
+                return message
+        return ""
+
+
+# -- the order ----------------------------------------------------------------
+def _depends(slave, output, input_name):
+    deps = slave.dependencies.get(output, [])
+    return deps is None or input_name in deps  # None: depends on every input (FMI default)
+
+
+def check_algebraic_loops(system, slaves):
+    """Raise AlgebraicLoopError naming the variables of a feedthrough cycle."""
+    graph = {}
+    for c in system.connections:
+        graph.setdefault((c.start_element, c.start_connector), set()).add((c.end_element, c.end_connector))
+    connected_outputs = {}
+    for c in system.connections:
+        connected_outputs.setdefault(c.start_element, set()).add(c.start_connector)
+    for c in system.connections:
+        slave = slaves[c.end_element]
+        for output in connected_outputs.get(c.end_element, ()):
+            if _depends(slave, output, c.end_connector):
+                graph.setdefault((c.end_element, c.end_connector), set()).add((c.end_element, output))
+    state, stack = {}, []
+
+    def visit(node):
+        state[node] = 1
+        stack.append(node)
+        for nxt in sorted(graph.get(node, ())):
+            if state.get(nxt) == 1:
+                cycle = stack[stack.index(nxt):] + [nxt]
+                raise AlgebraicLoopError("algebraic loop (direct feedthrough all around): "
+                                         + " -> ".join(f"{a}.{b}" for a, b in cycle))
+            if state.get(nxt) is None:
+                visit(nxt)
+        stack.pop()
+        state[node] = 2
+
+    for node in sorted(graph):
+        if state.get(node) is None:
+            visit(node)
+
+
+def gauss_seidel_order(system, slaves):
+    """Component stepping order for Gauss-Seidel.
+
+    A connection A.y -> B.u is *strong* when B's outputs depend directly on u
+    and A.y is itself computed from A's connected inputs (not a state): then B
+    must step after A. Strong edges are kept; the others are added in the
+    SSD's connection order as long as they close no cycle; the first that
+    would is the one-step delay of the loop. Ties keep the SSD's component order.
+    """
+    names = list(system.components)
+    connected_inputs = {}
+    for c in system.connections:
+        connected_inputs.setdefault(c.end_element, set()).add(c.end_connector)
+    edges = set()
+
+    def strong(c):
+        source, target = slaves[c.start_element], slaves[c.end_element]
+        feeds_through = any(_depends(target, o, c.end_connector) for o in target.dependencies)
+        source_deps = source.dependencies.get(c.start_connector, [])
+        from_inputs = source_deps is None or bool(set(source_deps) & connected_inputs.get(c.start_element, set()))
+        return feeds_through and from_inputs
+
+    def reaches(a, b):
+        seen, todo = set(), [a]
+        while todo:
+            n = todo.pop()
+            if n == b:
+                return True
+            if n not in seen:
+                seen.add(n)
+                todo.extend(t for s, t in edges if s == n)
+        return False
+
+    for c in system.connections:
+        if c.start_element != c.end_element and strong(c):
+            edges.add((c.start_element, c.end_element))
+    for c in system.connections:
+        a, b = c.start_element, c.end_element
+        if a != b and (a, b) not in edges and not reaches(b, a):
+            edges.add((a, b))
+    order, remaining = [], list(names)
+    while remaining:
+        ready = [n for n in remaining if not any(t == n and s in remaining for s, t in edges)]
+        if not ready:  # only possible through strong edges: a cycle of feedthrough components
+            raise AlgebraicLoopError("components " + ", ".join(remaining) + " form a feedthrough cycle")
+        order.append(ready[0])
+        remaining.remove(ready[0])
+    return order
+
+
+class GaussSeidel:
+    """Step components one after another; each reads the newest outputs."""
+    name = "gauss-seidel"
+
+    def __init__(self, order=None):
+        self.order = order
+
+    def setup(self, execution):
+        if self.order is None:
+            self.order = gauss_seidel_order(execution.system, execution.slaves)
+
+    def step(self, execution, t, h):
+        for name in self.order:
+            execution.transfer_inputs(name)
+            execution.do_step(name, t, h)
+            execution.read_outputs(name)
+
+
+class Jacobi:
+    """Step every component from the outputs at t, then exchange (one-step delay)."""
+    name = "jacobi"
+
+    def __init__(self):
+        self.order = None
+
+    def setup(self, execution):
+        self.order = list(execution.system.components)
+
+    def step(self, execution, t, h):
+        for name in self.order:
+            execution.transfer_inputs(name)
+        for name in self.order:
+            execution.do_step(name, t, h)
+        for name in self.order:
+            execution.read_outputs(name)
+
+
+# -- observers ---------------------------------------------------------------
+class Recorder:
+    """Records variables every ``interval`` steps into growing lists; ``results()``
+    returns a numpy structured array with a ``time`` column and ``comp.var`` columns."""
+
+    def __init__(self, variables, interval=1):
+        self.variables = list(variables)  # [(component, variable)]
+        self.interval = max(1, int(interval))
+        self.rows = []
+
+    def record(self, execution, step_index, t):
+        if step_index % self.interval == 0:
+            self.rows.append((t,) + tuple(execution.value(c, v) for c, v in self.variables))
+
+    def results(self):
+        dtype = [("time", float)] + [(f"{c}.{v}", float) for c, v in self.variables]
+        return np.array(self.rows, dtype=dtype)
+
+
+# -- manipulators --------------------------------------------------------------
+@dataclass
+class Change:
+    """Set ``component.variable`` at ``time`` (s); with ``ramp_duration`` > 0 move
+    linearly from the value at ``time`` to ``value`` over that duration."""
+    time: float
+    component: str
+    variable: str
+    value: float
+    ramp_duration: float = 0.0
+
+
+class Schedule:
+    """Applies :class:`Change` events at the communication points they fall on."""
+
+    def __init__(self, changes=()):
+        self.changes = sorted(changes, key=lambda c: c.time)
+        self._ramp_start = {}
+
+    def apply(self, execution, t, h):
+        for change in self.changes:
+            if change.ramp_duration > 0:
+                if t + 0.5 * h < change.time or t - 0.5 * h > change.time + change.ramp_duration:
+                    continue
+                start = self._ramp_start.setdefault(
+                    id(change), execution.value(change.component, change.variable))
+                fraction = min(1.0, max(0.0, (t - change.time) / change.ramp_duration))
+                execution.set_value(change.component, change.variable,
+                                    start + fraction * (change.value - start))
+            elif change.time - 0.5 * h <= t < change.time + 0.5 * h:
+                execution.set_value(change.component, change.variable, change.value)
+
+
+# -- the execution ------------------------------------------------------------------
+class Execution:
+    """Instantiates the system's FMUs and runs them at a fixed communication step."""
+
+    def __init__(self, system: System, algorithm=None, start_time=0.0):
+        self.system = system
+        self.algorithm = algorithm or GaussSeidel()
+        self.start_time = start_time
+        self.slaves: Dict[str, Slave] = {}
+        self.values: Dict[Tuple[str, str], float] = {}
+        self.inputs_of: Dict[str, List] = {name: [] for name in system.components}
+        self.outputs_of: Dict[str, List[str]] = {name: [] for name in system.components}
+        for c in system.connections:
+            self.inputs_of[c.end_element].append(c)
+            if c.start_connector not in self.outputs_of[c.start_element]:
+                self.outputs_of[c.start_element].append(c.start_connector)
+        self.observers = []
+        self.manipulators = []
+        self.time = start_time
+        self._extracted = {}
+
+    # setup
+    def instantiate(self):
+        for name, component in self.system.components.items():
+            fmu = str(component.fmu_path)
+            if fmu not in self._extracted:
+                self._extracted[fmu] = extract(fmu)
+            slave = Slave(component, self._extracted[fmu])
+            slave.instantiate()
+            self.slaves[name] = slave
+        check_algebraic_loops(self.system, self.slaves)
+        self.algorithm.setup(self)
+
+    def apply_parameters(self, values):
+        """Set start values before initialization: {component: {variable: value}}."""
+        for component, assignments in values.items():
+            slave = self.slaves[component]
+            for name, value in assignments.items():
+                self._call(component, lambda: slave.set_value(name, value), f"setting {name} = {value!r}")
+
+    def initialize(self):
+        """Enter initialization, propagate outputs until consistent, exit."""
+        for name, slave in self.slaves.items():
+            self._call(name, lambda: slave.fmu.setupExperiment(startTime=self.start_time), "setupExperiment")
+            self._call(name, slave.fmu.enterInitializationMode, "enterInitializationMode")
+        order = self.algorithm.order
+        previous = None
+        for _ in range(20):
+            for name in order:
+                self.transfer_inputs(name)
+                self.read_outputs(name)
+            snapshot = dict(self.values)
+            if snapshot == previous:
+                break
+            previous = snapshot
+        for name, slave in self.slaves.items():
+            self._call(name, slave.fmu.exitInitializationMode, "exitInitializationMode")
+        for name in order:
+            self.read_outputs(name)
+        for name in order:
+            self.transfer_inputs(name)
+        self.time = self.start_time
+
+    # value exchange
+    def read_outputs(self, name):
+        slave = self.slaves[name]
+        outputs = self.outputs_of[name]
+        if not outputs:
+            return
+        values = self._call(name, lambda: slave.fmu.getReal([slave.vr(o) for o in outputs]), "getReal")
+        for output, value in zip(outputs, values):
+            if not math.isfinite(value):
+                raise RunError(f"component {name}: output {output} = {value!r} is not finite at t = {self.time:g} s")
+            self.values[(name, output)] = value
+
+    def transfer_inputs(self, name):
+        connections = self.inputs_of[name]
+        if not connections:
+            return
+        slave = self.slaves[name]
+        vrs = [slave.vr(c.end_connector) for c in connections]
+        values = [self.values.get((c.start_element, c.start_connector), 0.0) for c in connections]
+        self._call(name, lambda: slave.fmu.setReal(vrs, values), "setReal")
+
+    def do_step(self, name, t, h):
+        slave = self.slaves[name]
+        self._call(name, lambda: slave.fmu.doStep(currentCommunicationPoint=t, communicationStepSize=h),
+                   f"doStep at t = {t:g} s")
+
+    def value(self, component, variable):
+        key = (component, variable)
+        if key in self.values:
+            return self.values[key]
+        return self.slaves[component].get_value(variable)
+
+    def set_value(self, component, variable, value):
+        self._call(component, lambda: self.slaves[component].set_value(variable, value),
+                   f"setting {variable} = {value!r} at t = {self.time:g} s")
+        self.values.pop((component, variable), None)
+
+    def _call(self, name, function, what):
+        try:
+            return function()
+        except Exception as error:
+            detail = self.slaves[name].last_error() if name in self.slaves else ""
+            message = f"component {name}: {what} failed: {detail or error}"
+            raise RunError(message) from error
+
+    # running
+    def run(self, stop_time, step_size, progress=None):
+        """Step from the start time to ``stop_time`` at ``step_size`` (s)."""
+        steps = int(round((stop_time - self.start_time) / step_size))
+        for observer in self.observers:
+            observer.record(self, 0, self.time)
+        for n in range(steps):
+            t = self.start_time + n * step_size
+            self.time = t
+            for manipulator in self.manipulators:
+                manipulator.apply(self, t, step_size)
+            self.algorithm.step(self, t, step_size)
+            self.time = self.start_time + (n + 1) * step_size
+            for observer in self.observers:
+                observer.record(self, n + 1, self.time)
+            if progress is not None:
+                progress(n + 1, steps)
+
+    def terminate(self):
+        for slave in self.slaves.values():
+            try:
+                slave.fmu.terminate()
+            except Exception:
+                pass  # a failed instance cannot terminate; it is freed below
+            try:
+                slave.fmu.freeInstance()
+            except Exception:
+                pass

@@ -1,0 +1,299 @@
+"""SSP 1.0: read and check the system structure, write parameter sets, package the .ssp.
+
+The SSD (``ssp/SystemStructure.ssd``) is the only description of the
+topology; nothing here or in the master repeats a connection. Every check
+returns all problems, each naming the file, the element and the name at
+fault, and :func:`load_system` raises :class:`SystemError_` listing them.
+"""
+import shutil
+import zipfile
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Dict, List, Optional, Tuple
+
+from lxml import etree
+
+import fmpy.ssp.ssd as fmpy_ssd
+from fmpy import read_model_description
+
+from fmus.common.parameters import load_specs
+
+SSD_TEMPLATE = Path(__file__).resolve().parent.parent / "ssp" / "SystemStructure.ssd"
+NS = {"ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
+      "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon",
+      "ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues"}
+SCHEMA_DIR = Path(fmpy_ssd.__file__).parent / "schema"
+PARAMETER_SETS = ("gen2", "gen1")
+SSP_NAME = "gen2_uuv.ssp"
+
+
+class SystemError_(ValueError):
+    """The system description is refused; ``problems`` lists every fault."""
+
+    def __init__(self, problems):
+        self.problems = list(problems)
+        super().__init__("\n".join(self.problems))
+
+
+@dataclass
+class Connector:
+    name: str
+    kind: str
+    type: str
+    unit: Optional[str]
+
+
+@dataclass
+class Component:
+    name: str
+    source: str
+    connectors: Dict[str, Connector]
+    binding_sources: List[str]
+    fmu_path: Optional[Path] = None
+    model_description: object = None
+
+
+@dataclass(frozen=True)
+class Connection:
+    start_element: str
+    start_connector: str
+    end_element: str
+    end_connector: str
+
+    def __str__(self):
+        return f"{self.start_element}.{self.start_connector} -> {self.end_element}.{self.end_connector}"
+
+
+@dataclass
+class System:
+    """The parsed SSD: components in file order, connections in file order."""
+    name: str
+    path: Path
+    components: Dict[str, Component]
+    connections: List[Connection]
+    step_size: Optional[float] = None
+    stop_time: Optional[float] = None
+    root: Path = field(default=None)  # folder the sources are relative to
+
+
+def _validate_schema(tree, path, schema="SystemStructureDescription.xsd"):
+    xsd = etree.XMLSchema(file=str(SCHEMA_DIR / schema))
+    if xsd.validate(tree):
+        return []
+    return [f"{path}: line {e.line}: schema: {e.message}" for e in xsd.error_log]
+
+
+def parse_ssd(path):
+    """Parse (and schema-validate) an SSD file into a :class:`System` (FMUs not opened)."""
+    path = Path(path)
+    try:
+        tree = etree.parse(str(path))
+    except (OSError, etree.XMLSyntaxError) as error:
+        raise SystemError_([f"{path}: not a readable XML file: {error}"]) from None
+    problems = _validate_schema(tree, path)
+    if problems:
+        raise SystemError_(problems)
+    root = tree.getroot()
+    system_node = root.find("ssd:System", NS)
+    components = {}
+    for node in system_node.findall("ssd:Elements/ssd:Component", NS):
+        connectors = {}
+        for c in node.findall("ssd:Connectors/ssd:Connector", NS):
+            typed = c[0] if len(c) else None
+            type_name = etree.QName(typed).localname if typed is not None else "Real"
+            connectors[c.get("name")] = Connector(c.get("name"), c.get("kind"), type_name,
+                                                  typed.get("unit") if typed is not None else None)
+        bindings = [b.get("source") for b in node.findall("ssd:ParameterBindings/ssd:ParameterBinding", NS)
+                    if b.get("source")]
+        components[node.get("name")] = Component(node.get("name"), node.get("source"), connectors, bindings)
+    connections = [Connection(c.get("startElement"), c.get("startConnector"),
+                              c.get("endElement"), c.get("endConnector"))
+                   for c in system_node.findall("ssd:Connections/ssd:Connection", NS)]
+    experiment = root.find("ssd:DefaultExperiment", NS)
+    stop_time = float(experiment.get("stopTime")) if experiment is not None and experiment.get("stopTime") else None
+    step = root.find(".//{http://opensimulationplatform.com/SSP/OSPAnnotations}FixedStepAlgorithm")
+    step_size = float(step.get("baseStepSize")) if step is not None else None
+    return System(system_node.get("name"), path, components, connections, step_size, stop_time, path.parent)
+
+
+def check_system(system):
+    """Open every component's FMU and check connectors and connections; list of problems."""
+    problems = []
+    where = system.path
+    for component in system.components.values():
+        fmu = (system.root / component.source).resolve()
+        if not fmu.is_file():
+            problems.append(f"{where}: component {component.name}: FMU {component.source} not found ({fmu})")
+            continue
+        component.fmu_path = fmu
+        try:
+            md = read_model_description(str(fmu), validate=False)
+        except Exception as error:  # fmpy raises bare exceptions for broken archives
+            problems.append(f"{where}: component {component.name}: cannot read {component.source}: {error}")
+            continue
+        component.model_description = md
+        variables = {v.name: v for v in md.modelVariables}
+        for connector in component.connectors.values():
+            variable = variables.get(connector.name)
+            if variable is None:
+                problems.append(f"{where}: component {component.name}: connector {connector.name} "
+                                f"is not a variable of {component.source}")
+                continue
+            if variable.causality != connector.kind:
+                problems.append(f"{where}: component {component.name}: connector {connector.name} has kind "
+                                f"{connector.kind} but the FMU variable's causality is {variable.causality}")
+            if variable.type != connector.type:
+                problems.append(f"{where}: component {component.name}: connector {connector.name} has type "
+                                f"{connector.type} but the FMU variable is {variable.type}")
+            if (connector.unit or None) != (variable.unit or None):
+                problems.append(f"{where}: component {component.name}: connector {connector.name} has unit "
+                                f"{connector.unit} but the FMU variable has unit {variable.unit}")
+    for connection in system.connections:
+        ends = []
+        for element, name, want in ((connection.start_element, connection.start_connector, "output"),
+                                    (connection.end_element, connection.end_connector, "input")):
+            component = system.components.get(element)
+            if component is None:
+                problems.append(f"{where}: connection {connection}: no component named {element}")
+                ends.append(None)
+                continue
+            connector = component.connectors.get(name)
+            if connector is None:
+                problems.append(f"{where}: connection {connection}: component {element} has no connector {name}")
+                ends.append(None)
+                continue
+            if connector.kind != want:
+                problems.append(f"{where}: connection {connection}: {element}.{name} is {connector.kind}, "
+                                f"expected {want}")
+            ends.append(connector)
+        start, end = ends
+        if start is not None and end is not None:
+            if start.type != end.type:
+                problems.append(f"{where}: connection {connection}: type mismatch {start.type} -> {end.type}")
+            if (start.unit or None) != (end.unit or None):
+                problems.append(f"{where}: connection {connection}: unit mismatch {start.unit} -> {end.unit}")
+    targets = {}
+    for connection in system.connections:
+        key = (connection.end_element, connection.end_connector)
+        if key in targets:
+            problems.append(f"{where}: connection {connection}: input already driven by {targets[key]}")
+        targets[key] = connection
+    return problems
+
+
+def load_system(path):
+    """Read an SSD, or a .ssp archive (extracted next to it), and check it completely.
+
+    Raises SystemError_ with every problem found; returns the :class:`System`.
+    """
+    path = Path(path)
+    if path.suffix == ".ssp":
+        folder = path.with_suffix("")
+        if folder.exists():
+            shutil.rmtree(folder)
+        try:
+            with zipfile.ZipFile(path) as archive:
+                archive.extractall(folder)
+        except (OSError, zipfile.BadZipFile) as error:
+            raise SystemError_([f"{path}: not a readable .ssp archive: {error}"]) from None
+        path = folder / "SystemStructure.ssd"
+    system = parse_ssd(path)
+    problems = check_system(system)
+    if problems:
+        raise SystemError_(problems)
+    return system
+
+
+# -- parameter sets ---------------------------------------------------------
+def _format(value, kind):
+    if kind == "Boolean":
+        return "true" if value else "false"
+    if kind == "Integer":
+        return str(int(value))
+    return repr(float(value))
+
+
+def write_ssv(path, name, values, specs):
+    """Write one component's parameter set; names relative to the component."""
+    root = etree.Element(f"{{{NS['ssv']}}}ParameterSet", nsmap={"ssv": NS["ssv"], "ssc": NS["ssc"]},
+                         version="1.0", name=name)
+    parameters = etree.SubElement(root, f"{{{NS['ssv']}}}Parameters")
+    for parameter, value in values.items():
+        spec = specs[parameter]
+        node = etree.SubElement(parameters, f"{{{NS['ssv']}}}Parameter", name=parameter)
+        typed = etree.SubElement(node, f"{{{NS['ssv']}}}{spec.type}", value=_format(value, spec.type))
+        if spec.type == "Real" and spec.unit:
+            typed.set("unit", spec.unit)
+    etree.ElementTree(root).write(str(path), xml_declaration=True, encoding="UTF-8", pretty_print=True)
+
+
+def read_ssv(path):
+    """{name: value} of a parameter set file (values typed: float, int or bool)."""
+    path = Path(path)
+    try:
+        tree = etree.parse(str(path))
+    except (OSError, etree.XMLSyntaxError) as error:
+        raise SystemError_([f"{path}: not a readable parameter set: {error}"]) from None
+    problems = _validate_schema(tree, path, "SystemStructureParameterValues.xsd")
+    if problems:
+        raise SystemError_(problems)
+    values = {}
+    for node in tree.getroot().findall("ssv:Parameters/ssv:Parameter", NS):
+        typed = node[0]
+        kind = etree.QName(typed).localname
+        text = typed.get("value")
+        values[node.get("name")] = {"Real": float, "Integer": int,
+                                    "Boolean": lambda s: s in ("true", "1")}[kind](text)
+    return values
+
+
+def parameter_file_of(component_name):
+    """The block parameter file behind a component of the default system."""
+    return Path(__file__).resolve().parent.parent / "fmus" / component_name / "parameters.json"
+
+
+def package(out_dir, fmu_paths, ssd=SSD_TEMPLATE):
+    """Write ``out_dir/gen2_uuv.ssp`` (SSD + resources/*.fmu + resources/<set>_<component>.ssv).
+
+    ``fmu_paths`` maps component names to FMU files; the SSD's sources name them.
+    """
+    out_dir = Path(out_dir)
+    system = parse_ssd(ssd)
+    staging = out_dir / "ssp"
+    if staging.exists():
+        shutil.rmtree(staging)
+    (staging / "resources").mkdir(parents=True)
+    shutil.copy2(ssd, staging / "SystemStructure.ssd")
+    for component in system.components.values():
+        shutil.copy2(fmu_paths[component.name], staging / component.source)
+        specs = load_specs(parameter_file_of(component.name))
+        for set_name in PARAMETER_SETS:
+            values = {name: spec.values[set_name] for name, spec in specs.items()}
+            write_ssv(staging / "resources" / f"{set_name}_{component.name}.ssv",
+                      f"{set_name}_{component.name}", values, specs)
+    archive_path = out_dir / SSP_NAME
+    with zipfile.ZipFile(archive_path, "w", zipfile.ZIP_DEFLATED) as archive:
+        for file in sorted(staging.rglob("*")):
+            if file.is_file():
+                info = zipfile.ZipInfo(str(file.relative_to(staging)), date_time=(1980, 1, 1, 0, 0, 0))
+                info.compress_type = zipfile.ZIP_DEFLATED
+                archive.writestr(info, file.read_bytes())
+    shutil.rmtree(staging)
+    return archive_path
+
+
+def bound_parameter_file(system, component_name, parameter_set):
+    """Path of a component's parameter set file inside an extracted .ssp.
+
+    The SSD binds the default set (``resources/gen2_<component>.ssv``); the
+    other sets sit beside it as ``resources/<set>_<component>.ssv``.
+    """
+    component = system.components[component_name]
+    if not component.binding_sources:
+        return None
+    bound = Path(component.binding_sources[0])
+    candidate = system.root / bound.parent / f"{parameter_set}_{component_name}.ssv"
+    if not candidate.is_file():
+        raise SystemError_([f"{system.path}: component {component_name}: no parameter set "
+                            f"{parameter_set!r} ({candidate.name} is missing)"])
+    return candidate

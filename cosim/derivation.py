@@ -19,12 +19,10 @@ import math
 from dataclasses import dataclass
 from pathlib import Path
 
+import fmus
 from fmus.fins.model import thrust_law_coefficients, zero_thrust_curvature
 
-BLOCKS_DIR = Path(__file__).resolve().parent.parent / "fmus"
-if not BLOCKS_DIR.is_dir():  # installed without the source tree: parameter files live in the package
-    import fmus
-    BLOCKS_DIR = Path(fmus.__file__).parent
+BLOCKS_DIR = Path(fmus.__file__).resolve().parent
 
 PAPER = {
     "L_gen2": 1.01,                 # m, II.A

@@ -44,6 +44,7 @@ class Slave:
         self.model_description = md
         self.variables = {v.name: v for v in md.modelVariables}
         self.log: List[Tuple[int, str]] = []
+        self.failed = False  # after an error or fatal status the instance may only be abandoned
         self.fmu = FMU2Slave(guid=md.guid, unzipDirectory=unzip_dir,
                              modelIdentifier=md.coSimulation.modelIdentifier, instanceName=component.name)
         self._logger_ref = None
@@ -66,7 +67,7 @@ class Slave:
         callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
         callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
         self._logger_ref = callbacks  # ctypes callbacks must outlive the instance
-        self.fmu.instantiate(callbacks=callbacks, loggingOn=False)
+        self.fmu.instantiate(callbacks=callbacks, loggingOn=True)
 
     def vr(self, name):
         return self.variables[name].valueReference
@@ -378,7 +379,10 @@ class Execution:
         try:
             return function()
         except Exception as error:
-            detail = self.slaves[name].last_error() if name in self.slaves else ""
+            detail = ""
+            if name in self.slaves:
+                self.slaves[name].failed = True
+                detail = self.slaves[name].last_error()
             message = f"component {name}: {what} failed: {detail or error}"
             raise RunError(message) from error
 
@@ -402,6 +406,10 @@ class Execution:
 
     def terminate(self):
         for slave in self.slaves.values():
+            if slave.failed:
+                # pythonfmu destroys the Python object on a fatal error; calling into
+                # it again (even fmi2FreeInstance) crashes the process, so leave it
+                continue
             try:
                 slave.fmu.terminate()
             except Exception:

@@ -16,9 +16,11 @@ from lxml import etree
 import fmpy.ssp.ssd as fmpy_ssd
 from fmpy import read_model_description
 
+import fmus
+import ssp as ssp_data
 from fmus.common.parameters import load_specs
 
-SSD_TEMPLATE = Path(__file__).resolve().parent.parent / "ssp" / "SystemStructure.ssd"
+SSD_TEMPLATE = Path(ssp_data.__file__).resolve().parent / "SystemStructure.ssd"
 NS = {"ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
       "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon",
       "ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues"}
@@ -249,7 +251,7 @@ def read_ssv(path):
 
 def parameter_file_of(component_name):
     """The block parameter file behind a component of the default system."""
-    return Path(__file__).resolve().parent.parent / "fmus" / component_name / "parameters.json"
+    return Path(fmus.__file__).resolve().parent / component_name / "parameters.json"
 
 
 def package(out_dir, fmu_paths, ssd=SSD_TEMPLATE):

@@ -49,6 +49,7 @@ class Vehicle:
         self.D_linear = -np.array([p["Xu"], p["Yv"], p["Zw"], p["Kp"], p["Mq"], p["Nr"]])
         self.D_quadratic = -np.array([p["Xuu"], p["Yvv"], p["Zww"],
                                       p["Kpp"], p["Mqq"], p["Nrr"]])
+        self.munk_factor = p["munk_factor"]
         self.h_max = p["h_max"]
         self.eta = np.array([p[n + "0"] for n in STATE_NAMES[:6]], dtype=float)
         self.nu = np.array([p[n + "0"] for n in STATE_NAMES[6:]], dtype=float)
@@ -58,6 +59,13 @@ class Vehicle:
         """Linear current velocity [u_c v_c w_c] in body axes, m/s."""
         R = marine.rotation_body_to_ned(eta[3], eta[4], eta[5])
         return R.T @ current_ned
+
+    def added_mass_coriolis(self, nu_r):
+        """C_A(nu_r) with its linear-velocity blocks scaled by munk_factor (skew-symmetric for any factor)."""
+        C_A = marine.coriolis_from_mass_matrix(self.M_A, nu_r)
+        C_A[:3, 3:] *= self.munk_factor
+        C_A[3:, :3] *= self.munk_factor
+        return C_A
 
     def damping(self, nu_r):
         """D(nu_r) nu_r: linear plus diagonal quadratic damping force, N and N m."""
@@ -72,7 +80,7 @@ class Vehicle:
         nu_c_dot = np.concatenate([-np.cross(nu[3:], v_c), np.zeros(3)])
         forces = (tau
                   - marine.coriolis_from_mass_matrix(self.M_RB, nu) @ nu
-                  - marine.coriolis_from_mass_matrix(self.M_A, nu_r) @ nu_r
+                  - self.added_mass_coriolis(nu_r) @ nu_r
                   - self.damping(nu_r)
                   - marine.restoring_forces(eta, self.W, self.B, self.r_g, self.r_b)
                   + self.M_A @ nu_c_dot)

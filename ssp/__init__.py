@@ -1,0 +1,1 @@
+"""The system structure of the Gen2 UUV (SystemStructure.ssd), shipped as package data."""

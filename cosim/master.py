@@ -376,8 +376,10 @@ class Execution:
         self.values.pop((component, variable), None)
 
     def _call(self, name, function, what):
+        slave = self.slaves.get(name)
+        seen = len(slave.log) if slave else 0
         try:
-            return function()
+            result = function()
         except Exception as error:
             detail = ""
             if name in self.slaves:
@@ -385,6 +387,11 @@ class Execution:
                 detail = self.slaves[name].last_error()
             message = f"component {name}: {what} failed: {detail or error}"
             raise RunError(message) from error
+        errors = [m for status, m in slave.log[seen:] if status >= 3] if slave else []
+        if errors:  # the FMU reported an error yet returned (pythonfmu cannot return fmi2Error)
+            slave.failed = True
+            raise RunError(f"component {name}: {what} failed: {errors[0]}")
+        return result
 
     # running
     def run(self, stop_time, step_size, progress=None):

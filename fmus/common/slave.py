@@ -9,12 +9,16 @@ A block slave declares its ``specs`` (the parameter file), its ``inputs`` and
   and writes UnitDefinitions, output dependencies and InitialUnknowns into the
   model description (pythonfmu writes none of these);
 * builds the model at fmi2ExitInitializationMode: a bad parameter is logged at
-  fmi2Error naming parameter and value, and the call fails;
+  fmi2Error naming parameter and value, and the instance is marked failed;
 * refuses a non-finite input or output at a step, naming variable, value and
-  time, so no NaN is ever returned as a value.
+  time (fmi2DoStep returns fmi2Discard after the fmi2Error message), so no NaN
+  is ever returned as a value.
 
-pythonfmu turns a Python exception into fmi2Fatal (the instance is gone); the
-message logged just before it is at fmi2Error and names the fault.
+Why not raise: pythonfmu 0.7.0 turns a Python exception into fmi2Fatal and
+drops every message the call logged, so the host would learn nothing of the
+cause. Instead the call returns, its fmi2Error message reaches the host's
+logger, and every later call on the failed instance (fmi2DoStep, fmi2GetReal)
+refuses: fmi2DoStep with fmi2Discard, the getters with fmi2Fatal.
 """
 import hashlib
 import math
@@ -43,7 +47,7 @@ class Port:
 
 
 class BlockError(RuntimeError):
-    """A fault the FMU reports to its host (bad parameter, non-finite value)."""
+    """Raised when a host calls into an instance that has already failed."""
 
 
 class BlockSlave(Fmi2Slave):
@@ -62,6 +66,7 @@ class BlockSlave(Fmi2Slave):
         self.output_values = {port.name: port.start for port in self.outputs}
         self.model = None
         self.initializing = False
+        self.failure = None  # the message of the first fault; the instance is then unusable
         self.units = {}
         for name, spec in self.specs.items():
             self._register_parameter(name, spec)
@@ -153,15 +158,16 @@ class BlockSlave(Fmi2Slave):
 
     # -- FMI life cycle -------------------------------------------------------
     def fail(self, message):
-        """Log ``message`` at fmi2Error and abort the current FMI call."""
+        """Log ``message`` at fmi2Error and mark the instance failed; returns False."""
+        if self.failure is None:
+            self.failure = message
         self.log(message, Fmi2Status.error)
-        raise BlockError(message)
+        return False
 
-    def _build(self):
-        try:
-            return self.make_model(dict(self.parameters))
-        except ValueError as error:
-            self.fail(f"{self.instance_name}: {error}")
+    def get_real(self, vrs):
+        if self.failure is not None:
+            raise BlockError(f"{self.instance_name} has failed: {self.failure}")
+        return super().get_real(vrs)
 
     def enter_initialization_mode(self):
         self.initializing = True
@@ -191,27 +197,37 @@ class BlockSlave(Fmi2Slave):
         self.output_values.update(self.evaluate(initializing=True))
 
     def exit_initialization_mode(self):
-        self.model = self._build()
-        self._check_finite(self.input_values, "input", None)
-        self.output_values.update(self.evaluate(initializing=True))
-        self._check_finite(self.output_values, "output", None)
         self.initializing = False
+        try:
+            self.model = self.make_model(dict(self.parameters))
+        except ValueError as error:
+            return self.fail(f"{self.instance_name}: {error}")
+        if self._finite(self.input_values, "input", None):
+            self.output_values.update(self.evaluate(initializing=True))
+            self._finite(self.output_values, "output", None)
 
     def do_step(self, current_time, step_size):
-        self._check_finite(self.input_values, "input", current_time)
+        if self.failure is not None:
+            return self.fail(f"{self.instance_name} cannot step: {self.failure}")
+        if not self._finite(self.input_values, "input", current_time):
+            return False
         try:
             self.advance(current_time, step_size)
         except ValueError as error:
-            self.fail(f"{self.instance_name}: step from t = {current_time:g} s failed: {error}")
-        self.output_values.update(self.evaluate(initializing=False))
-        self._check_finite(self.output_values, "output", current_time + step_size)
+            return self.fail(f"{self.instance_name}: step from t = {current_time:g} s failed: {error}")
+        outputs = self.evaluate(initializing=False)
+        if not self._finite(outputs, "output", current_time + step_size):
+            return False
+        self.output_values.update(outputs)
         return True
 
-    def _check_finite(self, values, kind, time):
+    def _finite(self, values, kind, time):
+        """True if every value is finite; else fail naming the first that is not."""
         for name, value in values.items():
             if not math.isfinite(value):
                 when = "at initialization" if time is None else f"at t = {time:g} s"
-                self.fail(f"{self.instance_name}: {kind} {name} = {value!r} is not finite {when}")
+                return self.fail(f"{self.instance_name}: {kind} {name} = {value!r} is not finite {when}")
+        return True
 
 
 def _interface_digest(root):

@@ -114,19 +114,24 @@ def evaluate_metrics(scenario, results):
         y = results[metric["signal"]]
         kind = metric["kind"]
         function = getattr(metric_functions, kind)
-        if kind in ("completion_time", "overshoot"):
-            args = dict(t_command=metric["t_command"], start=metric["start"], target=metric["target"])
-            if kind == "completion_time" and "fraction" in metric:
-                args["fraction"] = metric["fraction"]
-            if kind == "overshoot" and "t_end" in metric:
-                args["t_end"] = metric["t_end"]
-            value = function(t, y, **args)
-        elif kind == "settling_error":
-            value = function(t, y, metric["target"], tuple(metric["window"]))
-        else:
-            value = function(t, y, tuple(metric["window"]))
-        values[metric["name"]] = value * metric.get("scale", 1.0)
+        try:
+            values[metric["name"]] = _metric(function, kind, metric, t, y) * metric.get("scale", 1.0)
+        except ValueError:  # the run is too short for the metric's window
+            values[metric["name"]] = float("nan")
     return values
+
+
+def _metric(function, kind, metric, t, y):
+    if kind in ("completion_time", "overshoot"):
+        args = dict(t_command=metric["t_command"], start=metric["start"], target=metric["target"])
+        if kind == "completion_time" and "fraction" in metric:
+            args["fraction"] = metric["fraction"]
+        if kind == "overshoot" and "t_end" in metric:
+            args["t_end"] = metric["t_end"]
+        return function(t, y, **args)
+    if kind == "settling_error":
+        return function(t, y, metric["target"], tuple(metric["window"]))
+    return function(t, y, tuple(metric["window"]))
 
 
 def _progress_bar(total_seconds):

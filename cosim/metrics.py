@@ -39,6 +39,8 @@ def overshoot(t, y, t_command, start, target, t_end=None):
     """Largest excursion beyond the target, as a fraction of the commanded change."""
     change = target - start
     mask = (t >= t_command) if t_end is None else (t >= t_command) & (t <= t_end)
+    if not mask.any():
+        raise ValueError("overshoot: no samples after the command")
     beyond = (y[mask] - target) / change
     return float(max(0.0, beyond.max()))
 
@@ -46,6 +48,8 @@ def overshoot(t, y, t_command, start, target, t_end=None):
 def settling_error(t, y, target, window):
     """Largest |y - target| over the window (t_start, t_end)."""
     mask = (t >= window[0]) & (t <= window[1])
+    if not mask.any():
+        raise ValueError(f"settling_error: no samples in window {window}")
     return float(np.max(np.abs(y[mask] - target)))
 
 

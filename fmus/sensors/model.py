@@ -90,7 +90,9 @@ class Sensors:
         field_y = -math.sin(psi) + p["compass_hard_iron_y"]
         heading = math.atan2(-field_y, field_x) + float(self._noise("compass", p["compass_noise_density"]))
         heading = float(quantize(heading, p["compass_resolution"], 0.0))
-        return heading % (2.0 * math.pi)
+        heading %= 2.0 * math.pi
+        # a tiny negative angle (e.g. psi = 2 pi, atan2 -> -2.4e-16) rounds up to exactly 2 pi
+        return heading if heading < 2.0 * math.pi else 0.0
 
     def measure_depth(self, depth):
         p = self.params

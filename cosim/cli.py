@@ -52,6 +52,10 @@ def _modelcard(args):
 
 
 def main(argv=None):
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if argv and argv[0] in ("derive", "modelcard"):  # they parse their own options
+        from . import derivation, modelcard
+        return {"derive": derivation.main, "modelcard": modelcard.main}[argv[0]](argv[1:])
     parser = argparse.ArgumentParser(prog="uuv-cosim",
                                      description="Gen2 four-fin UUV as FMI co-simulation FMUs, run from SSP.")
     commands = parser.add_subparsers(dest="command", required=True)

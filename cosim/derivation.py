@@ -194,7 +194,7 @@ def write(derived=None):
         document = json.loads(path.read_text(encoding="utf-8"))
         for set_name, blocks in derived.items():
             for name, value in blocks[block].items():
-                document["parameters"][name]["values"][set_name] = round(value, 12)
+                document["parameters"][name]["values"][set_name] = value
         path.write_text(json.dumps(document, indent=2) + "\n", encoding="utf-8")
 
 

@@ -232,7 +232,7 @@ def numbers():
     roll_omega2 = math.sqrt(BGW2 / (v2["Ix"] - v2["Kpdot"]))
     flow_loop2 = 4 * abs(f2["thrust_flow_slope"]) / (v2["m"] - v2["Xudot"])
     h_max = VEHICLE["h_max"].default
-    ss2 = open_loop_steady_states("gen2")
+    munk_stiffness = abs(v2["Zwdot"] - v2["Xudot"]) * P["surge_gen2"] ** 2
 
     values = {
         "L2": _g(L2), "L1": _g(L1), "D2": _g(D2), "D1": _g(D1), "s": _g(s), "s2": _g(s * s),
@@ -294,8 +294,7 @@ def numbers():
         "h_fast2": _g(h_max * fast2, 2), "h_fast1": _g(h_max * fast1, 2),
         "roll_period2": _g(2 * math.pi / roll_omega2), "tau_fast1_ms": _g(1000 / fast1, 2),
         "flow_loop2": _g(flow_loop2), "flow_tau2": _g(1 / flow_loop2, 2),
-        "ss_heave2_cm": _g(100 * ss2["heave"], 4), "ss_yaw2_deg": _g(math.degrees(ss2["yaw"]), 4),
-        "ss_surge2": _g(ss2["surge"], 4),
+        "munk_factor": _g(VEHICLE["munk_factor"].default), "munk_stiffness": _g(munk_stiffness),
     }
     return values
 
@@ -401,7 +400,7 @@ controller sample and hold.
 * Attitude: z-y-x Euler angles phi (roll, starboard down positive), theta
   (pitch, nose up positive), psi (yaw = heading from north, positive turning
   the nose to starboard). The kinematics are singular at theta = +-90 deg; the
-  vehicle FMU refuses a step that ends with cos(theta) < 0.01 (|theta| > 89.4 deg).
+  vehicle FMU refuses a step that reaches cos(theta) < 0.01 (|theta| > 89.4 deg).
 * Forces and moments tau = [X Y Z K M N] are in body axes about the body
   origin; Z is positive down. Fin lift f_L is positive upward, so a fin
   applies Z_i = -f_L,i (see "Lift sign" below).
@@ -480,9 +479,19 @@ and Mqdot = Nrdot = -int x^2 rho pi R^2 dx = -rho pi D^2 L^3 / 120 =
 surge, so Xudot is Lamb's axial coefficient of the spheroid, k1 = {k1}:
 Xudot = -k1 m = {Xudot2} kg. Strip theory ignores end effects: Lamb's exact
 transverse coefficient k2 = {k2} would give {k2_pct} % less sway and heave
-added mass; we keep strip theory because it is what the paper used. The
-Coriolis matrices are built from M_RB and M_A with Fossen's Thm. 3.2 form, so
-C_A keeps its Munk-moment terms and C does no work (nu^T C(nu) nu = 0).
+added mass; we keep strip theory because it is what the paper used.
+
+The Coriolis matrices are built from M_RB and M_A with Fossen's Thm. 3.2
+form, so they do no work (nu^T C(nu) nu = 0). The linear-velocity blocks of
+C_A, which carry the potential-flow Munk moment and the added-mass Coriolis
+forces, are scaled by `munk_factor` = {munk_factor} in both sets (assumed). At
+the {surge2} m/s of Fig. 13 the Munk moment would act as a destabilising pitch
+stiffness |Zwdot - Xudot| u^2 = {munk_stiffness} N m/rad against the hydrostatic
+{BGW2} N m/rad, so the finless hull would pitch away from a straight run,
+while the paper reports a steady open-loop {surge2} m/s; its low-speed model
+neglects body lift (II.B), and with it the viscous forces that partly offset
+the Munk moment on a real hull. `munk_factor` = 1 restores the full C_A;
+scaling both blocks together keeps C_A skew-symmetric.
 
 ### Cross-flow drag: one coefficient, calibrated to the Gen2 yaw test
 
@@ -511,9 +520,9 @@ w = sqrt(F / |Zww|) = {w_hull_cm} cm/s, {w_hull_ratio} times the paper's
 {heave2_cm} cm/s; a purely quadratic law would need |Zww| = {Zww_needed} kg/m,
 {Zww_factor} times what the hull gives. The paper's *hull* linear terms are
 negligible, but the flapping fins are not part of the hull: a flapping fin's
-force changes linearly with a small flow velocity, exactly as its thrust
-falls linearly with free-stream speed (Fig. 6), so a heave velocity reduces
-the lift in proportion. We model that as a linear heave damping of the fins,
+force changes linearly with a small flow velocity, as its thrust falls
+linearly with the free-stream speed (Fig. 6), so a heave velocity is taken to
+reduce the lift in proportion. We model that as a linear heave damping of the fins,
 calibrated to the heave test (Fig. 8):
 Zw = -(F + Zww w^2) / w = {Zw2} kg/s; at {heave2_cm} cm/s it carries
 {lin_share} % of the heave damping. The same damping per fin (Zw / 4) acting
@@ -524,8 +533,8 @@ the vehicle sink or rise with zero bias, contradicting the hover the paper's
 manoeuvres start from, and a larger lift contradicts eq. (5)'s stated number.
 
 Gen1, {inv_s} times shorter, heaves only {heave_ratio} times faster
-({heave1_cm} against {heave2_cm} cm/s), which points at damping that scales
-with the fins rather than the hull. With the fin damping scaled with fin area
+({heave1_cm} against {heave2_cm} cm/s), which fits damping that scales with
+the fins rather than with the hull. With the fin damping scaled with fin area
 (s^2, Zw = {Zw1} kg/s for Gen1) the Gen1 heave calibration needs a lift per
 degree {klift_ratio} times Gen2's, close to the fin-area ratio s^2 = {s2}:
 both generations' heave rates are explained by fins of similar force and
@@ -592,7 +601,7 @@ linear damping scaled with fin area, Zw = s^2 Zw,Gen2 = {Zw1} kg/s. Gen1's fin
 forces are its own (a different fin) and calibrated to its own open-loop
 states, in this order: one factor on all three thrust-law anchors (so the
 law keeps its shape and hover curvature) to the yaw rate {yaw1_deg} deg/s:
-{thrust_scale1}; k_lift to the heave rate {heave1_cm} cm/s: {klift1} N/deg;
+factor {thrust_scale1}; k_lift to the heave rate {heave1_cm} cm/s: {klift1} N/deg;
 the thrust-flow slope to {surge1} m/s: {slope1} N s/m (thrust would vanish at
 {U_zero1} m/s).
 
@@ -650,8 +659,8 @@ vehicle: more curvature on the left fins (y < 0) gives them more thrust and
 a positive yaw moment, the nose turns to starboard. With
 kappa_turn = kappa_balance - kappa_hover = {kappa_turn}, a saturated turn in
 hover is the yaw test's gait: left fins at kappa_balance = {kappa_balance}
-(+{T_bal} N), right fins at {kappa_right_raw} clipped to 0 (-{T_bal} N), so the
-closed-loop turn's saturated rate is the open-loop {yaw2_deg} deg/s.
+(+{T_bal} N), right fins at {kappa_right_raw} clipped to 0 (-{T_bal} N), so a
+long saturated turn approaches the open-loop yaw rate, {yaw2_deg} deg/s.
 
 ### Sample periods (assumed)
 

@@ -16,9 +16,7 @@ SOURCE_KINDS = ("paper", "derived", "calibrated", "assumed", "chosen", "interfac
 
 # Sources that start with none of SOURCE_KINDS. They are reported, not fixed here: the
 # parameter files belong to the blocks. Strict: once a file is fixed, its entry must go.
-NONCONFORMING_SOURCES = {
-    ("controller", "psi_com"): "'default dive holds the initial heading' names no kind (an 'assumed:' choice)",
-}
+NONCONFORMING_SOURCES = {}
 
 
 def _parameters():

@@ -5,7 +5,7 @@ Measurement models (body axes, SI):
 
     gyro      omega_m = Q(omega + b_g + n_g)                 rad/s
     accel     f_m = Q(f + b_a + n_a), f = a - R^T [0 0 g] the specific force   m/s^2
-    compass   psi_m = Q(atan2 of the horizontal field with a hard-iron offset) + n_c   rad in [0, 2 pi)
+    compass   psi_m = Q(atan2 of the horizontal field with a hard-iron offset + n_c)   rad in [0, 2 pi)
     depth     z_m = Q(z + n_z)                                m
     tilt      phi_m = atan2(-f_y, -f_z), theta_m = atan2(f_x, hypot(f_y, f_z))  from f_m
 

@@ -3,7 +3,9 @@
     M nu' + C(nu) nu + D(nu_r) nu_r + g(eta) = tau,     eta' = J(eta) nu
 
 with M = M_RB + M_A, C = C_RB(nu) + C_A(nu_r), nu_r = nu - nu_c the velocity
-relative to an earth-fixed, constant water current. The pure numpy model; the
+relative to an earth-fixed, constant water current. The linear-velocity blocks
+of C_A (Munk moment, added-mass Coriolis forces) are scaled by munk_factor
+(default 0, argued in docs/model.md); C_A stays skew-symmetric for any factor. The pure numpy model; the
 FMU slave in ``slave.py`` only exposes it. Body axes x forward, y starboard,
 z down; NED earth axes; SI units throughout.
 """

@@ -106,6 +106,9 @@ def build_fmu(recipe, out_dir):
     with tempfile.TemporaryDirectory(prefix="uuv_cosim_build_") as tmp:
         staging = Path(tmp)
         entry, package_dir = _stage(recipe, staging)
+        # an instance of this FMU in this process leaves its modules cached: build from the staged copy
+        for name in [m for m in sys.modules if m.partition(".")[0] in (recipe.package, entry.stem)]:
+            del sys.modules[name]
         try:
             FmuBuilder.build_FMU(entry, dest=destination, project_files=[package_dir])
         finally:

@@ -26,7 +26,8 @@ FORCE_MIRROR = np.array([1, -1, 1, -1, 1, -1], dtype=float)
 NO_DAMPING = {name: 0.0 for name in ("Xu", "Yv", "Zw", "Kp", "Mq", "Nr",
                                      "Xuu", "Yvv", "Zww", "Kpp", "Mqq", "Nrr")}
 # W = B to the last bit: the Gen2 file's volume is rounded to 12 digits (see test 1).
-EXACTLY_NEUTRAL = {"volume": GEN2["m"] / GEN2["rho"]}
+# rho = 1 makes B = (rho g) volume = g m bit for bit equal to W = m g (rho enters only B)
+EXACTLY_NEUTRAL = {"rho": 1.0, "volume": GEN2["m"]}
 GENERIC_NU = np.array([0.3, -0.2, 0.1, 0.4, -0.3, 0.5])
 # the energy and Galilean-invariance tests also run with the full added-mass Coriolis
 # matrix when the model has a factor scaling it
@@ -60,7 +61,7 @@ def simulate(vehicle, tau, duration, dt, current=(0.0, 0.0, 0.0)):
 # -- 1. equilibrium ----------------------------------------------------------------
 def test_gen2_is_neutrally_buoyant_with_cb_above_cg():
     v = Vehicle()
-    # W = B to the 12 significant digits the parameter file stores
+    # W = B up to the rounding of rho g (m / rho)
     assert abs(v.W - v.B) <= 1e-10 * v.W
     assert v.r_b[2] < v.r_g[2]          # CB above CG (z down)
     assert np.allclose(v.r_b[:2], v.r_g[:2], rtol=0, atol=0)
@@ -74,7 +75,7 @@ def test_exactly_neutral_vehicle_at_rest_stays_at_rest():
 
 
 def test_gen2_default_at_rest_drifts_only_by_its_rounding_imbalance():
-    """The default file has B - W ~ 6e-10 N (volume rounded to 12 digits).
+    """The default file has |B - W| of a few 1e-15 N (volume = m / rho in floating point).
 
     Every state but heave stays exactly at rest; heave creeps at no more than the
     terminal speed of that imbalance against the linear heave damping.

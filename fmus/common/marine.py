@@ -77,6 +77,29 @@ def coriolis_from_mass_matrix(M, nu):
     return C
 
 
+def cross(a, b):
+    """a x b for 3-vectors (numpy's cross is ~10x slower on this size)."""
+    return np.array([a[1] * b[2] - a[2] * b[1],
+                     a[2] * b[0] - a[0] * b[2],
+                     a[0] * b[1] - a[1] * b[0]])
+
+
+def coriolis_force(M, nu, linear_block_scale=1.0):
+    """C(nu) nu for the C of :func:`coriolis_from_mass_matrix`, without forming C.
+
+    With a = M11 nu1 + M12 nu2 and b = M21 nu1 + M22 nu2 (nu1 = [u v w],
+    nu2 = [p q r]): C(nu) nu = [nu2 x a, nu1 x a + nu2 x b]. The two terms in
+    a (the blocks C12, C21) are scaled by ``linear_block_scale``, which keeps
+    nu^T C nu = 0 for any scale.
+    """
+    nu1, nu2 = nu[:3], nu[3:]
+    a = M[:3, :3] @ nu1 + M[:3, 3:] @ nu2
+    b = M[3:, :3] @ nu1 + M[3:, 3:] @ nu2
+    force = cross(nu2, a) * linear_block_scale
+    moment = cross(nu1, a) * linear_block_scale + cross(nu2, b)
+    return np.concatenate([force, moment])
+
+
 def restoring_forces(eta, W, B, r_g, r_b):
     """g(eta) for a submerged body (Fossen 2011, eq. 4.6), weight W and buoyancy B in N."""
     phi, theta = eta[3], eta[4]

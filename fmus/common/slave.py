@@ -14,11 +14,12 @@ A block slave declares its ``specs`` (the parameter file), its ``inputs`` and
   time (fmi2DoStep returns fmi2Discard after the fmi2Error message), so no NaN
   is ever returned as a value.
 
-Why not raise: pythonfmu 0.7.0 turns a Python exception into fmi2Fatal and
-drops every message the call logged, so the host would learn nothing of the
-cause. Instead the call returns, its fmi2Error message reaches the host's
-logger, and every later call on the failed instance (fmi2DoStep, fmi2GetReal)
-refuses: fmi2DoStep with fmi2Discard, the getters with fmi2Fatal.
+Why not raise: pythonfmu 0.7.0 turns a Python exception into fmi2Fatal with
+the message "unknown error", and releases the instance's Python objects while
+keeping pointers to them, so any later call (even fmi2Terminate or
+fmi2FreeInstance) can crash the host. Instead the call returns, its fmi2Error
+message reaches the host's logger, and every later call on the failed
+instance refuses: fmi2DoStep with fmi2Discard, the getters with fmi2Fatal.
 """
 import hashlib
 import math

@@ -79,10 +79,10 @@ class Vehicle:
         nu_c = np.concatenate([v_c, np.zeros(3)])
         nu_r = nu - nu_c
         # d/dt of the body-axis current for a current constant in NED: -omega x v_c
-        nu_c_dot = np.concatenate([-np.cross(nu[3:], v_c), np.zeros(3)])
+        nu_c_dot = np.concatenate([-marine.cross(nu[3:], v_c), np.zeros(3)])
         forces = (tau
-                  - marine.coriolis_from_mass_matrix(self.M_RB, nu) @ nu
-                  - self.added_mass_coriolis(nu_r) @ nu_r
+                  - marine.coriolis_force(self.M_RB, nu)
+                  - marine.coriolis_force(self.M_A, nu_r, self.munk_factor)
                   - self.damping(nu_r)
                   - marine.restoring_forces(eta, self.W, self.B, self.r_g, self.r_b)
                   + self.M_A @ nu_c_dot)
@@ -133,7 +133,7 @@ class Vehicle:
         nu_dot = self.accelerations(self.eta, self.nu, np.asarray(tau, float),
                                     np.asarray(current_ned, float))
         # inertial acceleration of the body origin in body axes (what an IMU there feels, plus gravity)
-        a_body = nu_dot[:3] + np.cross(self.nu[3:], self.nu[:3])
+        a_body = nu_dot[:3] + marine.cross(self.nu[3:], self.nu[:3])
         specific_force = a_body - marine.gravity_in_body(self.eta[3], self.eta[4], self.params["g"])
         v_c = self.current_in_body(self.eta, np.asarray(current_ned, float))
         out = dict(zip(STATE_NAMES, np.concatenate([self.eta, self.nu])))

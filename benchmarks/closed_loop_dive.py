@@ -1,0 +1,99 @@
+"""Benchmark: the 60 s closed-loop dive at a 10 ms communication step, run
+
+  (a) by our master (cosim, Gauss-Seidel, on fmpy),
+  (b) by libcosim (libcosimpy) on the same .ssp,
+  (c) as the same pure models called in one Python loop, no FMI,
+
+all in this process, and printed as wall times, real-time factors and the
+ratios a/b and a/c. Usage: python benchmarks/closed_loop_dive.py [--repeat N]
+"""
+import argparse
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+import cosim
+from cosim.api import build
+from fmus.controller.model import Controller
+from fmus.fins.model import FIN_NAMES, QuasiSteadyFins
+from fmus.sensors.model import Sensors
+from fmus.vehicle.model import Vehicle
+
+STOP_TIME = 60.0
+STEP = 0.01
+
+
+def run_master(ssp):
+    result = cosim.run("dive", ssp=ssp, stop_time=STOP_TIME, step_size=STEP)
+    return float(result.results["vehicle.depth"][-1])
+
+
+def run_libcosim(ssp):
+    from libcosimpy.CosimExecution import CosimExecution
+    from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
+    from libcosimpy.CosimObserver import CosimObserver
+
+    log_output_level(CosimLogLevel.ERROR)
+    execution = CosimExecution.from_ssp_file(str(ssp), step_size=int(round(STEP * 1e9)))
+    index = {s.name.decode(): s.index for s in execution.slave_infos()}
+    depth = {v.name.decode(): v.reference for v in execution.slave_variables(index["vehicle"])}["depth"]
+    observer = CosimObserver.create_last_value()
+    execution.add_observer(observer)
+    execution.simulate_until(int(round(STOP_TIME * 1e9)))
+    return float(observer.last_real_values(index["vehicle"], [depth])[0])
+
+
+def run_pure_models():
+    """The same closed loop, in the Gauss-Seidel order, with the numpy models."""
+    vehicle, fins, sensors, controller = Vehicle(), QuasiSteadyFins(), Sensors(), Controller()
+    steps = int(round(STOP_TIME / STEP))
+    tau = np.zeros(6)
+    current = np.zeros(3)
+    for n in range(steps):
+        t = n * STEP
+        if abs(t - 30.0) < 0.5 * STEP:
+            controller.retune({"z_com": 0.0})
+        truth = vehicle.outputs(tau, current)
+        measured = sensors.sample(t, truth)
+        commands = controller.sample(t, dict(depth=measured["depth_m"], roll=measured["roll"],
+                                             pitch=measured["pitch"], heading=measured["heading"],
+                                             p=measured["gyro_p"], q=measured["gyro_q"], r=measured["gyro_r"]))
+        forces = fins.outputs([commands[f"Phi_bias_{f}"] for f in FIN_NAMES],
+                              [commands[f"kappa_{f}"] for f in FIN_NAMES], truth["u_r"])
+        tau = np.array([forces[k] for k in ("X", "Y", "Z", "K", "M", "N")])
+        vehicle.step(STEP, tau, current)
+    return float(vehicle.eta[2])
+
+
+def timed(function, *args, repeat=1):
+    best, value = float("inf"), None
+    for _ in range(repeat):
+        start = time.perf_counter()
+        value = function(*args)
+        best = min(best, time.perf_counter() - start)
+    return best, value
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--repeat", type=int, default=1, help="runs per case; the fastest counts (default 1)")
+    args = parser.parse_args()
+    with tempfile.TemporaryDirectory() as tmp:
+        ssp = build(Path(tmp))
+        cases = [("a: our master (fmpy, Gauss-Seidel)", run_master, (ssp,)),
+                 ("b: libcosim (libcosimpy)", run_libcosim, (ssp,)),
+                 ("c: pure models, one Python loop", run_pure_models, ())]
+        times = {}
+        for label, function, fargs in cases:
+            seconds, depth = timed(function, *fargs, repeat=args.repeat)
+            times[label[0]] = seconds
+            print(f"{label:40s} {seconds:7.2f} s wall, real-time factor {STOP_TIME / seconds:6.1f}, "
+                  f"final depth {depth:.4f} m")
+    print(f"a/b = {times['a'] / times['b']:.2f}   (target <= 0.5)")
+    print(f"a/c = {times['a'] / times['c']:.2f}   (target <= 2.0)")
+
+
+if __name__ == "__main__":
+    main()

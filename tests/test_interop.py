@@ -1,0 +1,191 @@
+"""The built gen2_uuv.ssp in other SSP hosts, unchanged: libcosim (libcosimpy)
+and fmpy's simulate_ssp, compared with our master on the closed-loop dive.
+
+Time labels. libcosim keeps time as integer nanoseconds; the time-series
+sample of step k (read with from_step=1, see /tmp/research/NOTES.md) is the
+value after the step ending at k h, which is our recorder's row k (row 0 is
+the initial value). fmpy's simulate_ssp labels each row with the step's
+*start* time but holds the values after the step, so its row k is our row
+k + 1. Both offsets are handled explicitly below, by step number.
+"""
+import shutil
+import zipfile
+
+import numpy as np
+import pytest
+from lxml import etree
+
+import cosim
+import cosim.api
+from cosim.master import Execution
+from cosim.scenario import Scenario
+from cosim.ssp import NS as XML_NS, read_ssv
+
+NS = 10 ** 9
+STEP = 0.01
+STEP_NS = int(round(STEP * NS))
+STOP = 20.0
+STEPS = int(round(STOP / STEP))
+
+
+@pytest.fixture(scope="module")
+def built(tmp_path_factory):
+    return cosim.api.build(tmp_path_factory.mktemp("interop_build"))
+
+
+@pytest.fixture(scope="module")
+def libcosim():
+    try:
+        from libcosimpy.CosimEnums import CosimVariableType
+        from libcosimpy.CosimExecution import CosimExecution
+        from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
+        from libcosimpy.CosimObserver import CosimObserver
+    except ImportError as error:  # installed with the test extra in CI
+        pytest.skip(f"libcosimpy is not importable ({error}); install the test extra to run libcosim")
+    log_output_level(CosimLogLevel.WARNING)
+    return CosimExecution, CosimObserver, CosimVariableType
+
+
+def run_libcosim(libcosim, ssp, stop=STOP):
+    """Run ``ssp`` in libcosim; (step numbers, times in ns, vehicle.depth, controller.z_com)."""
+    CosimExecution, CosimObserver, CosimVariableType = libcosim
+    execution = CosimExecution.from_ssp_file(str(ssp), step_size=STEP_NS)
+    # slave indices are not in SSD order: look every slave up by name
+    index = {info.name.decode(): info.index for info in execution.slave_infos()}
+    assert sorted(index) == ["controller", "fins", "sensors", "vehicle"]
+    reference = {name: {v.name.decode(): v.reference for v in execution.slave_variables(i)}
+                 for name, i in index.items()}
+    last = CosimObserver.create_last_value()
+    series = CosimObserver.create_time_series(buffer_size=2 * STEPS)
+    execution.add_observer(last)
+    execution.add_observer(series)
+    depth = (index["vehicle"], reference["vehicle"]["depth"])
+    series.start_time_series(*depth, CosimVariableType.REAL)
+    steps = int(round(stop / STEP))
+    assert execution.simulate_until(steps * STEP_NS)
+    assert execution.status().current_time == steps * STEP_NS
+    times, numbers, values = series.time_series_real_samples(*depth, from_step=1, sample_count=steps)
+    z_com = last.last_real_values(index["controller"], [reference["controller"]["z_com"]])[0]
+    return np.array(numbers), np.array(times), np.array(values), z_com
+
+
+class LibcosimTime(Execution):
+    """Our master, handing the FMUs libcosim's communication times: libcosim
+    converts its integer-ns time points to seconds as t_ns / 1e9, and a step
+    size as the difference of the converted end and start points, so h varies
+    in its last bit from step to step (0.03 - 0.02 = 0.009999999999999998)."""
+
+    def do_step(self, name, t, h):
+        start_ns = int(round(t / STEP)) * STEP_NS  # t = n h, start time 0
+        super().do_step(name, start_ns / 1e9, (start_ns + STEP_NS) / 1e9 - start_ns / 1e9)
+
+
+def run_ours(ssp, algorithm="jacobi"):
+    scenario = Scenario(name="dive20", path=None, stop_time=STOP, step_size=STEP, algorithm=algorithm,
+                        record_variables=["vehicle.depth", "controller.z_com"])
+    return cosim.run(scenario, ssp=ssp).results
+
+
+@pytest.fixture(scope="module")
+def ours_jacobi(built):
+    return run_ours(built, "jacobi")
+
+
+@pytest.fixture(scope="module")
+def libcosim_run(libcosim, built):
+    return run_libcosim(libcosim, built)
+
+
+# -- libcosim ------------------------------------------------------------------------------
+def test_libcosim_runs_the_ssp_and_applies_its_binding(libcosim_run):
+    numbers, times, depth, z_com = libcosim_run
+    np.testing.assert_array_equal(numbers, np.arange(1, STEPS + 1))
+    np.testing.assert_array_equal(times, numbers * STEP_NS)
+    assert z_com == 0.4                       # resources/gen2_controller.ssv
+    assert np.all(np.isfinite(depth))
+    assert depth[-1] > 0.3                    # the 40 cm dive happened
+
+
+def test_libcosim_agrees_with_our_jacobi_master(libcosim_run, ours_jacobi):
+    """Same FMUs, same parameter values (the SSV), same stepping (libcosim's
+    fixed-step algorithm is Jacobi: every slave steps from the outputs at t):
+    the only difference is the time arithmetic. We pass t = n h and h; libcosim
+    passes t_ns / 1e9 and a step size that differs from 0.01 in its last bit on
+    some steps, and the vehicle's RK4 integrates with that h. So the depths may
+    differ by round-off only: measured 7.2e-16 m over 20 s (of 0.4 m), and
+    exactly 0.0 when our master is given libcosim's times (next test). The
+    tolerance 1e-9 m is far above round-off and far below any difference of
+    semantics: Gauss-Seidel vs Jacobi differ by 4.5e-4 m on this dive, a
+    one-step shift of the time labels by 3.1e-4 m.
+    """
+    numbers, times, depth, _ = libcosim_run
+    ours = ours_jacobi
+    assert len(ours) == STEPS + 1
+    # row k of ours (time k h) is libcosim's sample of step k
+    np.testing.assert_allclose(ours["time"][numbers], times / NS, rtol=0, atol=1e-12)
+    difference = np.max(np.abs(ours["vehicle.depth"][numbers] - depth))
+    assert difference < 1e-9, f"libcosim and our Jacobi master differ by {difference:.3g} m"
+    # the initial value (before any step) is the same too: the FMU's start state
+    assert ours["vehicle.depth"][0] == 0.0
+    # sanity of the tolerance: a one-step label shift would be caught
+    assert np.max(np.abs(ours["vehicle.depth"][numbers - 1] - depth)) > 1e-6
+
+
+def test_with_libcosim_times_our_master_is_bit_identical(libcosim_run, built, monkeypatch):
+    monkeypatch.setattr(cosim.api, "Execution", LibcosimTime)
+    ours = run_ours(built, "jacobi")
+    numbers, _, depth, _ = libcosim_run
+    np.testing.assert_array_equal(ours["vehicle.depth"][numbers], depth)
+
+
+def test_gauss_seidel_differs_from_libcosim_by_more_than_round_off(libcosim_run, built):
+    # the comparison above does discriminate stepping semantics
+    numbers, _, depth, _ = libcosim_run
+    ours = run_ours(built, "gauss-seidel")
+    assert np.max(np.abs(ours["vehicle.depth"][numbers] - depth)) > 1e-5
+
+
+def test_libcosim_applies_an_edited_binding(libcosim, built, tmp_path):
+    """The gen2 set equals the FMUs' start values, so z_com = 0.4 alone does not
+    show that libcosim read the SSV: bind an edited set (z_com = 0.25)."""
+    folder = tmp_path / "edited"
+    with zipfile.ZipFile(built) as archive:
+        archive.extractall(folder)
+    ssv = folder / "resources" / "gen2_controller.ssv"
+    tree = etree.parse(str(ssv))
+    (value,) = tree.getroot().findall("ssv:Parameters/ssv:Parameter[@name='z_com']/ssv:Real", XML_NS)
+    assert float(value.get("value")) == 0.4
+    value.set("value", "0.25")
+    tree.write(str(ssv), xml_declaration=True, encoding="UTF-8")
+    assert read_ssv(ssv)["z_com"] == 0.25
+    edited = tmp_path / "edited.ssp"
+    shutil.make_archive(str(edited.with_suffix("")), "zip", folder)
+    shutil.move(str(edited.with_suffix(".zip")), edited)
+    _, _, depth, z_com = run_libcosim(libcosim, edited)
+    assert z_com == 0.25
+    assert depth[-1] == pytest.approx(0.25, abs=0.01)  # settles at the bound depth, not at 0.4
+
+
+# -- fmpy simulate_ssp ---------------------------------------------------------------------------
+def test_fmpy_simulate_ssp_runs_the_dive(built, ours_jacobi):
+    """fmpy's master ignores the SSD's parameter bindings, but the FMUs' start
+    values are the Gen2 set, so the default 40 cm dive runs. It is fixed-step
+    Jacobi too, but starts every connector at 0.0 instead of reading the FMUs'
+    initial outputs (e.g. the curvature commands start at kappa_hover, not 0),
+    so it agrees with ours only to the first step's transient, not round-off.
+    Also, fmpy 0.3.32's get_connections gives an unconnected input the source
+    of the input before it (vehicle.current_N/E/D get fins.N); fins.N is 0 on
+    this symmetric dive, so it does not matter here (checked).
+    """
+    from fmpy.ssp.simulation import simulate_ssp
+
+    result = simulate_ssp(str(built), stop_time=STOP, step_size=STEP)
+    # row k: labelled with the start time k h of step k + 1, values at (k + 1) h
+    assert len(result) == STEPS
+    np.testing.assert_allclose(result["time"], np.arange(STEPS) * STEP, rtol=0, atol=1e-9)
+    depth = result["vehicle.depth"]
+    assert np.all(np.isfinite(depth))
+    assert depth[-1] > 0.3                       # depth at t = 20 s
+    assert np.max(np.abs(result["vehicle.current_N"])) == 0.0
+    # the same dive as ours to well under a millimetre (measured 0.62 mm, from the start transient)
+    assert np.max(np.abs(depth - ours_jacobi["vehicle.depth"][1:])) < 2e-3

@@ -1,0 +1,368 @@
+"""The master (cosim.master): stepping order and its exact arithmetic on toy
+FMUs, the Gauss-Seidel order of the real system, algebraic loops, scheduled
+changes and ramps, and a run stopped by an FMU error.
+
+The toy FMUs are built here with pythonfmu. Every pythonfmu FMU in a process
+shares one interpreter and one ``sys.modules``, so each toy has a module and
+class name of its own (``uuvtest_*`` / ``UuvTest*``), defined directly as
+``class Name(Fmi2Slave):`` with methods in the class body (pythonfmu 0.7.0's
+loader needs both; see cosim/build.py ENTRY_TEMPLATE). pythonfmu writes no
+output dependencies (FMI default: every output depends on every input), so the
+toys write them explicitly in ``to_xml``.
+"""
+import csv
+import shutil
+import sys
+import textwrap
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import cosim
+import cosim.api
+from cosim.master import (AlgebraicLoopError, Change, Execution, GaussSeidel, Jacobi, Recorder,
+                          RunError, gauss_seidel_order)
+from cosim.scenario import Scenario
+from cosim.ssp import load_system
+
+# -- toy FMUs ---------------------------------------------------------------------------
+TOY_HEADER = '''
+from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Real
+'''
+
+TOYS = {
+    # y = t at the end of every step (t_{n+1} = t_n + h); no inputs
+    "uuvtest_ramp_source": '''
+class UuvTestRampSource(Fmi2Slave):
+    """Toy source: output y = time at the end of the step."""
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.y = 0.0
+        self.register_variable(Real("y", causality=Fmi2Causality.output))
+
+    def do_step(self, current_time, step_size):
+        self.y = current_time + step_size
+        return True
+
+    def to_xml(self, model_options=dict()):
+        root = super().to_xml(model_options)
+        for unknown in root.iter("Unknown"):
+            unknown.set("dependencies", "")  # y is a function of time only
+        return root
+''',
+    # x += u h with the input u held over the step: x is a state, no direct feedthrough
+    "uuvtest_accumulator": '''
+class UuvTestAccumulator(Fmi2Slave):
+    """Toy integrator (forward Euler): x += u h; x does not depend directly on u."""
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.u = 0.0
+        self.x = 0.0
+        self.register_variable(Real("u", causality=Fmi2Causality.input))
+        self.register_variable(Real("x", causality=Fmi2Causality.output))
+
+    def do_step(self, current_time, step_size):
+        self.x += self.u * step_size
+        return True
+
+    def to_xml(self, model_options=dict()):
+        root = super().to_xml(model_options)
+        for unknown in root.iter("Unknown"):
+            unknown.set("dependencies", "")
+        return root
+''',
+    # y = k u, with direct feedthrough declared (y depends on u, variable index 2)
+    "uuvtest_gain": '''
+class UuvTestGain(Fmi2Slave):
+    """Toy static gain y = k u (direct feedthrough)."""
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.k = 0.5
+        self.u = 0.0
+        self.register_variable(Real("k", causality=Fmi2Causality.parameter,
+                                    variability=Fmi2Variability.tunable))
+        self.register_variable(Real("u", causality=Fmi2Causality.input))
+        self.register_variable(Real("y", causality=Fmi2Causality.output, getter=self.output))
+
+    def output(self):
+        return self.k * self.u
+
+    def do_step(self, current_time, step_size):
+        return True
+
+    def to_xml(self, model_options=dict()):
+        root = super().to_xml(model_options)
+        names = [v.get("name") for v in root.find("ModelVariables")]
+        for unknown in root.iter("Unknown"):
+            unknown.set("dependencies", str(names.index("u") + 1))
+        return root
+''',
+}
+
+SSD_HEADER = '''<?xml version="1.0" encoding="UTF-8"?>
+<ssd:SystemStructureDescription version="1.0" name="{name}"
+    xmlns:ssd="http://ssp-standard.org/SSP1/SystemStructureDescription"
+    xmlns:ssc="http://ssp-standard.org/SSP1/SystemStructureCommon"
+    xmlns:ssv="http://ssp-standard.org/SSP1/SystemStructureParameterValues">
+  <ssd:System name="{name}">
+    <ssd:Elements>
+'''
+
+
+@pytest.fixture(scope="module")
+def toy_fmus(tmp_path_factory):
+    """{module name: path of the built toy FMU}."""
+    from pythonfmu.builder import FmuBuilder
+
+    sources = tmp_path_factory.mktemp("toy_sources")
+    out = tmp_path_factory.mktemp("toy_fmus")
+    built = {}
+    for module, body in TOYS.items():
+        script = sources / f"{module}.py"
+        script.write_text(TOY_HEADER + textwrap.dedent(body), encoding="utf-8")
+        try:
+            built[module] = Path(FmuBuilder.build_FMU(script, dest=out))
+        finally:  # the builder imported the script; forget it so the FMUs load their own copy
+            sys.modules.pop(module, None)
+            while str(sources) in sys.path:
+                sys.path.remove(str(sources))
+    return built
+
+
+def write_system(folder, name, components, connections):
+    """An SSD in ``folder`` with resources/*.fmu; returns the SSD path.
+
+    components: [(component name, fmu path, [(connector, kind)])] in SSD order;
+    connections: [("a.y", "b.u")].
+    """
+    resources = folder / "resources"
+    resources.mkdir(parents=True, exist_ok=True)
+    text = SSD_HEADER.format(name=name)
+    for component, fmu, connectors in components:
+        shutil.copy2(fmu, resources / fmu.name)
+        text += (f'      <ssd:Component name="{component}" type="application/x-fmu-sharedlibrary" '
+                 f'source="resources/{fmu.name}">\n        <ssd:Connectors>\n')
+        for connector, kind in connectors:
+            text += f'          <ssd:Connector name="{connector}" kind="{kind}"><ssc:Real/></ssd:Connector>\n'
+        text += "        </ssd:Connectors>\n      </ssd:Component>\n"
+    text += "    </ssd:Elements>\n    <ssd:Connections>\n"
+    for start, end in connections:
+        (a, y), (b, u) = start.split("."), end.split(".")
+        text += (f'      <ssd:Connection startElement="{a}" startConnector="{y}" '
+                 f'endElement="{b}" endConnector="{u}"/>\n')
+    text += "    </ssd:Connections>\n  </ssd:System>\n</ssd:SystemStructureDescription>\n"
+    path = folder / "SystemStructure.ssd"
+    path.write_text(text, encoding="utf-8")
+    return path
+
+
+@pytest.fixture(scope="module")
+def ramp_system(toy_fmus, tmp_path_factory):
+    """src.y -> acc.u; the accumulator comes first in the SSD, so the
+    Gauss-Seidel order has to be derived, not copied from the file."""
+    path = write_system(tmp_path_factory.mktemp("ramp_system"), "Ramp", [
+        ("acc", toy_fmus["uuvtest_accumulator"], [("u", "input"), ("x", "output")]),
+        ("src", toy_fmus["uuvtest_ramp_source"], [("y", "output")]),
+    ], [("src.y", "acc.u")])
+    return load_system(path)
+
+
+def run_toy(system, algorithm, h, steps):
+    execution = Execution(system, algorithm)
+    recorder = Recorder([("src", "y"), ("acc", "x")])
+    execution.observers.append(recorder)
+    try:
+        execution.instantiate()
+        execution.initialize()
+        execution.run(steps * h, h)
+    finally:
+        execution.terminate()
+    return execution, recorder.results()
+
+
+# -- (a) stepping order ------------------------------------------------------------------
+H, N = 0.1, 10
+
+
+def test_gauss_seidel_order_of_toy_follows_the_connection(ramp_system):
+    execution, _ = run_toy(ramp_system, GaussSeidel(), H, 1)
+    # the declared dependencies came through: neither output feeds through
+    assert execution.slaves["acc"].dependencies == {"x": []}
+    assert execution.slaves["src"].dependencies == {"y": []}
+    assert execution.algorithm.order == ["src", "acc"]
+
+
+@pytest.mark.parametrize("algorithm, formula", [
+    # Jacobi: every slave steps from the outputs at t_n, so acc.u = y(t_n) = n h over step n:
+    #   x(t_k) = sum_{n=0}^{k-1} (n h) h = h^2 k (k - 1) / 2
+    (Jacobi, lambda k: H * H * k * (k - 1) / 2),
+    # Gauss-Seidel src before acc: acc reads y after src's step, y(t_{n+1}) = (n + 1) h:
+    #   x(t_k) = sum_{n=0}^{k-1} ((n + 1) h) h = h^2 k (k + 1) / 2
+    (GaussSeidel, lambda k: H * H * k * (k + 1) / 2),
+    # Gauss-Seidel in the reverse order degenerates to Jacobi (acc steps before src)
+    (lambda: GaussSeidel(order=["acc", "src"]), lambda k: H * H * k * (k - 1) / 2),
+], ids=["jacobi", "gauss-seidel", "gauss-seidel-reversed"])
+def test_toy_trajectory_matches_hand_formula(ramp_system, algorithm, formula):
+    _, results = run_toy(ramp_system, algorithm(), H, N)
+    k = np.arange(N + 1)
+    assert len(results) == N + 1
+    np.testing.assert_allclose(results["time"], k * H, rtol=0, atol=1e-15)
+    np.testing.assert_allclose(results["src.y"], k * H, rtol=1e-13, atol=1e-15)
+    np.testing.assert_allclose(results["acc.x"], formula(k), rtol=1e-12, atol=1e-15)
+    # the exact integral of t over [0, 1] is 0.5: Jacobi is h/2 low, Gauss-Seidel h/2 high
+    expected = 0.45 if formula(N) < 0.5 else 0.55
+    assert results["acc.x"][-1] == pytest.approx(expected, rel=1e-12)
+
+
+# -- (b) the real system's order -----------------------------------------------------------
+@pytest.fixture(scope="module")
+def built(tmp_path_factory):
+    return cosim.api.build(tmp_path_factory.mktemp("master_build"))
+
+
+def test_gauss_seidel_order_of_real_system(built):
+    system = load_system(built)
+    execution = Execution(system, GaussSeidel())
+    try:
+        execution.instantiate()
+        assert gauss_seidel_order(system, execution.slaves) == ["sensors", "controller", "fins", "vehicle"]
+        assert execution.algorithm.order == ["sensors", "controller", "fins", "vehicle"]
+    finally:
+        execution.terminate()
+
+
+# -- (c) algebraic loops --------------------------------------------------------------------
+def test_algebraic_loop_is_reported_by_name(toy_fmus, tmp_path):
+    gain = toy_fmus["uuvtest_gain"]
+    ports = [("k", "parameter"), ("u", "input"), ("y", "output")]
+    system = load_system(write_system(tmp_path, "Loop", [("a", gain, ports), ("b", gain, ports)],
+                                      [("a.y", "b.u"), ("b.y", "a.u")]))
+    execution = Execution(system, GaussSeidel())
+    try:
+        with pytest.raises(AlgebraicLoopError) as caught:
+            execution.instantiate()
+    finally:
+        execution.terminate()
+    message = str(caught.value)
+    assert message.startswith("algebraic loop")
+    for name in ("a.u", "a.y", "b.u", "b.y"):
+        assert name in message
+    # the cycle as the detector walks it, closed on its first variable
+    assert message.endswith("a.u -> a.y -> b.u -> b.y -> a.u")
+
+
+def test_loop_through_a_state_is_no_algebraic_loop(toy_fmus, tmp_path):
+    # gain (feedthrough) -> accumulator (a state, no feedthrough) -> gain: the state breaks
+    # the loop, so it is accepted; Gauss-Seidel steps the accumulator first (the gain reads
+    # its new state) and the connection gain.y -> acc.u carries the loop's one-step delay.
+    system = load_system(write_system(tmp_path, "StateLoop", [
+        ("gain", toy_fmus["uuvtest_gain"], [("k", "parameter"), ("u", "input"), ("y", "output")]),
+        ("acc", toy_fmus["uuvtest_accumulator"], [("u", "input"), ("x", "output")]),
+    ], [("acc.x", "gain.u"), ("gain.y", "acc.u")]))
+    execution = Execution(system, GaussSeidel())
+    try:
+        execution.instantiate()
+        assert execution.algorithm.order == ["acc", "gain"]
+        execution.initialize()
+        execution.run(0.5, 0.1)
+        assert execution.value("acc", "x") == 0.0  # x' = k x from x = 0 stays at rest
+    finally:
+        execution.terminate()
+
+
+# -- (d) manipulators ----------------------------------------------------------------------
+RECORD = ["controller.z_com", "controller.Phi_bias_LF", "vehicle.depth"]
+
+
+def short_run(built, stop_time, schedule=()):
+    scenario = Scenario(name="manipulators", path=None, stop_time=stop_time,
+                        schedule=list(schedule), record_variables=list(RECORD))
+    return cosim.run(scenario, ssp=built).results
+
+
+@pytest.fixture(scope="module")
+def baseline(built):
+    return short_run(built, 2.5)
+
+
+def row(results, t):
+    index = int(np.argmin(np.abs(results["time"] - t)))
+    assert results["time"][index] == pytest.approx(t, abs=1e-12)
+    return index
+
+
+def test_step_change_arrives_at_its_communication_point(built, baseline):
+    """Semantics (as in libcosim): the row at t is recorded at the end of the step
+    that ends at t, *before* the manipulators act at t; a change scheduled at
+    t = 2.0 s is set at that communication point and is in effect for the step
+    [2.0, 2.01]. So z_com reads 0.4 in the rows up to t = 2.0 and 0.1 from the
+    row t = 2.01; nothing computed up to t = 2.0 can see it."""
+    results = short_run(built, 2.5, [Change(2.0, "controller", "z_com", 0.1)])
+    i = row(results, 2.0)
+    np.testing.assert_array_equal(results["time"], baseline["time"])
+    assert results["time"][i] == 2.0 and results["time"][i + 1] == pytest.approx(2.01, abs=1e-12)
+    assert np.all(results["controller.z_com"][:i + 1] == 0.4)   # ... 1.99, 2.00
+    assert np.all(results["controller.z_com"][i + 1:] == 0.1)   # 2.01, ...
+    # bit-identical to the run without the change up to and including t = 2.0
+    for name in ("controller.Phi_bias_LF", "vehicle.depth"):
+        np.testing.assert_array_equal(results[name][:i + 1], baseline[name][:i + 1])
+    # the controller samples at 2.0 (a multiple of Ts = 0.05) and answers in the step [2.0, 2.01]
+    assert results["controller.Phi_bias_LF"][i + 1] != baseline["controller.Phi_bias_LF"][i + 1]
+    assert results["vehicle.depth"][-1] != baseline["vehicle.depth"][-1]
+
+
+def test_ramp_reaches_its_value_at_the_end_of_the_ramp(built):
+    """A ramp from t0 = 1.0 s over 0.5 s to 0.2: at each communication point t_n
+    the value set is 0.4 + clip((t_n - t0) / 0.5, 0, 1) (0.2 - 0.4), in effect for
+    the step from t_n, so the row at t_{n+1} shows the value set at t_n; the end
+    value 0.2 is set at t = 1.5 s and shown from the row t = 1.51 on."""
+    results = short_run(built, 2.0, [Change(1.0, "controller", "z_com", 0.2, ramp_duration=0.5)])
+    t = results["time"]
+    set_at = np.concatenate([[0.0], t[:-1]])  # the communication point each row's value was set at
+    expected = 0.4 + np.clip((set_at - 1.0) / 0.5, 0.0, 1.0) * (0.2 - 0.4)
+    np.testing.assert_allclose(results["controller.z_com"], expected, rtol=0, atol=1e-12)
+    assert results["controller.z_com"][row(results, 1.0)] == 0.4
+    assert results["controller.z_com"][row(results, 1.01)] == 0.4   # set at 1.0: fraction 0
+    assert results["controller.z_com"][row(results, 1.26)] == pytest.approx(0.3, abs=1e-12)
+    assert results["controller.z_com"][row(results, 1.5)] == pytest.approx(0.204, abs=1e-12)
+    end = row(results, 1.51)
+    assert np.all(results["controller.z_com"][end:] == 0.2)  # reached exactly, then held
+
+
+# -- (e) an FMU error stops the run ------------------------------------------------------------
+def test_fmu_error_stops_the_run_and_keeps_the_results(built, tmp_path):
+    out = tmp_path / "out"
+    scenario = Scenario(name="nan_gain", path=None, stop_time=2.0, record_variables=["vehicle.depth"],
+                        schedule=[Change(1.0, "controller", "K_z", float("nan"))])
+    with pytest.raises(RunError) as caught:
+        cosim.run(scenario, ssp=built, out_dir=out)
+    message = str(caught.value)
+    # component, variable and time: the controller refuses the NaN gain at its next step
+    assert message.startswith("component controller:")
+    assert "K_z" in message and "nan" in message
+    assert "t = 1 s" in message
+    result = caught.value.results
+    assert result is not None and result.error == message
+    rows = result.results
+    # rows 0, 0.01, ..., 1.0: the step from 1.0 failed, so 1.0 is the last communication point
+    assert len(rows) == 101
+    assert rows["time"][-1] == pytest.approx(1.0, abs=1e-12)
+    assert np.all(np.isfinite(rows["vehicle.depth"])) and rows["vehicle.depth"][-1] > 0
+    # with out_dir the recorded part is written
+    with open(result.files["csv"], newline="") as file:
+        table = list(csv.reader(file))
+    assert table[0] == ["time", "vehicle.depth"]
+    assert len(table) == 1 + 101
+    assert float(table[-1][0]) == pytest.approx(1.0)
+    assert float(table[-1][1]) == rows["vehicle.depth"][-1]
+    assert "STOPPED EARLY" in result.files["summary"].read_text(encoding="utf-8")
+
+
+def test_run_after_a_failed_run_still_works(built):
+    # the failed instance is abandoned, not freed (pythonfmu would crash); a new run is clean
+    results = short_run(built, 0.2)
+    assert len(results) == 21 and np.all(np.isfinite(results["vehicle.depth"]))

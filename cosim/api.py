@@ -87,11 +87,9 @@ def _check_targets(system, scenario):
 def _record_list(system, scenario):
     if scenario.record_variables is not None:
         variables = [tuple(v.split(".")) for v in scenario.record_variables]
-    else:
-        variables = []
-        for c in system.connections:
-            if (c.start_element, c.start_connector) not in variables:
-                variables.append((c.start_element, c.start_connector))
+    else:  # every output of every component, then what the schedule changes
+        variables = [(name, v.name) for name, component in system.components.items()
+                     for v in component.model_description.modelVariables if v.causality == "output"]
         for change in scenario.schedule:
             if (change.component, change.variable) not in variables:
                 variables.append((change.component, change.variable))

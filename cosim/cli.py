@@ -53,9 +53,9 @@ def _modelcard(args):
 
 def main(argv=None):
     argv = list(sys.argv[1:] if argv is None else argv)
-    if argv and argv[0] in ("derive", "modelcard"):  # they parse their own options
-        from . import derivation, modelcard
-        return {"derive": derivation.main, "modelcard": modelcard.main}[argv[0]](argv[1:])
+    if argv and argv[0] in ("derive", "modelcard", "paper"):  # they parse their own options
+        from . import derivation, modelcard, paper
+        return {"derive": derivation.main, "modelcard": modelcard.main, "paper": paper.main}[argv[0]](argv[1:])
     parser = argparse.ArgumentParser(prog="uuv-cosim",
                                      description="Gen2 four-fin UUV as FMI co-simulation FMUs, run from SSP.")
     commands = parser.add_subparsers(dest="command", required=True)
@@ -77,6 +77,7 @@ def main(argv=None):
     derive = commands.add_parser("derive", help="check (or --write) the derived parameter values")
     derive.add_argument("rest", nargs=argparse.REMAINDER)
     derive.set_defaults(handler=_derive)
+    commands.add_parser("paper", help="run every paper run and write report.md (--out DIR, --check)")
     card = commands.add_parser("modelcard", help="write (or --check) docs/model.md")
     card.add_argument("rest", nargs=argparse.REMAINDER)
     card.set_defaults(handler=_modelcard)

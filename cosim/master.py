@@ -225,17 +225,29 @@ class Jacobi:
 
 # -- observers ---------------------------------------------------------------
 class Recorder:
-    """Records variables every ``interval`` steps into growing lists; ``results()``
-    returns a numpy structured array with a ``time`` column and ``comp.var`` columns."""
+    """Records variables every ``interval`` steps; ``results()`` returns a numpy
+    structured array with a ``time`` column and ``comp.var`` columns. Values are
+    read with one fmi2GetReal per component and record."""
 
     def __init__(self, variables, interval=1):
         self.variables = list(variables)  # [(component, variable)]
         self.interval = max(1, int(interval))
         self.rows = []
+        self._groups = None
 
     def record(self, execution, step_index, t):
-        if step_index % self.interval == 0:
-            self.rows.append((t,) + tuple(execution.value(c, v) for c, v in self.variables))
+        if step_index % self.interval:
+            return
+        if self._groups is None:
+            self._groups = {}
+            for column, (component, variable) in enumerate(self.variables):
+                self._groups.setdefault(component, []).append((column, variable))
+        row = [0.0] * len(self.variables)
+        for component, entries in self._groups.items():
+            values = execution.read_values(component, [variable for _, variable in entries])
+            for (column, _), value in zip(entries, values):
+                row[column] = value
+        self.rows.append((t,) + tuple(row))
 
     def results(self):
         dtype = [("time", float)] + [(f"{c}.{v}", float) for c, v in self.variables]
@@ -363,6 +375,19 @@ class Execution:
         slave = self.slaves[name]
         self._call(name, lambda: slave.fmu.doStep(currentCommunicationPoint=t, communicationStepSize=h),
                    f"doStep at t = {t:g} s")
+
+    def read_values(self, component, variables):
+        """Current values of several variables of one component (Real, Integer or Boolean)."""
+        slave = self.slaves[component]
+        reals = [v for v in variables if slave.variables[v].type == "Real"]
+        values = {}
+        if reals:
+            got = self._call(component, lambda: slave.fmu.getReal([slave.vr(v) for v in reals]), "getReal")
+            values.update(zip(reals, got))
+        for v in variables:
+            if v not in values:
+                values[v] = float(slave.get_value(v))
+        return [values[v] for v in variables]
 
     def value(self, component, variable):
         key = (component, variable)

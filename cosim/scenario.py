@@ -16,7 +16,7 @@ Keys (all optional except ``stop_time``)::
     ramp = 0.0                        #   s; > 0 moves linearly over that time
     [record]
     interval = 1                      # record every n-th communication point
-    variables = ["vehicle.depth"]     # default: every connected output and every scheduled variable
+    variables = ["vehicle.depth"]     # default: every output of every component and every scheduled variable
     [[metric]]                        # numbers printed in the summary (cosim.metrics)
     name = "dive completion time"
     kind = "completion_time"          # completion_time, overshoot, steady_rate, steady_value, settling_error

@@ -3,22 +3,20 @@
 Open-loop steady states are calibration targets (cosim/derivation.py solves
 them in closed form); these runs check that the built system reproduces them
 end to end. The closed-loop numbers (dive, turn, damping) are predictions:
-nothing was tuned to them.
+nothing was tuned to them. All runs happen once, as `uuv-cosim paper` does.
 """
-import math
-
 import pytest
 
-import cosim
+from cosim import paper
 from cosim.api import build
 
 
 @pytest.fixture(scope="module")
-def ssp_path(tmp_path_factory):
-    return build(tmp_path_factory.mktemp("paper"))
+def results(tmp_path_factory):
+    return paper.run_all(build(tmp_path_factory.mktemp("paper")))
 
 
-@pytest.mark.parametrize("scenario, metric, paper", [
+@pytest.mark.parametrize("scenario, metric, target", [
     ("heave_gen2", "steady heave rate", 3.1),      # cm/s, Fig. 8
     ("yaw_gen2", "steady yaw rate", 37.0),         # deg/s, Fig. 9
     ("surge_gen2", "max forward speed", 1.2),      # m/s, Fig. 13
@@ -26,26 +24,37 @@ def ssp_path(tmp_path_factory):
     ("yaw_gen1", "steady yaw rate", 41.0),         # deg/s, Fig. 15
     ("surge_gen1", "max forward speed", 0.41),     # m/s, Fig. 13
 ])
-def test_open_loop_steady_states_within_5_percent(ssp_path, scenario, metric, paper):
-    result = cosim.run(scenario, ssp=ssp_path)
-    assert result.metrics[metric] == pytest.approx(paper, rel=0.05)
+def test_open_loop_steady_states_within_5_percent(results, scenario, metric, target):
+    assert results[scenario].metrics[metric] == pytest.approx(target, rel=0.05)
 
 
-def test_yaw_gait_has_near_zero_net_surge(ssp_path):
-    result = cosim.run("yaw_gen2", ssp=ssp_path)
-    assert abs(result.metrics["mean surge speed"]) < 0.01  # m/s
+def test_yaw_gait_has_near_zero_net_surge(results):
+    assert abs(results["yaw_gen2"].metrics["mean surge speed"]) < 0.01  # m/s
 
 
-def test_dive_prediction(ssp_path):
-    result = cosim.run("dive", ssp=ssp_path, stop_time=30.0)
-    assert result.metrics["dive: time to 90 % of 40 cm"] == pytest.approx(14.0, abs=2.0)  # s, Fig. 10
-    assert result.metrics["dive: overshoot"] <= 15.0                                       # %
-    assert result.metrics["dive: depth error 25-30 s"] <= 2.0                              # cm
+def test_dive_prediction(results):
+    metrics = results["dive"].metrics
+    assert metrics["dive: time to 90 % of 40 cm"] == pytest.approx(14.0, abs=2.0)  # s, Fig. 10
+    assert metrics["dive: overshoot"] <= 15.0                                       # %
+    assert metrics["dive: depth error 25-30 s"] <= 2.0                              # cm
 
 
-def test_turn_prediction_and_yaw_rate_damping(ssp_path):
-    plain = cosim.run("turn", ssp=ssp_path)
-    damped = cosim.run("turn_damped", ssp=ssp_path)
-    assert plain.metrics["turn: time to 90 % of 180 deg"] == pytest.approx(6.0, abs=1.0)  # s, Fig. 11
-    assert damped.metrics["turn: overshoot"] < plain.metrics["turn: overshoot"]            # Fig. 12
-    assert math.isfinite(damped.metrics["turn: time to 90 % of 180 deg"])
+def test_turn_prediction_and_yaw_rate_damping(results):
+    plain, damped = results["turn"].metrics, results["turn_damped"].metrics
+    assert plain["turn: time to 90 % of 180 deg"] == pytest.approx(6.0, abs=1.0)  # s, Fig. 11
+    assert damped["turn: overshoot"] < plain["turn: overshoot"]                    # Fig. 12
+
+
+def test_report_and_figures(results, tmp_path):
+    path, ok = paper.report(results, tmp_path)
+    assert ok
+    text = path.read_text()
+    for row in paper.ROWS:
+        assert row.quantity in text
+    for name in paper.FIGURES:
+        assert (tmp_path / f"{name}.png").stat().st_size > 10_000
+
+
+def test_check_fails_when_a_number_is_out_of_tolerance():
+    row = paper.ROWS[0]
+    assert row.passes(3.1) and not row.passes(3.4) and not row.passes(float("nan"))

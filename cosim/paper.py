@@ -1,0 +1,240 @@
+"""``uuv-cosim paper``: every validation and comparison run of the Gen2 paper,
+side by side with the paper's own numbers, as ``report.md`` and one PNG per figure.
+
+The runs are the built-in scenarios, run by the ordinary master; the numbers
+are the scenarios' metrics (:mod:`cosim.metrics`). Open-loop steady states
+are calibration targets (``cosim/derivation.py``), so matching them checks the
+build end to end; the closed-loop numbers are predictions of the model with
+the paper's gains. ``--check`` exits 1 when a number is outside its tolerance.
+"""
+import argparse
+import math
+import sys
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Optional
+
+import numpy as np
+
+from .api import build, run
+
+RAD_TO_DEG = 180.0 / math.pi
+
+
+@dataclass(frozen=True)
+class Row:
+    """One number of the report: our metric against the paper's."""
+    quantity: str
+    scenario: str
+    metric: str
+    unit: str
+    paper_simulated: Optional[float]
+    paper_measured: Optional[float]
+    tolerance: str          # "rel:0.05" (relative to the paper's simulated value), "abs:2", "max:15"
+    kind: str               # "calibrated" or "prediction"
+    note: str = ""
+
+    def passes(self, ours):
+        if not math.isfinite(ours):
+            return False
+        rule, value = self.tolerance.split(":")
+        value = float(value)
+        if rule == "rel":
+            return abs(ours - self.paper_simulated) <= value * abs(self.paper_simulated)
+        if rule == "abs":
+            return abs(ours - self.paper_simulated) <= value
+        if rule == "max":
+            return ours <= value
+        raise ValueError(f"unknown tolerance rule {self.tolerance!r}")
+
+
+ROWS = (
+    Row("Gen2 open-loop heave rate, Phi_bias = 45 deg (Fig. 8)", "heave_gen2", "steady heave rate",
+        "cm/s", 3.1, 3.3, "rel:0.05", "calibrated"),
+    Row("Gen2 open-loop yaw rate, yaw gait (Fig. 9)", "yaw_gen2", "steady yaw rate",
+        "deg/s", 37.0, 41.0, "rel:0.05", "calibrated"),
+    Row("Gen2 yaw gait net surge speed (III.B: near zero)", "yaw_gen2", "mean surge speed",
+        "m/s", 0.0, None, "abs:0.01", "prediction"),
+    Row("40 cm dive, K_z = 3: time to 90 % (Fig. 10)", "dive", "dive: time to 90 % of 40 cm",
+        "s", 14.0, 14.0, "abs:2", "prediction"),
+    Row("40 cm dive: overshoot", "dive", "dive: overshoot", "%", None, None, "max:15", "prediction"),
+    Row("40 cm dive: largest depth error 25-30 s", "dive", "dive: depth error 25-30 s",
+        "cm", None, None, "max:2", "prediction"),
+    Row("180 deg turn in hover, K_psi = 5: time to 90 % (Fig. 11)", "turn", "turn: time to 90 % of 180 deg",
+        "s", 6.0, 6.0, "abs:1", "prediction"),
+    Row("180 deg turn: overshoot, K_psi only (Fig. 11/12)", "turn", "turn: overshoot", "%", None, None,
+        "max:100", "prediction", "the paper shows a sustained oscillation; no number given"),
+    Row("180 deg turn: overshoot with yaw-rate feedback (Fig. 12)", "turn_damped", "turn: overshoot",
+        "%", None, None, "max:100", "prediction", "must be below the K_psi-only overshoot (checked)"),
+    Row("Gen1 max forward speed (Fig. 13)", "surge_gen1", "max forward speed", "m/s", 0.41, None,
+        "rel:0.05", "calibrated"),
+    Row("Gen2 max forward speed (Fig. 13)", "surge_gen2", "max forward speed", "m/s", 1.2, None,
+        "rel:0.05", "calibrated"),
+    Row("Gen1 heave rate (Fig. 14)", "heave_gen1", "steady heave rate", "cm/s", 3.8, None,
+        "rel:0.05", "calibrated"),
+    Row("Gen1 yaw rate (Fig. 15)", "yaw_gen1", "steady yaw rate", "deg/s", 41.0, None,
+        "rel:0.05", "calibrated"),
+)
+
+# figure: (title, [(scenario, label)], column, scale, y label)
+FIGURES = {
+    "fig08_heave": ("Fig. 8: open-loop heave rate, Phi_bias = 45 deg", [("heave_gen2", "Gen2")],
+                    "vehicle.w", 100.0, "heave rate (cm/s)"),
+    "fig09_yaw": ("Fig. 9: open-loop yaw rate, forward/reverse curvature differential",
+                  [("yaw_gen2", "Gen2")], "vehicle.r", RAD_TO_DEG, "yaw rate (deg/s)"),
+    "fig10_dive": ("Fig. 10: closed-loop depth control, K_z = 3, 40 cm command", [("dive", "depth")],
+                   "vehicle.depth", 100.0, "depth (cm)"),
+    "fig11_heading": ("Fig. 11: closed-loop heading control, K_psi = 5, 180 deg command",
+                      [("turn", "heading")], "vehicle.psi", RAD_TO_DEG, "heading (deg)"),
+    "fig12_heading_gains": ("Fig. 12: heading control, K_psi = 5 with and without yaw-rate feedback",
+                            [("turn", "K_psi = 5, K_r = 0"), ("turn_damped", "K_psi = 5, K_r = 1 s/rad")],
+                            "vehicle.psi", RAD_TO_DEG, "heading (deg)"),
+    "fig13_surge": ("Fig. 13: open-loop maximum forward speed, Gen1 and Gen2",
+                    [("surge_gen1", "Gen1"), ("surge_gen2", "Gen2")], "vehicle.u", 1.0, "surge speed (m/s)"),
+    "fig14_heave": ("Fig. 14: open-loop maximum heave rate, Gen1 and Gen2",
+                    [("heave_gen1", "Gen1"), ("heave_gen2", "Gen2")], "vehicle.w", 100.0, "heave rate (cm/s)"),
+    "fig15_yaw": ("Fig. 15: open-loop maximum yaw rate, Gen1 and Gen2",
+                  [("yaw_gen1", "Gen1"), ("yaw_gen2", "Gen2")], "vehicle.r", RAD_TO_DEG, "yaw rate (deg/s)"),
+}
+
+COMMANDS = {"dive": ("controller.z_com", 100.0), "turn": ("controller.psi_com", RAD_TO_DEG),
+            "turn_damped": ("controller.psi_com", RAD_TO_DEG)}
+
+NOT_REPRODUCED = (
+    "The paper's simulation-against-experiment errors (0.7 cm mean depth error during the dive, 15 cm "
+    "after 16 s of resurfacing, 16 deg mean heading error) compare its model with measured traces that "
+    "the text does not contain; with no experimental data they cannot be recomputed. The paper blames "
+    "the resurfacing error on buoyancy changes and shifting mass, and the heading error on the lab's "
+    "magnetic field: our model has neither (the sensors block's hard-iron parameters can add the latter).",
+)
+
+
+def scenario_names():
+    names = []
+    for row in ROWS:
+        if row.scenario not in names:
+            names.append(row.scenario)
+    for _, runs, *_ in FIGURES.values():
+        for scenario, _ in runs:
+            if scenario not in names:
+                names.append(scenario)
+    return names
+
+
+def run_all(ssp, progress=None):
+    """{scenario: RunResult} for every run the report needs."""
+    results = {}
+    names = scenario_names()
+    for i, name in enumerate(names):
+        results[name] = run(name, ssp=ssp)
+        if progress:
+            progress(i + 1, len(names), name)
+    return results
+
+
+def _error(ours, paper):
+    if paper is None or not math.isfinite(ours):
+        return "-"
+    if paper == 0:
+        return f"{ours - paper:+.3g}"
+    return f"{100 * (ours - paper) / paper:+.1f} %"
+
+
+def table(results):
+    """(markdown table, all numbers within tolerance?)."""
+    lines = ["| quantity | paper sim. | paper meas. | ours | error vs sim. | error vs meas. | tolerance | kind | ok |",
+             "|---|---|---|---|---|---|---|---|---|"]
+    ok_all = True
+    for row in ROWS:
+        ours = results[row.scenario].metrics[row.metric]
+        ok = row.passes(ours)
+        ok_all &= ok
+        fmt = lambda v: "-" if v is None else f"{v:g} {row.unit}"
+        lines.append(f"| {row.quantity} | {fmt(row.paper_simulated)} | {fmt(row.paper_measured)} | "
+                     f"{ours:.3f} {row.unit} | {_error(ours, row.paper_simulated)} | "
+                     f"{_error(ours, row.paper_measured)} | {row.tolerance} | {row.kind} | "
+                     f"{'yes' if ok else 'NO'} |")
+    damped = results["turn_damped"].metrics["turn: overshoot"]
+    plain = results["turn"].metrics["turn: overshoot"]
+    damping_ok = damped < plain
+    ok_all &= damping_ok
+    lines.append(f"| yaw-rate feedback reduces the turn's overshoot (Fig. 12) | damped | - | "
+                 f"{plain:.1f} % -> {damped:.1f} % | - | - | smaller | prediction | "
+                 f"{'yes' if damping_ok else 'NO'} |")
+    return "\n".join(lines), ok_all
+
+
+def plot_figures(results, out_dir):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    paths = {}
+    for name, (title, runs, column, scale, label) in FIGURES.items():
+        figure, axis = plt.subplots(figsize=(6.4, 3.6))
+        for scenario, legend in runs:
+            data = results[scenario].results
+            axis.plot(data["time"], data[column] * scale, label=legend)
+            if scenario in COMMANDS and len(runs) == 1:
+                command, command_scale = COMMANDS[scenario]
+                axis.plot(data["time"], data[command] * command_scale, "--", label="command")
+        if column == "vehicle.depth":
+            axis.invert_yaxis()
+        axis.set_xlabel("time (s)")
+        axis.set_ylabel(label)
+        axis.set_title(title, fontsize=9)
+        axis.grid(True, alpha=0.3)
+        axis.legend(fontsize=8)
+        figure.tight_layout()
+        path = out_dir / f"{name}.png"
+        figure.savefig(path, dpi=110)
+        plt.close(figure)
+        paths[name] = path
+    return paths
+
+
+def report(results, out_dir):
+    """Write report.md and the figures; returns (path, all within tolerance?)."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    text, ok = table(results)
+    figures = plot_figures(results, out_dir)
+    lines = ["# uuv-cosim against the Gen2 paper", "",
+             "Every number from a run of the built FMUs through the master (`uuv-cosim paper`). "
+             "*Calibrated* rows are the open-loop steady states the parameters were solved for "
+             "(cosim/derivation.py); *prediction* rows come out of the model with the paper's gains "
+             "(K_z = 3 deg/cm, K_psi = 5) and gains chosen once (docs/model.md), never tuned to them.",
+             "", "Metrics (cosim/metrics.py): steady rate = least-squares slope over the scenario's window "
+             "after the transient; completion time = first time the response covers 90 % of the commanded "
+             "change; overshoot = largest excursion beyond the command as a fraction of the change; "
+             "depth error = largest |depth - command| over the window.", "", text, "",
+             "## Not reproduced", ""] + [f"- {item}" for item in NOT_REPRODUCED] + ["", "## Figures", ""]
+    for name, path in figures.items():
+        lines += [f"![{FIGURES[name][0]}]({path.name})", ""]
+    path = out_dir / "report.md"
+    path.write_text("\n".join(lines), encoding="utf-8")
+    return path, ok
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(prog="uuv-cosim paper", description=__doc__.split("\n\n")[0])
+    parser.add_argument("--out", default="out/paper", help="report folder (default: out/paper)")
+    parser.add_argument("--check", action="store_true", help="exit 1 if a number is outside its tolerance")
+    args = parser.parse_args(argv)
+
+    def progress(done, total, name):
+        sys.stderr.write(f"\r[{'#' * done}{'.' * (total - done)}] {done}/{total} {name:14s}")
+        if done == total:
+            sys.stderr.write("\n")
+        sys.stderr.flush()
+
+    with tempfile.TemporaryDirectory() as tmp:
+        ssp = build(Path(tmp))
+        results = run_all(ssp, progress)
+    path, ok = report(results, Path(args.out))
+    print(table(results)[0])
+    print(f"report: {path}")
+    if args.check and not ok:
+        print("error: some numbers are outside their tolerance", file=sys.stderr)
+        return 1
+    return 0

@@ -17,7 +17,7 @@ from typing import Dict, List, Optional, Tuple
 
 import numpy as np
 from fmpy import extract
-from fmpy.fmi2 import FMU2Slave
+from fmpy.fmi2 import FMU2Slave, fmi2Real, fmi2True, fmi2ValueReference
 
 from .ssp import System
 
@@ -307,6 +307,7 @@ class Execution:
         self.manipulators = []
         self.time = start_time
         self._extracted = {}
+        self._buffers = {}
 
     # setup
     def instantiate(self):
@@ -350,13 +351,28 @@ class Execution:
             self.transfer_inputs(name)
         self.time = self.start_time
 
-    # value exchange
+    # value exchange (ctypes arrays are made once per component: the exchange runs every step)
+    def _exchange_buffers(self, name):
+        buffers = self._buffers.get(name)
+        if buffers is None:
+            slave = self.slaves[name]
+            outputs = self.outputs_of[name]
+            connections = self.inputs_of[name]
+            buffers = ((fmi2ValueReference * len(outputs))(*[slave.vr(o) for o in outputs]),
+                       (fmi2Real * len(outputs))(),
+                       (fmi2ValueReference * len(connections))(*[slave.vr(c.end_connector) for c in connections]),
+                       (fmi2Real * len(connections))(),
+                       [(c.start_element, c.start_connector) for c in connections])
+            self._buffers[name] = buffers
+        return buffers
+
     def read_outputs(self, name):
-        slave = self.slaves[name]
         outputs = self.outputs_of[name]
         if not outputs:
             return
-        values = self._call(name, lambda: slave.fmu.getReal([slave.vr(o) for o in outputs]), "getReal")
+        fmu = self.slaves[name].fmu
+        vrs, values, _, _, _ = self._exchange_buffers(name)
+        self._call(name, lambda: fmu.fmi2GetReal(fmu.component, vrs, len(outputs), values), "getReal")
         for output, value in zip(outputs, values):
             if not math.isfinite(value):
                 raise RunError(f"component {name}: output {output} = {value!r} is not finite at t = {self.time:g} s")
@@ -366,15 +382,16 @@ class Execution:
         connections = self.inputs_of[name]
         if not connections:
             return
-        slave = self.slaves[name]
-        vrs = [slave.vr(c.end_connector) for c in connections]
-        values = [self.values.get((c.start_element, c.start_connector), 0.0) for c in connections]
-        self._call(name, lambda: slave.fmu.setReal(vrs, values), "setReal")
+        fmu = self.slaves[name].fmu
+        _, _, vrs, values, sources = self._exchange_buffers(name)
+        current = self.values
+        for i, source in enumerate(sources):
+            values[i] = current.get(source, 0.0)
+        self._call(name, lambda: fmu.fmi2SetReal(fmu.component, vrs, len(connections), values), "setReal")
 
     def do_step(self, name, t, h):
-        slave = self.slaves[name]
-        self._call(name, lambda: slave.fmu.doStep(currentCommunicationPoint=t, communicationStepSize=h),
-                   f"doStep at t = {t:g} s")
+        fmu = self.slaves[name].fmu
+        self._call(name, lambda: fmu.fmi2DoStep(fmu.component, t, h, fmi2True), ("doStep at t = {:g} s", t))
 
     def read_values(self, component, variables):
         """Current values of several variables of one component (Real, Integer or Boolean)."""
@@ -401,11 +418,14 @@ class Execution:
         self.values.pop((component, variable), None)
 
     def _call(self, name, function, what):
+        """Call into an FMU; a failure or an error message becomes RunError naming
+        the component, ``what`` (a string, or a (format, argument) pair) and the FMU's message."""
         slave = self.slaves.get(name)
         seen = len(slave.log) if slave else 0
         try:
             result = function()
         except Exception as error:
+            what = what if isinstance(what, str) else what[0].format(*what[1:])
             detail = ""
             if name in self.slaves:
                 self.slaves[name].failed = True
@@ -414,6 +434,7 @@ class Execution:
             raise RunError(message) from error
         errors = [m for status, m in slave.log[seen:] if status >= 3] if slave else []
         if errors:  # the FMU reported an error yet returned (pythonfmu cannot return fmi2Error)
+            what = what if isinstance(what, str) else what[0].format(*what[1:])
             slave.failed = True
             raise RunError(f"component {name}: {what} failed: {errors[0]}")
         return result

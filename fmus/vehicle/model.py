@@ -73,32 +73,37 @@ class Vehicle:
         """D(nu_r) nu_r: linear plus diagonal quadratic damping force, N and N m."""
         return (self.D_linear + self.D_quadratic * np.abs(nu_r)) * nu_r
 
-    def accelerations(self, eta, nu, tau, current_ned=np.zeros(3)):
-        """nu' for generalized force tau (6,) and an earth-fixed current (3,), SI."""
-        v_c = self.current_in_body(eta, current_ned)
-        nu_c = np.concatenate([v_c, np.zeros(3)])
-        nu_r = nu - nu_c
-        # d/dt of the body-axis current for a current constant in NED: -omega x v_c
-        nu_c_dot = np.concatenate([-marine.cross(nu[3:], v_c), np.zeros(3)])
+    def accelerations(self, eta, nu, tau, current_ned=np.zeros(3), R=None):
+        """nu' for generalized force tau (6,) and an earth-fixed current (3,), SI.
+
+        ``R`` is R_b^n(eta) if the caller has it already (it is only needed with a current).
+        """
         forces = (tau
                   - marine.coriolis_force(self.M_RB, nu)
-                  - marine.coriolis_force(self.M_A, nu_r, self.munk_factor)
-                  - self.damping(nu_r)
-                  - marine.restoring_forces(eta, self.W, self.B, self.r_g, self.r_b)
-                  + self.M_A @ nu_c_dot)
+                  - marine.restoring_forces(eta, self.W, self.B, self.r_g, self.r_b))
+        if current_ned.any():
+            R = marine.rotation_body_to_ned(eta[3], eta[4], eta[5]) if R is None else R
+            v_c = R.T @ current_ned
+            nu_r = nu - np.concatenate([v_c, np.zeros(3)])
+            # d/dt of the body-axis current for a current constant in NED: -omega x v_c
+            forces = forces + self.M_A @ np.concatenate([-marine.cross(nu[3:], v_c), np.zeros(3)])
+        else:
+            nu_r = nu
+        forces = forces - marine.coriolis_force(self.M_A, nu_r, self.munk_factor) - self.damping(nu_r)
         return self.M_inv @ forces
 
-    def kinematics(self, eta, nu):
+    def kinematics(self, eta, nu, R=None):
         """eta' = J(eta) nu (Fossen eq. 2.40); GimbalLockError near theta = +-90 deg."""
-        R = marine.rotation_body_to_ned(eta[3], eta[4], eta[5])
+        R = marine.rotation_body_to_ned(eta[3], eta[4], eta[5]) if R is None else R
         T = marine.euler_rate_matrix(eta[3], eta[4])
         return np.concatenate([R @ nu[:3], T @ nu[3:]])
 
     def derivatives(self, state, tau, current_ned):
         """Time derivative of state = [eta, nu] (12,)."""
         eta, nu = state[:6], state[6:]
-        return np.concatenate([self.kinematics(eta, nu),
-                               self.accelerations(eta, nu, tau, current_ned)])
+        R = marine.rotation_body_to_ned(eta[3], eta[4], eta[5])
+        return np.concatenate([self.kinematics(eta, nu, R),
+                               self.accelerations(eta, nu, tau, current_ned, R)])
 
     # -- integration -------------------------------------------------------
     def step(self, dt, tau, current_ned=np.zeros(3)):

@@ -18,7 +18,9 @@ from . import metrics as metric_functions
 from .build import build_fmus
 from .master import Execution, GaussSeidel, Jacobi, Recorder, RunError, Schedule
 from .scenario import Scenario, ScenarioError, apply_overrides, load
-from .ssp import PARAMETER_SETS, SystemError_, bound_parameter_file, load_system, package, read_ssv
+from .ssp import (PARAMETER_SETS, SSD_TEMPLATE, SystemError_, bound_parameter_file, load_system, package,
+                  parse_ssd, read_ssv)
+from .variants import VariantError, check_choice, parse_use, use_table
 
 
 @dataclass
@@ -31,11 +33,25 @@ class RunResult:
     error: Optional[str] = None
 
 
-def build(out_dir):
-    """Build the four FMUs and the system's .ssp into ``out_dir``; returns the .ssp path."""
+def build(out_dir, use=None):
+    """Build the FMUs and the system's .ssp into ``out_dir``; returns the .ssp path.
+
+    use  {block: variant name or .fmu path} or ["block=variant", ...]; None: the
+         default variant of every block (``uuv-cosim list`` shows them).
+    Raises VariantError listing every interface mismatch of a chosen FMU.
+    """
     out_dir = Path(out_dir)
-    fmus = build_fmus(out_dir / "fmus")
-    return package(out_dir, fmus)
+    choices = parse_use(use)
+    recipes = [c.recipe for c in choices.values() if c.recipe is not None]
+    built = build_fmus(out_dir / "fmus", recipes)
+    template = parse_ssd(SSD_TEMPLATE)
+    components = {}
+    for block, choice in choices.items():
+        fmu_path = built[block] if choice.recipe is not None else choice.fmu
+        check_choice(template.components[block], choice, Path(fmu_path))
+        specs = choice.recipe.slave_class().specs if choice.recipe is not None else None
+        components[block] = (fmu_path, specs)
+    return package(out_dir, components)
 
 
 def _parameter_values(system, parameter_set, overrides):
@@ -147,7 +163,7 @@ def _progress_bar(total_seconds):
 
 
 def run(scenario="dive", overrides=None, stop_time=None, step_size=None, algorithm=None,
-        ssp=None, out_dir=None, progress=False, write_files=True):
+        ssp=None, use=None, out_dir=None, progress=False, write_files=True):
     """Run a scenario and return a :class:`RunResult`.
 
     scenario   built-in name ("dive", ...), path to a .toml file, or a Scenario
@@ -156,6 +172,8 @@ def run(scenario="dive", overrides=None, stop_time=None, step_size=None, algorit
     step_size  s, communication step; None: the scenario's
     algorithm  "gauss-seidel" or "jacobi"; None: the scenario's
     ssp        path of a built .ssp or an SSD; None: build the system afresh (seconds)
+    use        {block: variant or .fmu path} (or ["block=variant"]) on top of the
+               scenario's ``use``; only when ssp is None
     out_dir    where CSV, PNG and summary go; None: write nothing
     progress   show a progress bar on a terminal for runs longer than a few seconds
 
@@ -172,8 +190,12 @@ def run(scenario="dive", overrides=None, stop_time=None, step_size=None, algorit
         scenario.step_size = float(step_size)
     if algorithm is not None:
         scenario.algorithm = algorithm
+    choices = dict(scenario.use)
+    choices.update(use_table(use))
+    if ssp is not None and choices:
+        raise VariantError("choose variants when building: with ssp= given, use= cannot apply")
     with tempfile.TemporaryDirectory(prefix="uuv_cosim_run_") as tmp:
-        system = load_system(ssp if ssp is not None else build(tmp))
+        system = load_system(ssp if ssp is not None else build(tmp, choices))
         parameters = _parameter_values(system, scenario.parameter_set, scenario.parameters)
         _check_targets(system, scenario)
         variables = _record_list(system, scenario)
@@ -265,4 +287,4 @@ def summary(result):
     return "\n".join(lines)
 
 
-__all__ = ["run", "build", "RunResult", "RunError", "ScenarioError", "SystemError_"]
+__all__ = ["run", "build", "RunResult", "RunError", "ScenarioError", "SystemError_", "VariantError"]

@@ -31,8 +31,13 @@ class FmuRecipe:
     block: str            # folder under fmus/
     variant: str          # variant name within the block ("default", "flapping", ...)
     slave_module: str     # module in the block folder holding the slave class
-    slave_class: str      # its class name
+    slave_class_name: str  # its class name
     identifier: str       # FMI model identifier (and FMU file name)
+
+    def slave_class(self):
+        """The slave class (imported from the source tree)."""
+        module = __import__(f"fmus.{self.block}.{self.slave_module}", fromlist=[self.slave_class_name])
+        return getattr(module, self.slave_class_name)
 
     @property
     def package(self):
@@ -40,12 +45,6 @@ class FmuRecipe:
         return f"uuv_cosim_{self.block}{suffix}"
 
 
-DEFAULT_RECIPES = (
-    FmuRecipe("vehicle", "default", "slave", "VehicleSlave", "UuvVehicle"),
-    FmuRecipe("fins", "default", "slave", "FinsSlave", "UuvFins"),
-    FmuRecipe("sensors", "default", "slave", "SensorsSlave", "UuvSensors"),
-    FmuRecipe("controller", "default", "slave", "ControllerSlave", "UuvController"),
-)
 
 ENTRY_TEMPLATE = '''"""FMU entry point written by `uuv-cosim build`; the model is in package {package}."""
 import importlib
@@ -55,7 +54,7 @@ from pythonfmu import Fmi2Slave  # noqa: F401  (pythonfmu's loader looks for its
 
 # The base is imported inline: pythonfmu's loader scans this module's namespace
 # for Fmi2Slave subclasses, so this class must be the only one in it.
-class {identifier}(importlib.import_module("{package}.{block}.{slave_module}").{slave_class}):
+class {identifier}(importlib.import_module("{package}.{block}.{slave_module}").{slave_class_name}):
     """{description}"""
 
     # pythonfmu 0.7.0's loader evaluates code in this module's namespace after
@@ -77,8 +76,7 @@ def _stage(recipe, staging):
     shutil.copy2(SOURCE_ROOT / "__init__.py", package_dir / "__init__.py")
     _copy_tree(SOURCE_ROOT / "common", package_dir / "common")
     _copy_tree(SOURCE_ROOT / recipe.block, package_dir / recipe.block)
-    module = __import__(f"fmus.{recipe.block}.{recipe.slave_module}", fromlist=[recipe.slave_class])
-    description = getattr(module, recipe.slave_class).description
+    description = recipe.slave_class().description
     entry = staging / f"{recipe.package}_entry.py"
     entry.write_text(ENTRY_TEMPLATE.format(description=description, **recipe.__dict__,
                                            package=recipe.package), encoding="utf-8")
@@ -122,6 +120,10 @@ def build_fmu(recipe, out_dir):
     return destination
 
 
-def build_fmus(out_dir, recipes=DEFAULT_RECIPES):
-    """Build every recipe's FMU into ``out_dir``; returns {block: path}."""
+def build_fmus(out_dir, recipes=None):
+    """Build every recipe's FMU into ``out_dir`` (default: each block's default
+    variant, see :mod:`cosim.variants`); returns {block: path}."""
+    if recipes is None:
+        from .variants import DEFAULT_VARIANTS, VARIANTS
+        recipes = [VARIANTS[block][name] for block, name in DEFAULT_VARIANTS.items()]
     return {recipe.block: build_fmu(recipe, out_dir) for recipe in recipes}

@@ -7,13 +7,15 @@ from . import api, scenario as scenarios
 from .master import RunError
 from .scenario import ScenarioError
 from .ssp import SystemError_
+from . import variants
+from .variants import VariantError
 
 
 def _run(args):
     try:
         scenario = scenarios.apply_overrides(scenarios.load(args.scenario), args.set)
         result = api.run(scenario, stop_time=args.stop_time, step_size=args.step, algorithm=args.algorithm,
-                         ssp=args.ssp, out_dir=Path(args.out), progress=True)
+                         ssp=args.ssp, use=args.use, out_dir=Path(args.out), progress=True)
     except RunError as error:
         if error.results is not None:
             print(api.summary(error.results))
@@ -28,7 +30,7 @@ def _run(args):
 
 
 def _build(args):
-    path = api.build(Path(args.out))
+    path = api.build(Path(args.out), use=args.use)
     print(f"built {path} and the FMUs in {Path(args.out) / 'fmus'}")
     return 0
 
@@ -38,6 +40,8 @@ def _list(args):
     for name in scenarios.builtin_names():
         print(f"  {name:16s} {scenarios.load(name).description}")
     print("parameter sets: gen2 (default), gen1")
+    print("blocks and their variants (--use block=variant):")
+    print(variants.describe())
     return 0
 
 
@@ -67,10 +71,14 @@ def main(argv=None):
     run.add_argument("--step", type=float, help="communication step, s (default: the scenario's)")
     run.add_argument("--algorithm", choices=("gauss-seidel", "jacobi"), help="stepping (default: the scenario's)")
     run.add_argument("--ssp", help="a built .ssp to run (default: build afresh)")
+    run.add_argument("--use", action="append", metavar="BLOCK=VARIANT",
+                     help="block variant or path to your own .fmu, e.g. fins=flapping (repeatable)")
     run.add_argument("--out", default="out", help="output folder (default: out)")
     run.set_defaults(handler=_run)
     build = commands.add_parser("build", help="build the FMUs and the .ssp")
     build.add_argument("--out", default="build", help="output folder (default: build)")
+    build.add_argument("--use", action="append", metavar="BLOCK=VARIANT",
+                       help="block variant or path to your own .fmu (repeatable); the .ssp gets that combination")
     build.set_defaults(handler=_build)
     listing = commands.add_parser("list", help="list built-in scenarios and parameter sets")
     listing.set_defaults(handler=_list)
@@ -84,7 +92,7 @@ def main(argv=None):
     args = parser.parse_args(argv)
     try:
         return args.handler(args)
-    except (ScenarioError, SystemError_) as error:
+    except (ScenarioError, SystemError_, VariantError) as error:
         print(f"error: {error}", file=sys.stderr)
         return 2
 

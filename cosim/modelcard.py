@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from cosim import derivation
-from cosim.build import DEFAULT_RECIPES
+from cosim.variants import DEFAULT_VARIANTS, VARIANTS
 
 CARD_PATH = Path(__file__).resolve().parent.parent / "docs" / "model.md"
 SETS = ("gen2", "gen1")
@@ -48,11 +48,10 @@ class Block:
 def blocks():
     """The four blocks in signal order of the build recipes."""
     found = []
-    for recipe in DEFAULT_RECIPES:
-        slave_module = importlib.import_module(f"fmus.{recipe.block}.{recipe.slave_module}")
+    for block, variant in DEFAULT_VARIANTS.items():
+        recipe = VARIANTS[block][variant]
         model_module = importlib.import_module(f"fmus.{recipe.block}.model")
-        found.append(Block(recipe.block, recipe.identifier, getattr(slave_module, recipe.slave_class),
-                           model_module))
+        found.append(Block(recipe.block, recipe.identifier, recipe.slave_class(), model_module))
     return tuple(found)
 
 

@@ -7,6 +7,7 @@ Keys (all optional except ``stop_time``)::
     stop_time = 60.0                  # s
     step_size = 0.01                  # s, communication step
     algorithm = "gauss-seidel"        # or "jacobi"
+    use = { fins = "flapping" }       # block variants (cosim.variants), or paths to .fmu files
     [parameters]                      # start values before initialization
     "controller.K_r" = 1.0            #   component.variable = value
     [[schedule]]                      # changes during the run
@@ -33,7 +34,7 @@ from typing import Dict, List, Optional
 from .master import Change
 
 BUILTIN_DIR = Path(__file__).resolve().parent / "scenarios"
-TOP_KEYS = {"description", "parameter_set", "stop_time", "step_size", "algorithm", "parameters",
+TOP_KEYS = {"description", "parameter_set", "stop_time", "step_size", "algorithm", "use", "parameters",
             "schedule", "record", "metric"}
 SCHEDULE_KEYS = {"time", "set", "value", "ramp"}
 RECORD_KEYS = {"interval", "variables"}
@@ -55,6 +56,7 @@ class Scenario:
     parameter_set: str = "gen2"
     step_size: float = 0.01
     algorithm: str = "gauss-seidel"
+    use: Dict[str, str] = field(default_factory=dict)
     parameters: Dict[str, float] = field(default_factory=dict)
     schedule: List[Change] = field(default_factory=list)
     record_interval: int = 1
@@ -118,6 +120,14 @@ def load(name_or_path):
         raise ScenarioError(f"{path}: algorithm {scenario.algorithm!r} is not gauss-seidel or jacobi")
     if scenario.step_size <= 0 or scenario.stop_time <= 0:
         raise ScenarioError(f"{path}: stop_time and step_size must be > 0")
+    use = data.get("use", {})
+    if not isinstance(use, dict) or not all(isinstance(v, str) for v in use.values()):
+        raise ScenarioError(f"{path}: use must be a table of block = \"variant\"")
+    for block, name in use.items():
+        if not name.endswith(".fmu"):
+            scenario.use[block] = name
+        else:  # a user's FMU, relative to the scenario file
+            scenario.use[block] = str((path.parent / name).resolve())
     for key, value in data.get("parameters", {}).items():
         _split(f"{path}: [parameters]", key)
         scenario.parameters[key] = value

@@ -16,9 +16,7 @@ from lxml import etree
 import fmpy.ssp.ssd as fmpy_ssd
 from fmpy import read_model_description
 
-import fmus
 import ssp as ssp_data
-from fmus.common.parameters import load_specs
 
 SSD_TEMPLATE = Path(ssp_data.__file__).resolve().parent / "SystemStructure.ssd"
 NS = {"ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
@@ -249,30 +247,33 @@ def read_ssv(path):
     return values
 
 
-def parameter_file_of(component_name):
-    """The block parameter file behind a component of the default system."""
-    return Path(fmus.__file__).resolve().parent / component_name / "parameters.json"
+def package(out_dir, components, ssd=SSD_TEMPLATE):
+    """Write ``out_dir/gen2_uuv.ssp``: the SSD, resources/*.fmu and resources/<set>_<component>.ssv.
 
-
-def package(out_dir, fmu_paths, ssd=SSD_TEMPLATE):
-    """Write ``out_dir/gen2_uuv.ssp`` (SSD + resources/*.fmu + resources/<set>_<component>.ssv).
-
-    ``fmu_paths`` maps component names to FMU files; the SSD's sources name them.
+    ``components`` maps each SSD component to ``(fmu_path, specs)``: its FMU
+    and the parameter specs its parameter sets are written from (None for a
+    user's FMU, which then runs on its own start values, unbound). Only the
+    components' sources and bindings change; the topology is the SSD's.
     """
     out_dir = Path(out_dir)
-    system = parse_ssd(ssd)
+    tree = etree.parse(str(ssd))
     staging = out_dir / "ssp"
     if staging.exists():
         shutil.rmtree(staging)
     (staging / "resources").mkdir(parents=True)
-    shutil.copy2(ssd, staging / "SystemStructure.ssd")
-    for component in system.components.values():
-        shutil.copy2(fmu_paths[component.name], staging / component.source)
-        specs = load_specs(parameter_file_of(component.name))
+    for node in tree.getroot().findall("ssd:System/ssd:Elements/ssd:Component", NS):
+        name = node.get("name")
+        fmu_path, specs = components[name]
+        node.set("source", f"resources/{Path(fmu_path).name}")
+        shutil.copy2(fmu_path, staging / "resources" / Path(fmu_path).name)
+        if specs is None:
+            for bindings in node.findall("ssd:ParameterBindings", NS):
+                node.remove(bindings)
+            continue
         for set_name in PARAMETER_SETS:
-            values = {name: spec.values[set_name] for name, spec in specs.items()}
-            write_ssv(staging / "resources" / f"{set_name}_{component.name}.ssv",
-                      f"{set_name}_{component.name}", values, specs)
+            values = {parameter: spec.values[set_name] for parameter, spec in specs.items()}
+            write_ssv(staging / "resources" / f"{set_name}_{name}.ssv", f"{set_name}_{name}", values, specs)
+    tree.write(str(staging / "SystemStructure.ssd"), xml_declaration=True, encoding="UTF-8")
     archive_path = out_dir / SSP_NAME
     with zipfile.ZipFile(archive_path, "w", zipfile.ZIP_DEFLATED) as archive:
         for file in sorted(staging.rglob("*")):

@@ -52,8 +52,10 @@ def zero_thrust_curvature(a, b, c):
 class QuasiSteadyFins:
     """Cycle-averaged forces of four fins; parameters in ``parameters.json``."""
 
+    specs = SPECS
+
     def __init__(self, parameter_set="gen2", **overrides):
-        self.params = p = resolve(SPECS, overrides, parameter_set)
+        self.params = p = resolve(self.specs, overrides, parameter_set)
         self.coefficients = thrust_law_coefficients(
             p["thrust_reverse"], p["thrust_balance"], p["kappa_balance"], p["thrust_forward"])
         a, b, c = self.coefficients
@@ -94,7 +96,10 @@ class QuasiSteadyFins:
 
     def outputs(self, stroke_bias, curvature, U):
         """Everything the FMU outputs, as a dict of floats (SI)."""
-        thrust, lift = self.fin_forces(stroke_bias, curvature, U)
+        return self.output_dict(*self.fin_forces(stroke_bias, curvature, U))
+
+    def output_dict(self, thrust, lift):
+        """Per-fin thrust and lift and the body forces they make, as a dict of floats."""
         tau = self.body_forces(thrust, lift)
         out = {}
         for i, fin in enumerate(FIN_NAMES):

@@ -1,0 +1,123 @@
+"""Block variants: swap the fidelity of one block, keep the topology.
+
+Each SSD component is one block (vehicle, fins, sensors, controller); a run
+or a build chooses one variant per block, by name or as a path to the user's
+own FMU (``--use fins=flapping``, ``--use sensors=my_imu.fmu``). The SSD
+itself never forks: only the chosen component's FMU source changes. A
+variant's FMU is checked against the block's interface (the component's
+connectors in the SSD: name, type, causality, unit) before anything runs.
+"""
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Dict, Union
+
+from fmpy import read_model_description
+
+from .build import FmuRecipe
+
+VARIANTS = {
+    "vehicle": {
+        "6dof": FmuRecipe("vehicle", "default", "slave", "VehicleSlave", "UuvVehicle"),
+    },
+    "fins": {
+        "quasi_steady": FmuRecipe("fins", "default", "slave", "FinsSlave", "UuvFins"),
+        "flapping": FmuRecipe("fins", "flapping", "flapping_slave", "FlappingFinsSlave", "UuvFinsFlapping"),
+    },
+    "sensors": {
+        "ideal": FmuRecipe("sensors", "default", "slave", "SensorsSlave", "UuvSensors"),
+    },
+    "controller": {
+        "paper": FmuRecipe("controller", "default", "slave", "ControllerSlave", "UuvController"),
+    },
+}
+DEFAULT_VARIANTS = {block: next(iter(variants)) for block, variants in VARIANTS.items()}
+
+
+class VariantError(ValueError):
+    """A variant choice is refused; the message lists every problem."""
+
+
+@dataclass(frozen=True)
+class Choice:
+    """The variant of one block: a built-in recipe or a user's FMU file."""
+    block: str
+    name: str
+    recipe: FmuRecipe = None
+    fmu: Path = None
+
+
+def use_table(items):
+    """{block: name} from a dict, a list of ``"block=variant"`` strings, or None."""
+    if not items:
+        return {}
+    if isinstance(items, dict):
+        return {str(k): str(v) for k, v in items.items()}
+    return dict(_split(item) for item in items)
+
+
+def parse_use(items):
+    """``["fins=flapping", "sensors=/path/imu.fmu"]`` (or a dict) -> {block: Choice} for all blocks."""
+    chosen = dict(DEFAULT_VARIANTS)
+    for block, name in use_table(items).items():
+        if block not in VARIANTS:
+            raise VariantError(f"--use {block}={name}: no block {block!r}; blocks: {', '.join(VARIANTS)}")
+        chosen[block] = name
+    choices = {}
+    for block, name in chosen.items():
+        name = str(name)
+        if name in VARIANTS[block]:
+            choices[block] = Choice(block, name, recipe=VARIANTS[block][name])
+        elif name.endswith(".fmu"):
+            path = Path(name).expanduser().resolve()
+            if not path.is_file():
+                raise VariantError(f"--use {block}={name}: FMU file {path} not found")
+            choices[block] = Choice(block, path.stem, fmu=path)
+        else:
+            raise VariantError(f"--use {block}={name}: no variant {name!r}; {block} variants: "
+                               + ", ".join(VARIANTS[block]) + ", or a path to an .fmu")
+    return choices
+
+
+def _split(item):
+    if "=" not in item:
+        raise VariantError(f"--use {item!r}: expected block=variant")
+    block, name = item.split("=", 1)
+    return block.strip(), name.strip()
+
+
+def interface_mismatches(component, fmu_path):
+    """Every way an FMU's variables differ from a component's SSD connectors."""
+    md = read_model_description(str(fmu_path), validate=False)
+    variables = {v.name: v for v in md.modelVariables}
+    problems = []
+    for connector in component.connectors.values():
+        variable = variables.get(connector.name)
+        if variable is None:
+            problems.append(f"{connector.name}: missing (the block needs a {connector.kind} {connector.type}"
+                            f"{' in ' + connector.unit if connector.unit else ''})")
+            continue
+        if variable.causality != connector.kind:
+            problems.append(f"{connector.name}: causality {variable.causality}, the block needs {connector.kind}")
+        if variable.type != connector.type:
+            problems.append(f"{connector.name}: type {variable.type}, the block needs {connector.type}")
+        if (variable.unit or None) != (connector.unit or None):
+            problems.append(f"{connector.name}: unit {variable.unit}, the block needs {connector.unit}")
+    return problems
+
+
+def check_choice(component, choice, fmu_path):
+    """Raise VariantError listing every interface mismatch of ``fmu_path`` for ``component``."""
+    problems = interface_mismatches(component, fmu_path)
+    if problems:
+        raise VariantError(f"{choice.block} variant {choice.name} ({fmu_path.name}) does not fit the "
+                           f"{component.name} block's interface:\n  " + "\n  ".join(problems))
+
+
+def describe():
+    """Text for ``uuv-cosim list``: the blocks and their variants, default first."""
+    lines = []
+    for block, variants in VARIANTS.items():
+        lines.append(f"  {block:11s} " + ", ".join(
+            f"{name}{' (default)' if name == DEFAULT_VARIANTS[block] else ''}" for name in variants)
+            + ", or a path to your own .fmu")
+    return "\n".join(lines)

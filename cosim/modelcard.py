@@ -793,6 +793,36 @@ def _block_section(block):
     ])
 
 
+def variant_blocks():
+    """Every non-default variant as a Block (model: its own module fmus/<block>/<variant>.py)."""
+    found = []
+    for block, variants in VARIANTS.items():
+        for name, recipe in variants.items():
+            if name == DEFAULT_VARIANTS[block]:
+                continue
+            model_module = importlib.import_module(f"fmus.{block}.{recipe.variant}")
+            found.append((name, Block(block, recipe.identifier, recipe.slave_class(), model_module)))
+    return found
+
+
+def _variant_section(name, block, default):
+    doc = (block.model.__doc__ or "").strip("\n")
+    differing = {parameter: spec for parameter, spec in block.specs.items()
+                 if parameter not in default.specs or spec != default.specs[parameter]}
+    changed = Block(block.name, block.identifier, type("Specs", (), {"specs": differing}), block.model)
+    same_ports = (tuple(block.slave.inputs) == tuple(default.slave.inputs)
+                  and [p.name for p in block.slave.outputs] == [p.name for p in default.slave.outputs])
+    return "\n\n".join([
+        f"### {block.name} variant `{name}`: `{block.identifier}.fmu`",
+        f"`uuv-cosim run ... --use {block.name}={name}`. Model `fmus/{block.name}/{name}.py`. "
+        + ("Same inputs and outputs as the default block. " if same_ports else "")
+        + "Equations, from the model's docstring:",
+        "```text\n" + doc + "\n```",
+        f"#### Parameters that differ from the default block ({len(differing)}; the others are the block's)",
+        parameter_table(changed),
+    ])
+
+
 def render():
     """The model card as Markdown."""
     all_blocks = blocks()
@@ -813,6 +843,12 @@ def render():
         "and every input and output, as the FMUs declare them.\n",
     ]
     parts += [_block_section(b) + "\n" for b in all_blocks]
+    by_name = {b.name: b for b in all_blocks}
+    variants = variant_blocks()
+    if variants:
+        parts.append("## Variants\n\nOther fidelities of a block, with the same connectors, chosen per run "
+                     "(`--use block=variant`); see `cosim/variants.py`.\n")
+        parts += [_variant_section(name, b, by_name[b.name]) + "\n" for name, b in variants]
     return "\n".join(part.rstrip("\n") + "\n" for part in parts)
 
 

@@ -80,11 +80,16 @@ class Slave:
             self.fmu.setInteger([variable.valueReference], [int(value)])
         elif variable.type == "Boolean":
             self.fmu.setBoolean([variable.valueReference], [bool(value)])
+        elif variable.type == "String":
+            self.fmu.setString([variable.valueReference], [str(value)])
         else:
             raise ValueError(f"{self.name}.{name}: type {variable.type} cannot be set")
 
     def get_value(self, name):
         variable = self.variables[name]
+        if variable.type == "String":
+            value = self.fmu.getString([variable.valueReference])[0]
+            return value.decode("utf-8") if isinstance(value, bytes) else value
         getter = {"Real": self.fmu.getReal, "Integer": self.fmu.getInteger,
                   "Boolean": self.fmu.getBoolean}[variable.type]
         return getter([variable.valueReference])[0]
@@ -308,6 +313,8 @@ class Execution:
         self.time = start_time
         self._extracted = {}
         self._buffers = {}
+        self._read_buffers = {}
+        self._output_keys = {name: [(name, o) for o in outputs] for name, outputs in self.outputs_of.items()}
 
     # setup
     def instantiate(self):
@@ -372,11 +379,11 @@ class Execution:
             return
         fmu = self.slaves[name].fmu
         vrs, values, _, _, _ = self._exchange_buffers(name)
-        self._call(name, lambda: fmu.fmi2GetReal(fmu.component, vrs, len(outputs), values), "getReal")
-        for output, value in zip(outputs, values):
-            if not math.isfinite(value):
-                raise RunError(f"component {name}: output {output} = {value!r} is not finite at t = {self.time:g} s")
-            self.values[(name, output)] = value
+        self._call(name, fmu.fmi2GetReal, "getReal", fmu.component, vrs, len(outputs), values)
+        if not all(map(math.isfinite, values)):
+            output, value = next((o, v) for o, v in zip(outputs, values) if not math.isfinite(v))
+            raise RunError(f"component {name}: output {output} = {value!r} is not finite at t = {self.time:g} s")
+        self.values.update(zip(self._output_keys[name], values))
 
     def transfer_inputs(self, name):
         connections = self.inputs_of[name]
@@ -387,20 +394,26 @@ class Execution:
         current = self.values
         for i, source in enumerate(sources):
             values[i] = current.get(source, 0.0)
-        self._call(name, lambda: fmu.fmi2SetReal(fmu.component, vrs, len(connections), values), "setReal")
+        self._call(name, fmu.fmi2SetReal, "setReal", fmu.component, vrs, len(connections), values)
 
     def do_step(self, name, t, h):
         fmu = self.slaves[name].fmu
-        self._call(name, lambda: fmu.fmi2DoStep(fmu.component, t, h, fmi2True), ("doStep at t = {:g} s", t))
+        self._call(name, fmu.fmi2DoStep, ("doStep at t = {:g} s", t), fmu.component, t, h, fmi2True)
 
     def read_values(self, component, variables):
         """Current values of several variables of one component (Real, Integer or Boolean)."""
         slave = self.slaves[component]
-        reals = [v for v in variables if slave.variables[v].type == "Real"]
+        key = (component, tuple(variables))
+        if key not in self._read_buffers:
+            reals = [v for v in variables if slave.variables[v].type == "Real"]
+            self._read_buffers[key] = (reals, (fmi2ValueReference * len(reals))(*[slave.vr(v) for v in reals]),
+                                       (fmi2Real * len(reals))())
+        reals, vrs, buffer = self._read_buffers[key]
         values = {}
         if reals:
-            got = self._call(component, lambda: slave.fmu.getReal([slave.vr(v) for v in reals]), "getReal")
-            values.update(zip(reals, got))
+            fmu = slave.fmu
+            self._call(component, fmu.fmi2GetReal, "getReal", fmu.component, vrs, len(reals), buffer)
+            values.update(zip(reals, buffer))
         for v in variables:
             if v not in values:
                 values[v] = float(slave.get_value(v))
@@ -417,13 +430,13 @@ class Execution:
                    f"setting {variable} = {value!r} at t = {self.time:g} s")
         self.values.pop((component, variable), None)
 
-    def _call(self, name, function, what):
-        """Call into an FMU; a failure or an error message becomes RunError naming
-        the component, ``what`` (a string, or a (format, argument) pair) and the FMU's message."""
+    def _call(self, name, function, what, *args):
+        """``function(*args)`` into an FMU; a failure or an error message becomes RunError
+        naming the component, ``what`` (a string, or a (format, argument) pair) and the FMU's message."""
         slave = self.slaves.get(name)
         seen = len(slave.log) if slave else 0
         try:
-            result = function()
+            result = function(*args)
         except Exception as error:
             what = what if isinstance(what, str) else what[0].format(*what[1:])
             detail = ""
@@ -432,7 +445,7 @@ class Execution:
                 detail = self.slaves[name].last_error()
             message = f"component {name}: {what} failed: {detail or error}"
             raise RunError(message) from error
-        errors = [m for status, m in slave.log[seen:] if status >= 3] if slave else []
+        errors = [m for status, m in slave.log[seen:] if status >= 3] if slave and len(slave.log) > seen else []
         if errors:  # the FMU reported an error yet returned (pythonfmu cannot return fmi2Error)
             what = what if isinstance(what, str) else what[0].format(*what[1:])
             slave.failed = True

@@ -53,6 +53,12 @@ class Vehicle:
                                       p["Kpp"], p["Mqq"], p["Nrr"]])
         self.munk_factor = p["munk_factor"]
         self.h_max = p["h_max"]
+        # the same matrices as nested lists for the scalar right-hand side used by step()
+        self._M_RB = self.M_RB.tolist()
+        self._M_A = np.diag(self.M_A).tolist()
+        self._M_inv = self.M_inv.tolist()
+        self._D_linear = self.D_linear.tolist()
+        self._D_quadratic = self.D_quadratic.tolist()
         self.eta = np.array([p[n + "0"] for n in STATE_NAMES[:6]], dtype=float)
         self.nu = np.array([p[n + "0"] for n in STATE_NAMES[6:]], dtype=float)
 
@@ -105,6 +111,64 @@ class Vehicle:
         return np.concatenate([self.kinematics(eta, nu, R),
                                self.accelerations(eta, nu, tau, current_ned, R)])
 
+    def _rhs(self, x, tau, current):
+        """derivatives() on plain floats: the same equations, written out scalar by
+        scalar because numpy's per-call overhead dominates on 3- and 6-vectors
+        (about 4x faster; tests/test_vehicle_physics.py checks both agree)."""
+        px, py, pz, phi, theta, psi, u, v, w, p, q, r = x
+        cphi, sphi = math.cos(phi), math.sin(phi)
+        cth, sth = math.cos(theta), math.sin(theta)
+        cpsi, spsi = math.cos(psi), math.sin(psi)
+        if abs(cth) < marine.GIMBAL_LOCK_COS:
+            marine.euler_rate_matrix(phi, theta)  # raises GimbalLockError with the message
+        R00, R01, R02 = cpsi * cth, -spsi * cphi + cpsi * sth * sphi, spsi * sphi + cpsi * cphi * sth
+        R10, R11, R12 = spsi * cth, cpsi * cphi + sphi * sth * spsi, -cpsi * sphi + sth * spsi * cphi
+        R20, R21, R22 = -sth, cth * sphi, cth * cphi
+        tth = sth / cth
+        eta_dot = [R00 * u + R01 * v + R02 * w, R10 * u + R11 * v + R12 * w, R20 * u + R21 * v + R22 * w,
+                   p + sphi * tth * q + cphi * tth * r, cphi * q - sphi * r, (sphi * q + cphi * r) / cth]
+        # relative velocity and the current's body-axis rate (uniform current, constant in NED)
+        cN, cE, cD = current
+        uc = R00 * cN + R10 * cE + R20 * cD
+        vc = R01 * cN + R11 * cE + R21 * cD
+        wc = R02 * cN + R12 * cE + R22 * cD
+        ur, vr, wr = u - uc, v - vc, w - wc
+        nu = (u, v, w, p, q, r)
+        M = self._M_RB
+        a = [M[i][0] * u + M[i][1] * v + M[i][2] * w + M[i][3] * p + M[i][4] * q + M[i][5] * r for i in range(3)]
+        b = [M[i][0] * u + M[i][1] * v + M[i][2] * w + M[i][3] * p + M[i][4] * q + M[i][5] * r for i in range(3, 6)]
+        # C_RB(nu) nu = [omega x a, v x a + omega x b]
+        f = [q * a[2] - r * a[1], r * a[0] - p * a[2], p * a[1] - q * a[0],
+             v * a[2] - w * a[1] + q * b[2] - r * b[1],
+             w * a[0] - u * a[2] + r * b[0] - p * b[2],
+             u * a[1] - v * a[0] + p * b[1] - q * b[0]]
+        A = self._M_A
+        k = self.munk_factor
+        aa = (A[0] * ur, A[1] * vr, A[2] * wr)
+        ba = (A[3] * p, A[4] * q, A[5] * r)
+        f[0] += k * (q * aa[2] - r * aa[1])
+        f[1] += k * (r * aa[0] - p * aa[2])
+        f[2] += k * (p * aa[1] - q * aa[0])
+        f[3] += k * (vr * aa[2] - wr * aa[1]) + q * ba[2] - r * ba[1]
+        f[4] += k * (wr * aa[0] - ur * aa[2]) + r * ba[0] - p * ba[2]
+        f[5] += k * (ur * aa[1] - vr * aa[0]) + p * ba[1] - q * ba[0]
+        nu_r = (ur, vr, wr, p, q, r)
+        DL, DQ = self._D_linear, self._D_quadratic
+        W, B = self.W, self.B
+        xg, yg, zg = self.r_g
+        xb, yb, zb = self.r_b
+        g = ((W - B) * sth, -(W - B) * cth * sphi, -(W - B) * cth * cphi,
+             -(yg * W - yb * B) * cth * cphi + (zg * W - zb * B) * cth * sphi,
+             (zg * W - zb * B) * sth + (xg * W - xb * B) * cth * cphi,
+             -(xg * W - xb * B) * cth * sphi - (yg * W - yb * B) * sth)
+        # M_A nu_c_dot with nu_c_dot = [-omega x v_c, 0]
+        current_rate = (A[0] * -(q * wc - r * vc), A[1] * -(r * uc - p * wc), A[2] * -(p * vc - q * uc))
+        forces = [tau[i] - f[i] - (DL[i] + DQ[i] * abs(nu_r[i])) * nu_r[i] - g[i]
+                  + (current_rate[i] if i < 3 else 0.0) for i in range(6)]
+        Mi = self._M_inv
+        nu_dot = [sum(Mi[i][j] * forces[j] for j in range(6)) for i in range(6)]
+        return eta_dot + nu_dot
+
     # -- integration -------------------------------------------------------
     def step(self, dt, tau, current_ned=np.zeros(3)):
         """Advance the state by dt (s) with tau and the current held constant.
@@ -114,18 +178,20 @@ class Vehicle:
         4th-order method is accurate to ~1e-9 here and its cost is fixed,
         independent of the master's communication step.
         """
-        tau = np.asarray(tau, dtype=float)
-        current_ned = np.asarray(current_ned, dtype=float)
+        tau = [float(value) for value in tau]
+        current = [float(value) for value in current_ned]
         n = max(1, math.ceil(dt / self.h_max - 1e-9))
         h = dt / n
-        x = np.concatenate([self.eta, self.nu])
+        x = self.eta.tolist() + self.nu.tolist()
+        rhs = self._rhs
         for _ in range(n):
-            k1 = self.derivatives(x, tau, current_ned)
-            k2 = self.derivatives(x + 0.5 * h * k1, tau, current_ned)
-            k3 = self.derivatives(x + 0.5 * h * k2, tau, current_ned)
-            k4 = self.derivatives(x + h * k3, tau, current_ned)
-            x = x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+            k1 = rhs(x, tau, current)
+            k2 = rhs([xi + 0.5 * h * ki for xi, ki in zip(x, k1)], tau, current)
+            k3 = rhs([xi + 0.5 * h * ki for xi, ki in zip(x, k2)], tau, current)
+            k4 = rhs([xi + h * ki for xi, ki in zip(x, k3)], tau, current)
+            x = [xi + (h / 6.0) * (a + 2.0 * b + 2.0 * c + d) for xi, a, b, c, d in zip(x, k1, k2, k3, k4)]
         marine.euler_rate_matrix(x[3], x[4])  # refuse to report a state past the singularity
+        x = np.array(x)
         self.eta, self.nu = x[:6], x[6:]
 
     # -- outputs -----------------------------------------------------------
@@ -135,8 +201,8 @@ class Vehicle:
 
     def outputs(self, tau, current_ned=np.zeros(3)):
         """Everything the FMU outputs, as a dict of floats (SI)."""
-        nu_dot = self.accelerations(self.eta, self.nu, np.asarray(tau, float),
-                                    np.asarray(current_ned, float))
+        nu_dot = np.array(self._rhs(self.eta.tolist() + self.nu.tolist(), [float(f) for f in tau],
+                                    [float(c) for c in current_ned])[6:])
         # inertial acceleration of the body origin in body axes (what an IMU there feels, plus gravity)
         a_body = nu_dot[:3] + marine.cross(self.nu[3:], self.nu[:3])
         specific_force = a_body - marine.gravity_in_body(self.eta[3], self.eta[4], self.params["g"])

@@ -503,3 +503,17 @@ def test_yaw_gait_turns_at_37_deg_per_s():
     assert v.nu[5] == pytest.approx(r_expected, rel=1e-4)
     assert np.degrees(v.nu[5]) == pytest.approx(37.0, abs=0.5)
     assert np.max(np.abs(v.nu[:5])) <= 1e-9
+
+
+# -- the scalar right-hand side used by step() is the numpy one ----------------------------
+@pytest.mark.parametrize("munk_factor", [0.0, 0.5, 1.0])
+@pytest.mark.parametrize("r_g", [(0.0, 0.0, 0.0), (0.05, -0.02, 0.03)])
+def test_scalar_right_hand_side_equals_the_numpy_equations(munk_factor, r_g):
+    v = Vehicle(munk_factor=munk_factor, xg=r_g[0], yg=r_g[1], zg=r_g[2], xb=0.01, yb=-0.01, zb=-0.02)
+    rng = np.random.default_rng(11)
+    for _ in range(50):
+        x = rng.normal(size=12)
+        x[4] = rng.uniform(-1.3, 1.3)
+        tau, current = rng.normal(size=6), rng.normal(size=3)
+        np.testing.assert_allclose(v._rhs(list(x), list(tau), list(current)),
+                                   v.derivatives(x, tau, current), rtol=1e-12, atol=1e-12)

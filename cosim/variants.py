@@ -25,6 +25,7 @@ VARIANTS = {
     },
     "sensors": {
         "ideal": FmuRecipe("sensors", "default", "slave", "SensorsSlave", "UuvSensors"),
+        "realistic": FmuRecipe("sensors", "realistic", "realistic_slave", "RealisticSensorsSlave", "UuvSensorsRealistic"),
     },
     "controller": {
         "paper": FmuRecipe("controller", "default", "slave", "ControllerSlave", "UuvController"),

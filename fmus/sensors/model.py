@@ -48,8 +48,10 @@ class Sensors:
     every channel whose sample instant has come.
     """
 
+    specs = SPECS
+
     def __init__(self, parameter_set="gen2", **overrides):
-        self.params = p = resolve(SPECS, overrides, parameter_set)
+        self.params = p = resolve(self.specs, overrides, parameter_set)
         streams = np.random.SeedSequence(int(p["seed"])).spawn(len(CHANNELS))
         self.rng = {name: np.random.Generator(np.random.PCG64(s)) for name, s in zip(CHANNELS, streams)}
         self.next_sample = {name: None for name in CHANNELS}

@@ -37,7 +37,7 @@ class SensorsSlave(BlockSlave):
 
     def evaluate(self, initializing):
         if initializing:  # the first sample: taken at the start time from the initial truth
-            return Sensors(**self.parameters).sample(0.0, self.input_values)
+            return self.make_model(dict(self.parameters)).sample(0.0, self.input_values)
         return self.model.held
 
     def advance(self, t, h):

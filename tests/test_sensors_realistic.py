@@ -1,0 +1,126 @@
+"""The realistic sensors variant: data-sheet parameters, valid FMU, seeded reproducible runs."""
+import json
+import math
+
+import numpy as np
+import pytest
+from fmpy import read_model_description
+from fmpy.validation import validate_fmu
+
+import cosim
+from cosim.build import build_fmu
+from cosim.variants import VARIANTS
+from fmus.sensors.model import SPECS as IDEAL_SPECS
+from fmus.sensors.realistic import SPECS, RealisticSensors, load_overlay
+
+RECIPE = VARIANTS["sensors"]["realistic"]
+TRUTH = dict(p=0.3, q=-0.05, r=0.02, fx=0.1, fy=-0.2, fz=-9.81, psi=1.0, depth=0.2)
+N = 20000
+
+
+def differing(a, b):
+    """The recorded columns of ``a`` and ``b`` that are not equal bit for bit."""
+    assert a.dtype.names == b.dtype.names
+    return [name for name in a.dtype.names if not np.array_equal(a[name], b[name])]
+
+
+@pytest.fixture(scope="module")
+def dive():
+    return cosim.run("dive", use={"sensors": "realistic"}, stop_time=30)
+
+
+@pytest.fixture(scope="module")
+def realistic_ssp(tmp_path_factory):
+    return cosim.build(tmp_path_factory.mktemp("realistic"), use={"sensors": "realistic"})
+
+
+# -- parameters ---------------------------------------------------------------
+def test_overlay_replaces_values_and_sources_only():
+    assert list(SPECS) == list(IDEAL_SPECS)
+    for name, spec in SPECS.items():
+        ideal = IDEAL_SPECS[name]
+        assert (spec.unit, spec.description, spec.type, spec.minimum) == \
+               (ideal.unit, ideal.description, ideal.type, ideal.minimum)
+        assert all(source and "ideal fidelity" not in source for source in spec.sources.values()), name
+    assert SPECS["seed"].type == "Integer" and SPECS["seed"].default == 0
+    assert SPECS["gyro_resolution"].default == pytest.approx(math.radians(1 / 14.375))
+    assert SPECS["T_compass"].default == 0.2
+    assert SPECS["depth_resolution"].default == pytest.approx(0.012869, rel=1e-4)
+
+
+def test_overlay_unit_must_match(tmp_path):
+    path = tmp_path / "bad.json"
+    path.write_text(json.dumps({"parameters": {"gyro_resolution": {
+        "unit": "deg/s", "values": {"gen2": 0.07, "gen1": 0.07}, "sources": {"gen2": "x", "gen1": "x"}}}}))
+    with pytest.raises(ValueError, match="gyro_resolution"):
+        load_overlay(IDEAL_SPECS, path)
+
+
+# -- the pure model -------------------------------------------------------------
+def test_gyro_quantized_and_noise_matches_density():
+    model = RealisticSensors()
+    p = model.params
+    readings = np.array([model.measure_gyro(np.array([TRUTH["p"], TRUTH["q"], TRUTH["r"]])) for _ in range(N)])
+    steps = readings / p["gyro_resolution"]
+    assert np.max(np.abs(steps - np.round(steps))) < 1e-9
+    sigma = p["gyro_noise_density"] * math.sqrt(1 / (2 * p["T_gyro"]))
+    assert np.std(readings[:, 0]) == pytest.approx(sigma, rel=0.1)
+    assert np.mean(readings[:, 0]) == pytest.approx(TRUTH["p"] + p["gyro_bias"], abs=4 * sigma / math.sqrt(N))
+
+
+@pytest.mark.parametrize("channel, resolution, measure", [
+    ("accel", "accel_resolution", lambda m: m.measure_accel(np.array([0.1, -0.2, -9.81]))[0]),
+    ("compass", "compass_resolution", lambda m: m.measure_heading(1.0)),
+    ("depth", "depth_resolution", lambda m: m.measure_depth(0.2))])
+def test_noise_std_from_density(channel, resolution, measure):
+    model = RealisticSensors(**{resolution: 0.0})  # the noise alone, without the quantization
+    values = np.array([measure(model) for _ in range(N)])
+    sigma = model.params[f"{channel}_noise_density"] * math.sqrt(1 / (2 * model.params[f"T_{channel}"]))
+    assert sigma > 0
+    assert np.std(values) == pytest.approx(sigma, rel=0.1)
+
+
+def test_heading_in_range_and_on_its_own_period():
+    model = RealisticSensors()
+    headings = [model.measure_heading(psi) for psi in np.linspace(-1e-3, 2 * math.pi + 1e-3, 5001)]
+    assert min(headings) >= 0.0 and max(headings) < 2 * math.pi
+    model = RealisticSensors()
+    held = [model.sample(k * 0.01, TRUTH)["heading"] for k in range(200)]
+    changes = [k for k in range(1, 200) if held[k] != held[k - 1]]
+    assert changes and all(k % 20 == 0 for k in changes)  # T_compass = 0.2 s
+
+
+# -- the FMU and runs ---------------------------------------------------------
+def test_fmu_validates_with_data_sheet_start_values(tmp_path):
+    path = build_fmu(RECIPE, tmp_path)
+    assert validate_fmu(str(path)) == []
+    starts = {v.name: v.start for v in read_model_description(str(path)).modelVariables}
+    assert float(starts["depth_resolution"]) == SPECS["depth_resolution"].default
+    assert int(starts["seed"]) == 0
+
+
+def test_dive_completes_with_realistic_sensors(dive):
+    t, depth = dive.results["time"], dive.results["vehicle.depth"]
+    late = (t >= 25) & (t <= 30)
+    assert np.max(np.abs(depth[late] - 0.4)) < 0.03
+    assert math.isfinite(dive.metrics["dive: time to 90 % of 40 cm"])
+
+
+def test_depth_on_adc_grid(dive):
+    steps = dive.results["sensors.depth_m"] / SPECS["depth_resolution"].default
+    assert np.max(np.abs(steps - np.round(steps))) < 1e-9
+    assert len(np.unique(np.round(steps))) >= 5
+
+
+def test_same_seed_same_run_other_seed_differs(dive, realistic_ssp):
+    again = cosim.run("dive", ssp=realistic_ssp, stop_time=30)
+    assert differing(dive.results, again.results) == []
+    other = cosim.run("dive", ssp=realistic_ssp, stop_time=30, overrides={"sensors.seed": 7})
+    assert {"sensors.gyro_p", "sensors.depth_m", "vehicle.depth"} <= set(differing(dive.results, other.results))
+
+
+def test_turn_completes_either_way(realistic_ssp):
+    # a 180 deg command is ambiguous under compass noise: the heading error wraps to +-pi,
+    # so the sign of the noise at the command picks the direction (seed 0 turns to -180 deg)
+    turn = cosim.run("turn", ssp=realistic_ssp)
+    assert abs(turn.results["vehicle.psi"][-1]) > math.radians(150)

@@ -104,7 +104,8 @@ def test_every_combination_builds_and_runs_the_dive_and_the_turn(tmp_path, use):
         assert all(np.all(np.isfinite(result.results[name])) for name in result.results.dtype.names)
     if use["controller"] == "paper":
         assert dive.results["vehicle.depth"][-1] > 0.03          # going down
-        assert turn.results["vehicle.psi"][-1] > math.radians(20)  # turning
+        # turning; a 180 deg command is a tie between the two ways round, which sensor noise breaks
+        assert abs(turn.results["vehicle.psi"][-1]) > math.radians(20)
 
 
 # -- a user's FMU -----------------------------------------------------------------------

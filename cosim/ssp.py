@@ -210,6 +210,8 @@ def _format(value, kind):
         return "true" if value else "false"
     if kind == "Integer":
         return str(int(value))
+    if kind == "String":
+        return str(value)
     return repr(float(value))
 
 
@@ -228,7 +230,7 @@ def write_ssv(path, name, values, specs):
 
 
 def read_ssv(path):
-    """{name: value} of a parameter set file (values typed: float, int or bool)."""
+    """{name: value} of a parameter set file (values typed: float, int, bool or str)."""
     path = Path(path)
     try:
         tree = etree.parse(str(path))
@@ -242,7 +244,7 @@ def read_ssv(path):
         typed = node[0]
         kind = etree.QName(typed).localname
         text = typed.get("value")
-        values[node.get("name")] = {"Real": float, "Integer": int,
+        values[node.get("name")] = {"Real": float, "Integer": int, "String": str,
                                     "Boolean": lambda s: s in ("true", "1")}[kind](text)
     return values
 

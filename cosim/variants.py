@@ -29,6 +29,7 @@ VARIANTS = {
     },
     "controller": {
         "paper": FmuRecipe("controller", "default", "slave", "ControllerSlave", "UuvController"),
+        "gait": FmuRecipe("controller", "gait", "gait_slave", "GaitControllerSlave", "UuvControllerGait"),
     },
 }
 DEFAULT_VARIANTS = {block: next(iter(variants)) for block, variants in VARIANTS.items()}

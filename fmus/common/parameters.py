@@ -7,7 +7,7 @@ File layout::
     {"parameters": {
         "m": {"unit": "kg", "description": "...",
               "min": 0, "min_exclusive": true,          # optional range
-              "type": "Real" | "Integer" | "Boolean",   # default Real
+              "type": "Real" | "Integer" | "Boolean" | "String",  # default Real
               "variability": "fixed" | "tunable",       # default fixed
               "values": {"gen2": 15.7, "gen1": 1.0},
               "sources": {"gen2": "derived: ...", "gen1": "..."}}}}
@@ -48,6 +48,8 @@ class ParameterSpec:
         """Why ``value`` is not acceptable for this parameter, or None."""
         if self.type == "Boolean":
             return None
+        if self.type == "String":  # any text; the model checks what it means
+            return None if isinstance(value, str) else f"parameter {self.name} = {value!r} is not a string"
         try:
             number = float(value)
         except (TypeError, ValueError):

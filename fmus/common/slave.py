@@ -28,7 +28,7 @@ from dataclasses import dataclass, field
 from typing import Tuple
 from xml.etree.ElementTree import Element, SubElement
 
-from pythonfmu import Boolean, Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real
+from pythonfmu import Boolean, Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real, String
 from pythonfmu.enums import Fmi2Initial, Fmi2Status
 
 from .units import unit_element_attributes
@@ -109,7 +109,7 @@ class BlockSlave(Fmi2Slave):
         self.units[variable.name] = unit
 
     def _register_parameter(self, name, spec):
-        kind = {"Real": Real, "Integer": Integer, "Boolean": Boolean}[spec.type]
+        kind = {"Real": Real, "Integer": Integer, "Boolean": Boolean, "String": String}[spec.type]
         variability = Fmi2Variability.tunable if spec.variability == "tunable" else Fmi2Variability.fixed
         getter = self._getter(self.parameters, name)
         setter = self._setter(self.parameters, name)
@@ -137,7 +137,7 @@ class BlockSlave(Fmi2Slave):
             if self.units.get(name):
                 typed.set("unit", self.units[name])
             spec = self.specs.get(name)
-            if spec is not None and spec.type != "Boolean":
+            if spec is not None and spec.type not in ("Boolean", "String"):
                 if spec.minimum is not None:
                     typed.set("min", repr(float(spec.minimum)) if spec.type == "Real" else str(int(spec.minimum)))
                 if spec.maximum is not None:
@@ -185,6 +185,11 @@ class BlockSlave(Fmi2Slave):
 
     def set_boolean(self, vrs, values):
         super().set_boolean(vrs, values)
+        if self.initializing:
+            self._refresh_initial_outputs()
+
+    def set_string(self, vrs, values):
+        super().set_string(vrs, values)
         if self.initializing:
             self._refresh_initial_outputs()
 

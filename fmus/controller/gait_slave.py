@@ -1,0 +1,26 @@
+"""pythonfmu slave of the open-loop gait controller (model in ``gait.py``).
+
+Same connectors as the paper controller (``slave.py``), plus the String
+parameter ``gait``; the sensor inputs, *_cmd inputs and set points are
+accepted and ignored.
+"""
+from .gait import SPECS, GaitController
+from .slave import ControllerSlave
+
+
+class GaitControllerSlave(ControllerSlave):
+    """Fin commands from a schedule of steps and ramps (parameter ``gait``), sampled every Ts."""
+
+    description = ("Gen2 open-loop gait controller: stroke biases and curvatures per fin from a schedule "
+                   "of steps and ramps (String parameter gait), sampled every Ts; sensor inputs ignored")
+    specs = SPECS
+
+    _start_time = 0.0
+
+    def setup_experiment(self, start_time, stop_time=None, tolerance=None):
+        self._start_time = start_time
+
+    def make_model(self, values):
+        model = GaitController(**values)
+        model.time = self._start_time  # the first sample, at initialization, is at the start time
+        return model

@@ -74,6 +74,9 @@ def _parameter_values(system, parameter_set, overrides):
         if found is None or found.causality not in ("parameter", "input"):
             problems.append(f"parameter {key}: component {component} has no parameter or input {variable!r}")
             continue
+        if (found.type == "String") != isinstance(value, str) or (found.type == "Boolean") != isinstance(value, bool):
+            problems.append(f"parameter {key} = {value!r}: {component}.{variable} is a {found.type}")
+            continue
         values[component][variable] = value
     if problems:
         raise ScenarioError("; ".join(problems))

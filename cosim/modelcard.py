@@ -63,6 +63,8 @@ def format_value(value, kind="Real", digits=5):
     reals with ``digits`` significant digits (no negative zero)."""
     if kind == "Boolean" or isinstance(value, bool):
         return "true" if value else "false"
+    if kind == "String" or isinstance(value, str):
+        return f"`{value}`"
     if kind == "Integer":
         return str(int(value))
     text = f"{float(value):.{digits}g}"

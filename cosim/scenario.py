@@ -166,10 +166,9 @@ def apply_overrides(scenario, assignments):
         key, value = text.split("=", 1)
         _split(f"--set {text!r}", key.strip())
         try:
-            number = float(value)
-        except ValueError:
-            if value.strip().lower() not in ("true", "false"):
-                raise ScenarioError(f"--set {text!r}: {value!r} is not a number or true/false") from None
-            number = value.strip().lower() == "true"
-        scenario.parameters[key.strip()] = number
+            parsed = float(value)
+        except ValueError:  # true/false for Booleans, else text for String parameters
+            word = value.strip().lower()
+            parsed = (word == "true") if word in ("true", "false") else value
+        scenario.parameters[key.strip()] = parsed
     return scenario

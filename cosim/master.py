@@ -17,7 +17,8 @@ from typing import Dict, List, Optional, Tuple
 
 import numpy as np
 from fmpy import extract
-from fmpy.fmi2 import FMU2Slave, fmi2Real, fmi2True, fmi2ValueReference
+from fmpy.fmi1 import FMICallException
+from fmpy.fmi2 import FMU2Slave, fmi2Real, fmi2True, fmi2ValueReference, fmi2Warning
 
 from .ssp import System
 
@@ -379,7 +380,7 @@ class Execution:
             return
         fmu = self.slaves[name].fmu
         vrs, values, _, _, _ = self._exchange_buffers(name)
-        self._call(name, fmu.fmi2GetReal, "getReal", fmu.component, vrs, len(outputs), values)
+        self._fmi(name, "fmi2GetReal", "getReal", fmu.component, vrs, len(outputs), values)
         if not all(map(math.isfinite, values)):
             output, value = next((o, v) for o, v in zip(outputs, values) if not math.isfinite(v))
             raise RunError(f"component {name}: output {output} = {value!r} is not finite at t = {self.time:g} s")
@@ -394,11 +395,11 @@ class Execution:
         current = self.values
         for i, source in enumerate(sources):
             values[i] = current.get(source, 0.0)
-        self._call(name, fmu.fmi2SetReal, "setReal", fmu.component, vrs, len(connections), values)
+        self._fmi(name, "fmi2SetReal", "setReal", fmu.component, vrs, len(connections), values)
 
     def do_step(self, name, t, h):
         fmu = self.slaves[name].fmu
-        self._call(name, fmu.fmi2DoStep, ("doStep at t = {:g} s", t), fmu.component, t, h, fmi2True)
+        self._fmi(name, "fmi2DoStep", ("doStep at t = {:g} s", t), fmu.component, t, h, fmi2True)
 
     def read_values(self, component, variables):
         """Current values of several variables of one component (Real, Integer or Boolean)."""
@@ -412,7 +413,7 @@ class Execution:
         values = {}
         if reals:
             fmu = slave.fmu
-            self._call(component, fmu.fmi2GetReal, "getReal", fmu.component, vrs, len(reals), buffer)
+            self._fmi(component, "fmi2GetReal", "getReal", fmu.component, vrs, len(reals), buffer)
             values.update(zip(reals, buffer))
         for v in variables:
             if v not in values:
@@ -430,11 +431,23 @@ class Execution:
                    f"setting {variable} = {value!r} at t = {self.time:g} s")
         self.values.pop((component, variable), None)
 
-    def _call(self, name, function, what, *args):
+    def _fmi(self, name, function_name, what, *args):
+        """The hot path: an FMI function called straight through ctypes (fmpy's
+        wrapper costs as much as the call), its status and the FMU's log checked."""
+        slave = self.slaves[name]
+        seen = len(slave.log)
+        status = slave.fmu._functions[function_name](*args)
+        if status > fmi2Warning or len(slave.log) > seen:
+            def fail():
+                if status > fmi2Warning:
+                    raise FMICallException(function=function_name, status=status)
+            self._call(name, fail, what, _seen=seen)
+
+    def _call(self, name, function, what, *args, _seen=None):
         """``function(*args)`` into an FMU; a failure or an error message becomes RunError
         naming the component, ``what`` (a string, or a (format, argument) pair) and the FMU's message."""
         slave = self.slaves.get(name)
-        seen = len(slave.log) if slave else 0
+        seen = (len(slave.log) if slave else 0) if _seen is None else _seen
         try:
             result = function(*args)
         except Exception as error:

@@ -89,10 +89,17 @@ class QuasiSteadyFins:
         return thrust, lift
 
     def body_forces(self, thrust, lift):
-        """tau = [X Y Z K M N] about the body origin from per-fin thrust and lift."""
-        F = np.column_stack([thrust, np.zeros(4), -np.asarray(lift)])
-        moments = np.cross(self.positions, F)
-        return np.concatenate([F.sum(axis=0), moments.sum(axis=0)])
+        """tau = [X Y Z K M N] about the body origin from per-fin thrust and lift:
+        the sums of F_i = [f_T, 0, -f_L] and r_i x F_i."""
+        X = Z = K = M = N = 0.0
+        for (x, y, z), f_T, f_L in zip(self.positions.tolist(), thrust, lift):
+            Fz = -f_L
+            X += f_T
+            Z += Fz
+            K += y * Fz              # (r x F)_x = y Fz - z Fy, Fy = 0
+            M += z * f_T - x * Fz    # (r x F)_y = z Fx - x Fz
+            N += -y * f_T            # (r x F)_z = x Fy - y Fx
+        return np.array([X, 0.0, Z, K, M, N])
 
     def outputs(self, stroke_bias, curvature, U):
         """Everything the FMU outputs, as a dict of floats (SI)."""

@@ -24,6 +24,11 @@ STATE_NAMES = ("x", "y", "z", "phi", "theta", "psi", "u", "v", "w", "p", "q", "r
 FORCE_NAMES = ("X", "Y", "Z", "K", "M", "N")
 
 
+def _sparse_rows(matrix):
+    """Each row of a matrix as [(column, value)] of its non-zero entries."""
+    return [[(j, float(value)) for j, value in enumerate(row) if value != 0.0] for row in np.asarray(matrix)]
+
+
 class Vehicle:
     """The Gen2 (or Gen1) hull as a 6-DOF Fossen model.
 
@@ -54,9 +59,10 @@ class Vehicle:
         self.munk_factor = p["munk_factor"]
         self.h_max = p["h_max"]
         # the same matrices as nested lists for the scalar right-hand side used by step()
-        self._M_RB = self.M_RB.tolist()
+        # (sparse rows: the paper's diagonal M makes most entries zero)
+        self._M_RB_rows = _sparse_rows(self.M_RB)
         self._M_A = np.diag(self.M_A).tolist()
-        self._M_inv = self.M_inv.tolist()
+        self._M_inv_rows = _sparse_rows(self.M_inv)
         self._D_linear = self.D_linear.tolist()
         self._D_quadratic = self.D_quadratic.tolist()
         self.eta = np.array([p[n + "0"] for n in STATE_NAMES[:6]], dtype=float)
@@ -134,9 +140,8 @@ class Vehicle:
         wc = R02 * cN + R12 * cE + R22 * cD
         ur, vr, wr = u - uc, v - vc, w - wc
         nu = (u, v, w, p, q, r)
-        M = self._M_RB
-        a = [M[i][0] * u + M[i][1] * v + M[i][2] * w + M[i][3] * p + M[i][4] * q + M[i][5] * r for i in range(3)]
-        b = [M[i][0] * u + M[i][1] * v + M[i][2] * w + M[i][3] * p + M[i][4] * q + M[i][5] * r for i in range(3, 6)]
+        a = [sum(m * nu[j] for j, m in row) for row in self._M_RB_rows[:3]]
+        b = [sum(m * nu[j] for j, m in row) for row in self._M_RB_rows[3:]]
         # C_RB(nu) nu = [omega x a, v x a + omega x b]
         f = [q * a[2] - r * a[1], r * a[0] - p * a[2], p * a[1] - q * a[0],
              v * a[2] - w * a[1] + q * b[2] - r * b[1],
@@ -165,8 +170,7 @@ class Vehicle:
         current_rate = (A[0] * -(q * wc - r * vc), A[1] * -(r * uc - p * wc), A[2] * -(p * vc - q * uc))
         forces = [tau[i] - f[i] - (DL[i] + DQ[i] * abs(nu_r[i])) * nu_r[i] - g[i]
                   + (current_rate[i] if i < 3 else 0.0) for i in range(6)]
-        Mi = self._M_inv
-        nu_dot = [sum(Mi[i][j] * forces[j] for j in range(6)) for i in range(6)]
+        nu_dot = [sum(m * forces[j] for j, m in row) for row in self._M_inv_rows]
         return eta_dot + nu_dot
 
     # -- integration -------------------------------------------------------
@@ -201,15 +205,19 @@ class Vehicle:
 
     def outputs(self, tau, current_ned=np.zeros(3)):
         """Everything the FMU outputs, as a dict of floats (SI)."""
-        nu_dot = np.array(self._rhs(self.eta.tolist() + self.nu.tolist(), [float(f) for f in tau],
-                                    [float(c) for c in current_ned])[6:])
-        # inertial acceleration of the body origin in body axes (what an IMU there feels, plus gravity)
-        a_body = nu_dot[:3] + marine.cross(self.nu[3:], self.nu[:3])
-        specific_force = a_body - marine.gravity_in_body(self.eta[3], self.eta[4], self.params["g"])
-        v_c = self.current_in_body(self.eta, np.asarray(current_ned, float))
-        out = dict(zip(STATE_NAMES, np.concatenate([self.eta, self.nu])))
-        out.update({n + "dot": value for n, value in zip(STATE_NAMES[6:], nu_dot)})
+        state = self.eta.tolist() + self.nu.tolist()
+        current = [float(c) for c in current_ned]
+        nu_dot = self._rhs(state, [float(f) for f in tau], current)[6:]
+        x, y, z, phi, theta, psi, u, v, w, p, q, r = state
+        # inertial acceleration of the body origin in body axes: v' + omega x v
+        a_body = (nu_dot[0] + q * w - r * v, nu_dot[1] + r * u - p * w, nu_dot[2] + p * v - q * u)
+        # specific force (what an accelerometer there measures): a - R^T [0 0 g]
+        g_body = marine.gravity_in_body(phi, theta, self.params["g"]).tolist()
+        cth, sth, cpsi, spsi = math.cos(theta), math.sin(theta), math.cos(psi), math.sin(psi)
+        u_current = cpsi * cth * current[0] + spsi * cth * current[1] - sth * current[2]  # (R^T v_c)_x
+        out = dict(zip(STATE_NAMES, state))
+        out.update(zip(("udot", "vdot", "wdot", "pdot", "qdot", "rdot"), nu_dot))
         out.update(ax=a_body[0], ay=a_body[1], az=a_body[2],
-                   fx=specific_force[0], fy=specific_force[1], fz=specific_force[2],
-                   depth=self.eta[2], u_r=self.nu[0] - v_c[0])
-        return {k: float(v) for k, v in out.items()}
+                   fx=a_body[0] - g_body[0], fy=a_body[1] - g_body[1], fz=a_body[2] - g_body[2],
+                   depth=z, u_r=u - u_current)
+        return out

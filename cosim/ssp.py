@@ -116,6 +116,28 @@ def parse_ssd(path):
     return System(system_node.get("name"), path, components, connections, step_size, stop_time, path.parent)
 
 
+def connector_mismatches(connectors, model_description):
+    """[(connector name, what differs)] between SSD connectors and an FMU's variables
+    (presence, causality = kind, type, unit)."""
+    variables = {v.name: v for v in model_description.modelVariables}
+    found = []
+    for connector in connectors.values():
+        variable = variables.get(connector.name)
+        unit = f" in {connector.unit}" if connector.unit else ""
+        if variable is None:
+            found.append((connector.name, f"the FMU has no such variable (the SSD needs {connector.kind} "
+                                          f"{connector.type}{unit})"))
+            continue
+        if variable.causality != connector.kind:
+            found.append((connector.name, f"the FMU's variable is {variable.causality}, the SSD needs {connector.kind}"))
+        if variable.type != connector.type:
+            found.append((connector.name, f"the FMU's variable is {variable.type}, the SSD needs {connector.type}"))
+        if (variable.unit or None) != (connector.unit or None):
+            found.append((connector.name, f"the FMU's variable has unit {variable.unit}, "
+                                          f"the SSD needs {connector.unit}"))
+    return found
+
+
 def check_system(system):
     """Open every component's FMU and check connectors and connections; list of problems."""
     problems = []
@@ -132,22 +154,8 @@ def check_system(system):
             problems.append(f"{where}: component {component.name}: cannot read {component.source}: {error}")
             continue
         component.model_description = md
-        variables = {v.name: v for v in md.modelVariables}
-        for connector in component.connectors.values():
-            variable = variables.get(connector.name)
-            if variable is None:
-                problems.append(f"{where}: component {component.name}: connector {connector.name} "
-                                f"is not a variable of {component.source}")
-                continue
-            if variable.causality != connector.kind:
-                problems.append(f"{where}: component {component.name}: connector {connector.name} has kind "
-                                f"{connector.kind} but the FMU variable's causality is {variable.causality}")
-            if variable.type != connector.type:
-                problems.append(f"{where}: component {component.name}: connector {connector.name} has type "
-                                f"{connector.type} but the FMU variable is {variable.type}")
-            if (connector.unit or None) != (variable.unit or None):
-                problems.append(f"{where}: component {component.name}: connector {connector.name} has unit "
-                                f"{connector.unit} but the FMU variable has unit {variable.unit}")
+        problems += [f"{where}: component {component.name}: connector {name}: {what}"
+                     for name, what in connector_mismatches(component.connectors, md)]
     for connection in system.connections:
         ends = []
         for element, name, want in ((connection.start_element, connection.start_connector, "output"),

@@ -14,6 +14,7 @@ from typing import Dict, Union
 from fmpy import read_model_description
 
 from .build import FmuRecipe
+from .ssp import connector_mismatches
 
 VARIANTS = {
     "vehicle": {
@@ -90,21 +91,7 @@ def _split(item):
 def interface_mismatches(component, fmu_path):
     """Every way an FMU's variables differ from a component's SSD connectors."""
     md = read_model_description(str(fmu_path), validate=False)
-    variables = {v.name: v for v in md.modelVariables}
-    problems = []
-    for connector in component.connectors.values():
-        variable = variables.get(connector.name)
-        if variable is None:
-            problems.append(f"{connector.name}: missing (the block needs a {connector.kind} {connector.type}"
-                            f"{' in ' + connector.unit if connector.unit else ''})")
-            continue
-        if variable.causality != connector.kind:
-            problems.append(f"{connector.name}: causality {variable.causality}, the block needs {connector.kind}")
-        if variable.type != connector.type:
-            problems.append(f"{connector.name}: type {variable.type}, the block needs {connector.type}")
-        if (variable.unit or None) != (connector.unit or None):
-            problems.append(f"{connector.name}: unit {variable.unit}, the block needs {connector.unit}")
-    return problems
+    return [f"{name}: {what}" for name, what in connector_mismatches(component.connectors, md)]
 
 
 def check_choice(component, choice, fmu_path):

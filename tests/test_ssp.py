@@ -187,7 +187,7 @@ def test_type_mismatch_between_connected_connectors_is_refused(system_copy):
     problems = refused(path)
     connection = "connection sensors.depth_m -> controller.depth"
     assert f"{path}: {connection}: type mismatch Real -> Integer" in problems
-    assert f"{path}: component controller: connector depth has type Integer but the FMU variable is Real" \
+    assert f"{path}: component controller: connector depth: the FMU's variable is Real, the SSD needs Integer" \
         in problems
 
 
@@ -201,7 +201,7 @@ def test_unit_mismatch_between_connected_connectors_is_refused(system_copy):
     problems = refused(path)
     assert sorted(problems) == sorted([
         f"{path}: connection sensors.depth_m -> controller.depth: unit mismatch m -> rad",
-        f"{path}: component controller: connector depth has unit rad but the FMU variable has unit m",
+        f"{path}: component controller: connector depth: the FMU's variable has unit m, the SSD needs rad",
     ])
 
 
@@ -210,16 +210,16 @@ def test_connector_unit_differing_from_fmu_variable_is_refused(system_copy):
     path = edit(system_copy, '<ssd:Connector name="current_N" kind="input"><ssc:Real unit="m/s"/>',
                 '<ssd:Connector name="current_N" kind="input"><ssc:Real unit="m"/>')
     problems = refused(path)
-    assert problems == [f"{path}: component vehicle: connector current_N has unit m "
-                        "but the FMU variable has unit m/s"]
+    assert problems == [f"{path}: component vehicle: connector current_N: the FMU's variable has unit m/s, "
+                        "the SSD needs m"]
 
 
 def test_connector_that_is_no_fmu_variable_is_refused(system_copy):
     path = edit(system_copy, '<ssd:Connector name="current_N" kind="input">',
                 '<ssd:Connector name="current_X" kind="input">')
     problems = refused(path)
-    assert problems == [f"{path}: component vehicle: connector current_X is not a variable of "
-                        "resources/UuvVehicle.fmu"]
+    assert problems == [f"{path}: component vehicle: connector current_X: the FMU has no such variable "
+                        "(the SSD needs input Real in m/s)"]
 
 
 def test_missing_fmu_is_refused(system_copy):

@@ -142,10 +142,10 @@ def test_mismatched_user_fmu_is_refused_with_the_list_of_mismatches(tmp_path, mi
         build(tmp_path, use={"fins": str(mismatched_fmu)})
     message = str(refused.value)
     assert "does not fit the fins block's interface" in message
-    assert "U: causality output, the block needs input" in message
-    assert "X: unit None, the block needs N" in message
-    assert "Y: missing (the block needs a output Real in N)" in message
-    assert "Phi_bias_LF: missing" in message
+    assert "U: the FMU's variable is output, the SSD needs input" in message
+    assert "X: the FMU's variable has unit None, the SSD needs N" in message
+    assert "Y: the FMU has no such variable (the SSD needs output Real in N)" in message
+    assert "Phi_bias_LF: the FMU has no such variable" in message
     mismatches = interface_mismatches(parse_ssd(SSD_TEMPLATE).components["fins"], mismatched_fmu)
     assert len(mismatches) == len(message.splitlines()) - 1  # one line per mismatch
     with pytest.raises(VariantError):

@@ -76,24 +76,29 @@ class System:
     root: Path = field(default=None)  # folder the sources are relative to
 
 
-def _validate_schema(tree, path, schema="SystemStructureDescription.xsd"):
+def _validate_schema(tree, path, schema):
     xsd = etree.XMLSchema(file=str(SCHEMA_DIR / schema))
     if xsd.validate(tree):
         return []
     return [f"{path}: line {e.line}: schema: {e.message}" for e in xsd.error_log]
 
 
-def parse_ssd(path):
-    """Parse (and schema-validate) an SSD file into a :class:`System` (FMUs not opened)."""
-    path = Path(path)
+def _parse_valid(path, schema, what):
+    """The XML tree of ``path``, refused with SystemError_ unless readable and schema-valid."""
     try:
         tree = etree.parse(str(path))
     except (OSError, etree.XMLSyntaxError) as error:
-        raise SystemError_([f"{path}: not a readable XML file: {error}"]) from None
-    problems = _validate_schema(tree, path)
+        raise SystemError_([f"{path}: not a readable {what}: {error}"]) from None
+    problems = _validate_schema(tree, path, schema)
     if problems:
         raise SystemError_(problems)
-    root = tree.getroot()
+    return tree
+
+
+def parse_ssd(path):
+    """Parse (and schema-validate) an SSD file into a :class:`System` (FMUs not opened)."""
+    path = Path(path)
+    root = _parse_valid(path, "SystemStructureDescription.xsd", "XML file").getroot()
     system_node = root.find("ssd:System", NS)
     components = {}
     for node in system_node.findall("ssd:Elements/ssd:Component", NS):
@@ -239,14 +244,7 @@ def write_ssv(path, name, values, specs):
 
 def read_ssv(path):
     """{name: value} of a parameter set file (values typed: float, int, bool or str)."""
-    path = Path(path)
-    try:
-        tree = etree.parse(str(path))
-    except (OSError, etree.XMLSyntaxError) as error:
-        raise SystemError_([f"{path}: not a readable parameter set: {error}"]) from None
-    problems = _validate_schema(tree, path, "SystemStructureParameterValues.xsd")
-    if problems:
-        raise SystemError_(problems)
+    tree = _parse_valid(Path(path), "SystemStructureParameterValues.xsd", "parameter set")
     values = {}
     for node in tree.getroot().findall("ssv:Parameters/ssv:Parameter", NS):
         typed = node[0]

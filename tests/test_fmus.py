@@ -621,8 +621,10 @@ STANDALONE = textwrap.dedent('''
 
     sys.meta_path.insert(0, Blocker())
     repo = os.path.realpath(sys.argv[1])
+    # drop the source tree from the path, but keep site-packages (CI's venv lives inside the
+    # repository); the blocker above refuses the project's packages wherever they are installed
     sys.path[:] = [p for p in sys.path if p not in ("", ".") and
-                   not os.path.realpath(p).startswith(repo)]
+                   ("site-packages" in p or not os.path.realpath(p).startswith(repo))]
     for name in BLOCKED:
         try:
             __import__(name)

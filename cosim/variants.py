@@ -19,6 +19,7 @@ from .ssp import connector_mismatches
 VARIANTS = {
     "vehicle": {
         "6dof": FmuRecipe("vehicle", "default", "slave", "VehicleSlave", "UuvVehicle"),
+        "planar": FmuRecipe("vehicle", "planar", "planar_slave", "PlanarVehicleSlave", "UuvVehiclePlanar"),
     },
     "fins": {
         "quasi_steady": FmuRecipe("fins", "default", "slave", "FinsSlave", "UuvFins"),

@@ -103,7 +103,8 @@ def test_every_combination_builds_and_runs_the_dive_and_the_turn(tmp_path, use):
         assert len(result.results) == 401
         assert all(np.all(np.isfinite(result.results[name])) for name in result.results.dtype.names)
     if use["controller"] == "paper":
-        assert dive.results["vehicle.depth"][-1] > 0.03          # going down
+        if use["vehicle"] == "6dof":  # the planar vehicle keeps its depth by construction
+            assert dive.results["vehicle.depth"][-1] > 0.03      # going down
         # turning; a 180 deg command is a tie between the two ways round, which sensor noise breaks
         assert abs(turn.results["vehicle.psi"][-1]) > math.radians(20)
 

@@ -17,7 +17,7 @@ Values of derived parameters are written by ``uuv-cosim derive`` (see
 """
 import json
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Dict, Optional
 
@@ -89,6 +89,30 @@ def load_specs(path):
             min_exclusive=entry.get("min_exclusive", False),
             max_exclusive=entry.get("max_exclusive", False))
     return specs
+
+
+def load_overlay(specs, path):
+    """``specs`` with the values and sources of the overlay file at ``path`` replacing theirs.
+
+    A variant's overlay names only the parameters whose values differ from the
+    block's; unit, description, type and range stay the block's (a unit given
+    in the overlay must equal the block's, a check of the conversion to SI).
+    """
+    with open(path, encoding="utf-8") as file:
+        entries = json.load(file)["parameters"]
+    unknown = [name for name in entries if name not in specs]
+    if unknown:
+        raise KeyError(f"{Path(path).name}: unknown parameter(s) {', '.join(unknown)}; known: {', '.join(specs)}")
+    overlaid = dict(specs)
+    for name, entry in entries.items():
+        spec = specs[name]
+        if "unit" in entry and entry["unit"] != spec.unit:
+            raise ValueError(f"{Path(path).name}: {name} in {entry['unit']!r}, the block's unit is {spec.unit!r}")
+        if set(entry["values"]) != set(spec.values) or set(entry["sources"]) != set(spec.values):
+            raise ValueError(f"{Path(path).name}: {name} must give a value and a source for each of "
+                             + ", ".join(spec.values))
+        overlaid[name] = replace(spec, values=dict(entry["values"]), sources=dict(entry["sources"]))
+    return overlaid
 
 
 def parameter_set(specs, set_name=DEFAULT_SET):

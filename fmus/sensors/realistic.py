@@ -11,32 +11,12 @@ values: ITG-3200 gyro, ADXL345 accelerometer, HMC6343 compass (the paper's
 "HMC5343"), SSI P51 pressure sensor read by the ATmega2560's 10-bit ADC;
 each sensor sampled at its own period.
 """
-import json
-from dataclasses import replace
 from pathlib import Path
 
+from ..common.parameters import load_overlay
 from .model import SPECS as IDEAL_SPECS, Sensors
 
 OVERLAY_FILE = Path(__file__).with_name("realistic.json")
-
-
-def load_overlay(specs, path):
-    """``specs`` with the values and sources of the overlay file at ``path`` replacing theirs."""
-    with open(path, encoding="utf-8") as file:
-        entries = json.load(file)["parameters"]
-    unknown = [name for name in entries if name not in specs]
-    if unknown:
-        raise KeyError(f"{Path(path).name}: unknown parameter(s) {', '.join(unknown)}; known: {', '.join(specs)}")
-    overlaid = dict(specs)
-    for name, entry in entries.items():
-        spec = specs[name]
-        if "unit" in entry and entry["unit"] != spec.unit:
-            raise ValueError(f"{Path(path).name}: {name} in {entry['unit']!r}, the block's unit is {spec.unit!r}")
-        if set(entry["values"]) != set(spec.values) or set(entry["sources"]) != set(spec.values):
-            raise ValueError(f"{Path(path).name}: {name} must give a value and a source for each of "
-                             + ", ".join(spec.values))
-        overlaid[name] = replace(spec, values=dict(entry["values"]), sources=dict(entry["sources"]))
-    return overlaid
 
 
 SPECS = load_overlay(IDEAL_SPECS, OVERLAY_FILE)

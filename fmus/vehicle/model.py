@@ -38,8 +38,10 @@ class Vehicle:
     Raises ValueError naming the parameter and value when one is out of range.
     """
 
+    specs = SPECS
+
     def __init__(self, parameter_set="gen2", **overrides):
-        self.params = resolve(SPECS, overrides, parameter_set)
+        self.params = resolve(self.specs, overrides, parameter_set)
         p = self.params
         self.r_g = np.array([p["xg"], p["yg"], p["zg"]])
         self.r_b = np.array([p["xb"], p["yb"], p["zb"]])

@@ -23,6 +23,7 @@ from fmus.vehicle.model import Vehicle
 
 STOP_TIME = 60.0
 STEP = 0.01
+RESURFACE_TIME = 30.0  # the dive scenario's schedule
 
 
 def run_master(ssp):
@@ -33,14 +34,21 @@ def run_master(ssp):
 def run_libcosim(ssp):
     from libcosimpy.CosimExecution import CosimExecution
     from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
+    from libcosimpy.CosimManipulator import CosimManipulator
     from libcosimpy.CosimObserver import CosimObserver
 
     log_output_level(CosimLogLevel.ERROR)
     execution = CosimExecution.from_ssp_file(str(ssp), step_size=int(round(STEP * 1e9)))
     index = {s.name.decode(): s.index for s in execution.slave_infos()}
     depth = {v.name.decode(): v.reference for v in execution.slave_variables(index["vehicle"])}["depth"]
+    z_com = {v.name.decode(): v.reference for v in execution.slave_variables(index["controller"])}["z_com"]
     observer = CosimObserver.create_last_value()
     execution.add_observer(observer)
+    manipulator = CosimManipulator.create_override()
+    execution.add_manipulator(manipulator)
+    # the same job as the dive scenario: 40 cm down, called back up at 30 s
+    execution.simulate_until(int(round(RESURFACE_TIME * 1e9)))
+    manipulator.slave_real_values(index["controller"], [z_com], [0.0])
     execution.simulate_until(int(round(STOP_TIME * 1e9)))
     return float(observer.last_real_values(index["vehicle"], [depth])[0])
 
@@ -53,7 +61,7 @@ def run_pure_models():
     current = np.zeros(3)
     for n in range(steps):
         t = n * STEP
-        if abs(t - 30.0) < 0.5 * STEP:
+        if abs(t - RESURFACE_TIME) < 0.5 * STEP:
             controller.retune({"z_com": 0.0})
         truth = vehicle.outputs(tau, current)
         measured = sensors.sample(t, truth)

@@ -31,6 +31,7 @@ class RunResult:
     metrics: Dict[str, float] = field(default_factory=dict)
     files: Dict[str, Path] = field(default_factory=dict)
     error: Optional[str] = None
+    warnings: list = field(default_factory=list)
 
 
 def build(out_dir, use=None):
@@ -140,12 +141,8 @@ def evaluate_metrics(scenario, results):
 
 def _metric(function, kind, metric, t, y):
     if kind in ("completion_time", "overshoot"):
-        args = dict(t_command=metric["t_command"], start=metric["start"], target=metric["target"])
-        if kind == "completion_time" and "fraction" in metric:
-            args["fraction"] = metric["fraction"]
-        if kind == "overshoot" and "t_end" in metric:
-            args["t_end"] = metric["t_end"]
-        return function(t, y, **args)
+        args = {k: metric[k] for k in ("fraction", "t_end", "either_way") if k in metric}
+        return function(t, y, t_command=metric["t_command"], target=metric["target"], **args)
     if kind == "settling_error":
         return function(t, y, metric["target"], tuple(metric["window"]))
     return function(t, y, tuple(metric["window"]))
@@ -193,6 +190,10 @@ def run(scenario="dive", overrides=None, stop_time=None, step_size=None, algorit
         scenario.step_size = float(step_size)
     if algorithm is not None:
         scenario.algorithm = algorithm
+    steps = scenario.stop_time / scenario.step_size
+    if abs(steps - round(steps)) > 1e-9 * max(1.0, steps):
+        raise ScenarioError(f"{scenario.path}: stop_time {scenario.stop_time:g} s is not a whole number "
+                            f"of communication steps of {scenario.step_size:g} s")
     choices = dict(scenario.use)
     choices.update(use_table(use))
     if ssp is not None and choices:
@@ -218,7 +219,8 @@ def run(scenario="dive", overrides=None, stop_time=None, step_size=None, algorit
             error = str(failure)
         finally:
             execution.terminate()
-    result = RunResult(scenario, recorder.results(), error=error)
+    warnings = [message for slave in execution.slaves.values() for status, message in slave.log if status == 1]
+    result = RunResult(scenario, recorder.results(), error=error, warnings=warnings)
     if error is None:
         result.metrics = evaluate_metrics(scenario, result.results)
     if out_dir is not None and write_files:
@@ -264,7 +266,11 @@ def plot(result, path):
     figure, axes = plt.subplots(len(panels), 1, figsize=(7, 1.8 * len(panels)), sharex=True)
     axes = np.atleast_1d(axes)
     for axis, (column, label, scale) in zip(axes, panels):
-        axis.plot(data["time"], data[column] * scale)
+        values = data[column] * scale
+        axis.plot(data["time"], values)
+        if np.ptp(values) < 1e-6:  # a signal that stays put: show it flat, not its round-off
+            middle = float(np.mean(values))
+            axis.set_ylim(middle - 1.0, middle + 1.0)
         axis.set_ylabel(label, fontsize=8)
         axis.grid(True, alpha=0.3)
         if column == "vehicle.depth":
@@ -282,11 +288,12 @@ def summary(result):
              f"  parameter set {result.scenario.parameter_set}, {result.scenario.algorithm}, "
              f"step {result.scenario.step_size:g} s, stop {result.scenario.stop_time:g} s, "
              f"{len(result.results)} rows recorded"]
+    if result.error:
+        lines.append(f"  STOPPED EARLY: {result.error}")
+    lines += [f"  warning: {w}" for w in result.warnings]
     for metric in result.scenario.metrics:
         value = result.metrics.get(metric["name"], float("nan"))
         lines.append(f"  {metric['name']}: {value:.3f} {metric.get('unit', '')}".rstrip())
-    if result.error:
-        lines.append(f"  STOPPED EARLY: {result.error}")
     return "\n".join(lines)
 
 

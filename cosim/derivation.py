@@ -20,6 +20,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import fmus
+from fmus.common.parameters import require_source_tree
 from fmus.fins.model import thrust_law_coefficients, zero_thrust_curvature
 
 BLOCKS_DIR = Path(fmus.__file__).resolve().parent
@@ -147,7 +148,7 @@ def _generation(L, heave, yaw, surge, reference=None):
         "Xuu": Xuu, "Yvv": Zww, "Zww": Zww, "Kpp": 0.0, "Mqq": Nrr, "Nrr": Nrr,
         "h_max": ASSUMED["h_max"],
     }
-    fin_params = dict(fins, k_lift=k_lift, thrust_forward=thrust_forward,
+    fin_params = dict(fins, k_lift=k_lift, thrust_forward=thrust_forward, Phi_max=PAPER["Phi_heave"],
                       thrust_reverse=-PAPER["thrust_balance"] * thrust_scale,
                       thrust_balance=PAPER["thrust_balance"] * thrust_scale,
                       kappa_balance=PAPER["kappa_balance"],
@@ -155,7 +156,7 @@ def _generation(L, heave, yaw, surge, reference=None):
     coefficients = thrust_law_coefficients(fin_params["thrust_reverse"], fin_params["thrust_balance"],
                                            fin_params["kappa_balance"], fin_params["thrust_forward"])
     kappa_hover = zero_thrust_curvature(*coefficients)
-    controller = {"kappa_hover": kappa_hover,
+    controller = {"kappa_hover": kappa_hover, "Phi_max": PAPER["Phi_heave"],
                   "kappa_turn": PAPER["kappa_balance"] - kappa_hover,
                   "u_max": surge,
                   "K_z": PAPER["K_z"] * 100.0}
@@ -188,6 +189,7 @@ def differences(derived=None, rel_tol=1e-9):
 
 def write(derived=None):
     """Write the derived values into the parameter files (metadata untouched)."""
+    require_source_tree("uuv-cosim derive --write")
     derived = derived or derive_all()
     for block in ("vehicle", "fins", "controller"):
         path = BLOCKS_DIR / block / "parameters.json"

@@ -1,12 +1,11 @@
 """Figures for the documentation that are not paper figures: ``python -m cosim.docs_figures``."""
 import sys
-from pathlib import Path
 
 import numpy as np
 
+from fmus.common.parameters import require_source_tree
 from fmus.fins.flapping import FlappingFins
 
-FIGURE_DIR = Path(__file__).resolve().parent.parent / "docs" / "figures"
 
 
 def flapping_thrust(path, kappa=1.0, U=0.0, cycles=2):
@@ -36,8 +35,9 @@ def flapping_thrust(path, kappa=1.0, U=0.0, cycles=2):
 
 
 def main(argv=None):
-    FIGURE_DIR.mkdir(parents=True, exist_ok=True)
-    print(flapping_thrust(FIGURE_DIR / "flapping_thrust.png"))
+    figures = require_source_tree("python -m cosim.docs_figures") / "docs" / "figures"
+    figures.mkdir(parents=True, exist_ok=True)
+    print(flapping_thrust(figures / "flapping_thrust.png"))
     return 0
 
 

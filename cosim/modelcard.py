@@ -23,8 +23,9 @@ import numpy as np
 
 from cosim import derivation
 from cosim.variants import DEFAULT_VARIANTS, VARIANTS
+from fmus.common.parameters import SOURCE_TREE, require_source_tree
 
-CARD_PATH = Path(__file__).resolve().parent.parent / "docs" / "model.md"
+CARD_PATH = (SOURCE_TREE / "docs" / "model.md") if SOURCE_TREE else None  # in a source checkout
 SETS = ("gen2", "gen1")
 SOURCE_KINDS = ("paper", "derived", "calibrated", "assumed", "chosen", "interface", "ideal")
 
@@ -860,8 +861,11 @@ def main(argv=None):
                                      description="Write (or check) the model card docs/model.md.")
     parser.add_argument("--check", action="store_true",
                         help="exit 1 if the card on disk differs from the rendered one")
-    parser.add_argument("--output", type=Path, default=CARD_PATH, help=f"card path (default: {CARD_PATH})")
+    parser.add_argument("--output", type=Path, default=CARD_PATH,
+                        help="card path (default: docs/model.md of the source checkout)")
     args = parser.parse_args(argv)
+    if args.output is None:
+        require_source_tree("uuv-cosim modelcard")
     text = render()
     if args.check:
         current = args.output.read_text(encoding="utf-8") if args.output.exists() else None

@@ -55,7 +55,8 @@ ROWS = (
     Row("Gen2 open-loop yaw rate, yaw gait (Fig. 9)", "yaw_gen2", "steady yaw rate",
         "deg/s", 37.0, 41.0, "rel:0.05", "calibrated"),
     Row("Gen2 yaw gait net surge speed (III.B: near zero)", "yaw_gen2", "mean surge speed",
-        "m/s", 0.0, None, "abs:0.01", "prediction"),
+        "m/s", 0.0, None, "abs:0.01", "by construction",
+        "the thrust law passes through -0.7 N and +0.7 N for the yaw gait's two curvatures"),
     Row("40 cm dive, K_z = 3: time to 90 % (Fig. 10)", "dive", "dive: time to 90 % of 40 cm",
         "s", 14.0, 14.0, "abs:2", "prediction"),
     Row("40 cm dive: overshoot", "dive", "dive: overshoot", "%", None, None, "max:15", "prediction"),
@@ -102,6 +103,12 @@ COMMANDS = {"dive": ("controller.z_com", 100.0), "turn": ("controller.psi_com", 
             "turn_damped": ("controller.psi_com", RAD_TO_DEG)}
 
 NOT_REPRODUCED = (
+    "Fig. 13's steady 1.2 m/s open loop needs the Munk moment of the added-mass Coriolis matrix "
+    "scaled out (vehicle.munk_factor = 0, the default, argued in docs/model.md): with the full "
+    "potential-flow C_A (munk_factor = 1) the finless hull is pitch-unstable above about 0.3 m/s "
+    "and surge_gen2 pitches over (the run stops at the Euler-angle singularity). The paper's "
+    "low-speed model neglects body lift (II.B); a real hull's viscous effects and the fins damp "
+    "what potential flow predicts.",
     "The paper's simulation-against-experiment errors (0.7 cm mean depth error during the dive, 15 cm "
     "after 16 s of resurfacing, 16 deg mean heading error) compare its model with measured traces that "
     "the text does not contain; with no experimental data they cannot be recomputed. The paper blames "

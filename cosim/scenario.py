@@ -22,7 +22,9 @@ Keys (all optional except ``stop_time``)::
     name = "dive completion time"
     kind = "completion_time"          # completion_time, overshoot, steady_rate, steady_value, settling_error
     signal = "vehicle.depth"
-    ...                               # the metric's arguments (t_command, start, target, window)
+    ...                               # the metric's arguments: t_command, target, window,
+                                      #   fraction, t_end, either_way (see cosim.metrics); start
+                                      #   documents the nominal start (the value at t_command counts)
     unit = "s"
     scale = 1.0                       # factor applied to the value for display (e.g. 100 for cm)
 """
@@ -39,7 +41,7 @@ TOP_KEYS = {"description", "parameter_set", "stop_time", "step_size", "algorithm
 SCHEDULE_KEYS = {"time", "set", "value", "ramp"}
 RECORD_KEYS = {"interval", "variables"}
 METRIC_KEYS = {"name", "kind", "signal", "t_command", "start", "target", "window", "unit", "scale",
-               "fraction", "t_end"}
+               "fraction", "t_end", "either_way"}
 METRIC_KINDS = {"completion_time", "overshoot", "steady_rate", "steady_value", "settling_error"}
 
 

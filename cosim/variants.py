@@ -64,7 +64,7 @@ def parse_use(items):
     chosen = dict(DEFAULT_VARIANTS)
     for block, name in use_table(items).items():
         if block not in VARIANTS:
-            raise VariantError(f"--use {block}={name}: no block {block!r}; blocks: {', '.join(VARIANTS)}")
+            raise VariantError(f"use {block}={name}: no block {block!r}; blocks: {', '.join(VARIANTS)}")
         chosen[block] = name
     choices = {}
     for block, name in chosen.items():
@@ -74,17 +74,17 @@ def parse_use(items):
         elif name.endswith(".fmu"):
             path = Path(name).expanduser().resolve()
             if not path.is_file():
-                raise VariantError(f"--use {block}={name}: FMU file {path} not found")
+                raise VariantError(f"use {block}={name}: FMU file {path} not found")
             choices[block] = Choice(block, path.stem, fmu=path)
         else:
-            raise VariantError(f"--use {block}={name}: no variant {name!r}; {block} variants: "
+            raise VariantError(f"use {block}={name}: no variant {name!r}; {block} variants: "
                                + ", ".join(VARIANTS[block]) + ", or a path to an .fmu")
     return choices
 
 
 def _split(item):
     if "=" not in item:
-        raise VariantError(f"--use {item!r}: expected block=variant")
+        raise VariantError(f"use {item!r}: expected block=variant")
     block, name = item.split("=", 1)
     return block.strip(), name.strip()
 

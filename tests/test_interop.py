@@ -2,7 +2,7 @@
 and fmpy's simulate_ssp, compared with our master on the closed-loop dive.
 
 Time labels. libcosim keeps time as integer nanoseconds; the time-series
-sample of step k (read with from_step=1, see /tmp/research/NOTES.md) is the
+sample of step k (read with from_step=1: from_step=0 drops the last sample) is the
 value after the step ending at k h, which is our recorder's row k (row 0 is
 the initial value). fmpy's simulate_ssp labels each row with the step's
 *start* time but holds the values after the step, so its row k is our row
@@ -173,9 +173,9 @@ def test_fmpy_simulate_ssp_runs_the_dive(built, ours_jacobi):
     Jacobi too, but starts every connector at 0.0 instead of reading the FMUs'
     initial outputs (e.g. the curvature commands start at kappa_hover, not 0),
     so it agrees with ours only to the first step's transient, not round-off.
-    Also, fmpy 0.3.32's get_connections gives an unconnected input the source
-    of the input before it (vehicle.current_N/E/D get fins.N); fins.N is 0 on
-    this symmetric dive, so it does not matter here (checked).
+    fmpy 0.3.32's get_connections gives an unconnected input connector the
+    source of the input before it, which is why the SSD lists no connector for
+    the vehicle's current inputs: they keep their start value 0 (checked).
     """
     from fmpy.ssp.simulation import simulate_ssp
 
@@ -186,6 +186,6 @@ def test_fmpy_simulate_ssp_runs_the_dive(built, ours_jacobi):
     depth = result["vehicle.depth"]
     assert np.all(np.isfinite(depth))
     assert depth[-1] > 0.3                       # depth at t = 20 s
-    assert np.max(np.abs(result["vehicle.current_N"])) == 0.0
+    assert "vehicle.current_N" not in result.dtype.names  # no connector: the FMU keeps its start value 0
     # the same dive as ours to well under a millimetre (measured 0.62 mm, from the start transient)
     assert np.max(np.abs(depth - ours_jacobi["vehicle.depth"][1:])) < 2e-3

@@ -106,8 +106,8 @@ def test_fmpy_reads_built_ssp_with_validation(built, extracted):
     ssd = read_ssd(str(built), validate=True)
     ours = parse_ssd(extracted / SSD)
     assert [e.name for e in ssd.system.elements] == list(ours.components)
-    # the raw connections (fmpy's get_connections() is not used: for an unconnected input such
-    # as vehicle.current_N it repeats the previous input's source, fmpy 0.3.32 ssd.py:688-710)
+    # the raw connections (fmpy's get_connections() is not used: for an unconnected input
+    # connector it repeats the previous input's source, fmpy 0.3.32 ssd.py:688-710)
     assert [(c.startElement, c.startConnector, c.endElement, c.endConnector)
             for c in ssd.system.connections] == \
         [(c.start_element, c.start_connector, c.end_element, c.end_connector) for c in ours.connections]
@@ -206,20 +206,20 @@ def test_unit_mismatch_between_connected_connectors_is_refused(system_copy):
 
 
 def test_connector_unit_differing_from_fmu_variable_is_refused(system_copy):
-    # current_N is not connected: only the connector-vs-FMU check can catch this
-    path = edit(system_copy, '<ssd:Connector name="current_N" kind="input"><ssc:Real unit="m/s"/>',
-                '<ssd:Connector name="current_N" kind="input"><ssc:Real unit="m"/>')
+    # z_com is not connected: only the connector-vs-FMU check can catch this
+    path = edit(system_copy, '<ssd:Connector name="z_com" kind="parameter"><ssc:Real unit="m"/>',
+                '<ssd:Connector name="z_com" kind="parameter"><ssc:Real unit="rad"/>')
     problems = refused(path)
-    assert problems == [f"{path}: component vehicle: connector current_N: the FMU's variable has unit m/s, "
-                        "the SSD needs m"]
+    assert problems == [f"{path}: component controller: connector z_com: the FMU's variable has unit m, "
+                        "the SSD needs rad"]
 
 
 def test_connector_that_is_no_fmu_variable_is_refused(system_copy):
-    path = edit(system_copy, '<ssd:Connector name="current_N" kind="input">',
-                '<ssd:Connector name="current_X" kind="input">')
+    path = edit(system_copy, '<ssd:Connector name="z_com" kind="parameter">',
+                '<ssd:Connector name="z_set" kind="parameter">')
     problems = refused(path)
-    assert problems == [f"{path}: component vehicle: connector current_X: the FMU has no such variable "
-                        "(the SSD needs input Real in m/s)"]
+    assert problems == [f"{path}: component controller: connector z_set: the FMU has no such variable "
+                        "(the SSD needs parameter Real in m)"]
 
 
 def test_missing_fmu_is_refused(system_copy):

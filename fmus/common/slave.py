@@ -168,39 +168,52 @@ class BlockSlave(Fmi2Slave):
     def get_real(self, vrs):
         if self.failure is not None:
             raise BlockError(f"{self.instance_name} has failed: {self.failure}")
+        if self._stale:
+            self._update_outputs()
         return super().get_real(vrs)
 
     def enter_initialization_mode(self):
         self.initializing = True
 
+    # Every setter marks the outputs stale; the next getter brings them up to date, so
+    # outputs declared with direct feedthrough follow their inputs at the same time
+    # instant (FMI 2.0 co-simulation), and a set-step-get master pays nothing for it.
     def set_real(self, vrs, values):
         super().set_real(vrs, values)
-        if self.initializing:
-            self._refresh_initial_outputs()
+        self._stale = True
 
     def set_integer(self, vrs, values):
         super().set_integer(vrs, values)
-        if self.initializing:
-            self._refresh_initial_outputs()
+        self._stale = True
 
     def set_boolean(self, vrs, values):
         super().set_boolean(vrs, values)
-        if self.initializing:
-            self._refresh_initial_outputs()
+        self._stale = True
 
     def set_string(self, vrs, values):
         super().set_string(vrs, values)
-        if self.initializing:
-            self._refresh_initial_outputs()
+        self._stale = True
 
-    def _refresh_initial_outputs(self):
-        """In initialization mode keep the outputs consistent with what was set,
-        so a master can propagate initial values; bad parameters wait for exit."""
-        try:
-            self.model = self.make_model(dict(self.parameters))
-        except ValueError:
+    _stale = False
+
+    def _update_outputs(self):
+        """Outputs from the current inputs: in initialization mode from a model of the
+        parameters set so far (bad parameters wait for fmi2ExitInitializationMode);
+        in step mode from the model's state, which only fmi2DoStep advances."""
+        self._stale = False
+        if self.initializing:
+            try:
+                self.model = self.make_model(dict(self.parameters))
+            except ValueError:
+                return
+            self.output_values.update(self.evaluate(initializing=True))
             return
-        self.output_values.update(self.evaluate(initializing=True))
+        if self.model is None:
+            return
+        outputs = self.evaluate(initializing=False)
+        if not self._finite(outputs, "output", None):
+            raise BlockError(self.failure)
+        self.output_values.update(outputs)
 
     def exit_initialization_mode(self):
         self.initializing = False
@@ -211,6 +224,7 @@ class BlockSlave(Fmi2Slave):
         if self._finite(self.input_values, "input", None):
             self.output_values.update(self.evaluate(initializing=True))
             self._finite(self.output_values, "output", None)
+        self._stale = False
 
     def do_step(self, current_time, step_size):
         if self.failure is not None:
@@ -225,6 +239,7 @@ class BlockSlave(Fmi2Slave):
         if not self._finite(outputs, "output", current_time + step_size):
             return False
         self.output_values.update(outputs)
+        self._stale = False
         return True
 
     def _finite(self, values, kind, time):

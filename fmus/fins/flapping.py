@@ -6,8 +6,11 @@ quasi-steady cycle averages of ``model.py`` plus zero-mean ripples shaped like
 the CFD thrust history of the paper's Fig. 5 (two unequal thrust peaks per
 cycle, one per stroke, with brief negative dips between them)::
 
-    f_T,i(t) = f_T,avg(kappa_i, U) + T_ripple (c1 cos theta + c2 cos 2 theta + c4 cos 4 theta)
-    f_L,i(t) = k_lift Phi_i + L_ripple sin theta
+    f_T,i(t) = f_T,avg(kappa_i, U) + T_r (c1 cos theta + c2 cos 2 theta + c4 cos 4 theta)
+    f_L,i(t) = k_lift Phi_i + L_r sin theta
+
+with T_r = thrust_ripple * thrust_forward and L_r = lift_ripple * |k_lift| Phi_max
+(ripples relative to the fins' own strength, so Gen1's small fins ripple in proportion),
 
 so the cycle averages are exactly the quasi-steady values for the same
 kappa, Phi_bias and flow speed. The FMU outputs the *mean over each
@@ -61,8 +64,9 @@ class FlappingFins(QuasiSteadyFins):
         """Per-fin (thrust, lift), N, averaged over [t0, t0 + h] (h = 0: the instantaneous values)."""
         thrust, lift = self.fin_forces(stroke_bias, curvature, U)
         thrust_shape, lift_shape = self.ripple_means(t0, h)
-        return (thrust + self.params["thrust_ripple"] * thrust_shape,
-                lift + self.params["lift_ripple"] * lift_shape)
+        p = self.params
+        return (thrust + p["thrust_ripple"] * p["thrust_forward"] * thrust_shape,
+                lift + p["lift_ripple"] * abs(p["k_lift"]) * p["Phi_max"] * lift_shape)
 
     def outputs_over(self, stroke_bias, curvature, U, t0, h):
         """The FMU outputs averaged over [t0, t0 + h], as a dict of floats (SI)."""

@@ -1,6 +1,10 @@
 """pythonfmu slave of the planar vehicle (model in ``planar.py``): the same connectors as the 6-DOF one."""
+from pythonfmu.enums import Fmi2Status
+
 from .planar import SPECS, PlanarVehicle
 from .slave import VehicleSlave
+
+OUT_OF_PLANE = ("fin_Z", "fin_K", "fin_M", "ext_Z", "ext_K", "ext_M", "current_D")
 
 
 class PlanarVehicleSlave(VehicleSlave):
@@ -12,3 +16,15 @@ class PlanarVehicleSlave(VehicleSlave):
 
     def make_model(self, values):
         return PlanarVehicle(**values)
+
+    _warned = False
+
+    def advance(self, t, h):
+        if not self._warned:
+            ignored = [f"{n} = {self.input_values[n]:g}" for n in OUT_OF_PLANE if self.input_values[n] != 0.0]
+            if ignored:
+                self._warned = True
+                self.log(f"{self.instance_name}: the planar vehicle ignores out-of-plane inputs "
+                         f"(first at t = {t:g} s: {', '.join(ignored)}); the 6-DOF vehicle would leave "
+                         "the plane", Fmi2Status.warning)
+        super().advance(t, h)

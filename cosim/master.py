@@ -45,7 +45,7 @@ class Slave:
         self.model_description = md
         self.variables = {v.name: v for v in md.modelVariables}
         self.log: List[Tuple[int, str]] = []
-        self.failed = False  # after an error or fatal status the instance may only be abandoned
+        self.failed = None  # "error" (only fmi2FreeInstance may follow) or "fatal" (nothing may)
         self.fmu = FMU2Slave(guid=md.guid, unzipDirectory=unzip_dir,
                              modelIdentifier=md.coSimulation.modelIdentifier, instanceName=component.name)
         self._logger_ref = None
@@ -454,14 +454,15 @@ class Execution:
             what = what if isinstance(what, str) else what[0].format(*what[1:])
             detail = ""
             if name in self.slaves:
-                self.slaves[name].failed = True
+                status = getattr(error, "status", 4)
+                self.slaves[name].failed = "fatal" if status >= 4 else "error"
                 detail = self.slaves[name].last_error()
             message = f"component {name}: {what} failed: {detail or error}"
             raise RunError(message) from error
         errors = [m for status, m in slave.log[seen:] if status >= 3] if slave and len(slave.log) > seen else []
         if errors:  # the FMU reported an error yet returned (pythonfmu cannot return fmi2Error)
             what = what if isinstance(what, str) else what[0].format(*what[1:])
-            slave.failed = True
+            slave.failed = "error"
             raise RunError(f"component {name}: {what} failed: {errors[0]}")
         return result
 
@@ -485,14 +486,15 @@ class Execution:
 
     def terminate(self):
         for slave in self.slaves.values():
-            if slave.failed:
-                # pythonfmu destroys the Python object on a fatal error; calling into
-                # it again (even fmi2FreeInstance) crashes the process, so leave it
+            if slave.failed == "fatal":
+                # FMI allows no call after fmi2Fatal, and pythonfmu has released the Python
+                # object by then: calling into it (even fmi2FreeInstance) can crash the process
                 continue
-            try:
-                slave.fmu.terminate()
-            except Exception:
-                pass  # a failed instance cannot terminate; it is freed below
+            if slave.failed is None:
+                try:
+                    slave.fmu.terminate()
+                except Exception:
+                    pass  # it is freed below all the same
             try:
                 slave.fmu.freeInstance()
             except Exception:

@@ -410,13 +410,17 @@ BAD_PARAMETERS = [
 
 
 def assert_refuses_to_run(fmu, what):
-    """A failed instance gives no results: its next fmi2DoStep fails (fmi2Discard or worse),
-    then fmi2GetReal fails too. Only for an instance that did not return fmi2Fatal."""
+    """A failed instance gives no results: its next fmi2DoStep fails (fmi2Discard or worse);
+    fmi2GetReal returns finite last-valid values and logs the failure at fmi2Error (raising
+    would make pythonfmu 0.7.0 release the instance and crash the host on fmi2FreeInstance).
+    Only for an instance that did not return fmi2Fatal."""
     with pytest.raises(FMICallException) as raised:
         fmu.step(0.0, 0.01)
     assert raised.value.status in (fmi2Discard, fmi2Error, fmi2Fatal), what
-    with pytest.raises(FMICallException):
-        fmu._call(fmu.fmu.getReal, [fmu.vr(fmu.output_names[0])])
+    logged = len(fmu.errors())
+    values = fmu._call(fmu.fmu.getReal, [fmu.vr(fmu.output_names[0])])
+    assert all(math.isfinite(v) for v in values), what
+    assert len(fmu.errors()) > logged and "has failed" in fmu.errors()[-1], what
 
 
 def initialize_failing(fmu, **values):

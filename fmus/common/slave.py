@@ -18,8 +18,10 @@ Why not raise: pythonfmu 0.7.0 turns a Python exception into fmi2Fatal with
 the message "unknown error", and releases the instance's Python objects while
 keeping pointers to them, so any later call (even fmi2Terminate or
 fmi2FreeInstance) can crash the host. Instead the call returns, its fmi2Error
-message reaches the host's logger, and every later call on the failed
-instance refuses: fmi2DoStep with fmi2Discard, the getters with fmi2Fatal.
+message reaches the host's logger, and the failed instance stays failed:
+fmi2DoStep returns fmi2Discard (with the message again), and the getters
+return the last valid, finite values, logging the failure at fmi2Error, so a
+host can still terminate and free the instance safely.
 """
 import hashlib
 import math
@@ -45,10 +47,6 @@ class Port:
     description: str
     start: float = 0.0
     depends_on: Tuple[str, ...] = field(default_factory=tuple)
-
-
-class BlockError(RuntimeError):
-    """Raised when a host calls into an instance that has already failed."""
 
 
 class BlockSlave(Fmi2Slave):
@@ -167,8 +165,9 @@ class BlockSlave(Fmi2Slave):
 
     def get_real(self, vrs):
         if self.failure is not None:
-            raise BlockError(f"{self.instance_name} has failed: {self.failure}")
-        if self._stale:
+            self.log(f"{self.instance_name} has failed ({self.failure}); these are its last valid values",
+                     Fmi2Status.error)
+        elif self._stale:
             self._update_outputs()
         return super().get_real(vrs)
 
@@ -211,9 +210,8 @@ class BlockSlave(Fmi2Slave):
         if self.model is None:
             return
         outputs = self.evaluate(initializing=False)
-        if not self._finite(outputs, "output", None):
-            raise BlockError(self.failure)
-        self.output_values.update(outputs)
+        if self._finite(outputs, "output", None):
+            self.output_values.update(outputs)
 
     def exit_initialization_mode(self):
         self.initializing = False

@@ -189,3 +189,21 @@ def test_fmpy_simulate_ssp_runs_the_dive(built, ours_jacobi):
     assert "vehicle.current_N" not in result.dtype.names  # no connector: the FMU keeps its start value 0
     # the same dive as ours to well under a millimetre (measured 0.62 mm, from the start transient)
     assert np.max(np.abs(depth - ours_jacobi["vehicle.depth"][1:])) < 2e-3
+
+
+def test_every_variant_ssp_runs_in_libcosim(tmp_path):
+    """A combination exported with `build --use` (String, Integer and Real parameter
+    sets bound) loads and steps in libcosim unchanged."""
+    libcosim = pytest.importorskip("libcosimpy.CosimExecution", reason="libcosimpy is not installed")
+    from libcosimpy.CosimObserver import CosimObserver
+    from cosim.api import build
+
+    ssp = build(tmp_path, use={"vehicle": "planar", "fins": "flapping", "sensors": "realistic",
+                               "controller": "gait"})
+    execution = libcosim.CosimExecution.from_ssp_file(str(ssp), step_size=int(0.01 * 1e9))
+    index = {s.name.decode(): s.index for s in execution.slave_infos()}
+    psi = {v.name.decode(): v.reference for v in execution.slave_variables(index["vehicle"])}["psi"]
+    observer = CosimObserver.create_last_value()
+    execution.add_observer(observer)
+    assert execution.simulate_until(int(2.0 * 1e9))
+    assert np.isfinite(observer.last_real_values(index["vehicle"], [psi])[0])

@@ -86,7 +86,7 @@ def timed(function, *args, repeat=1):
 
 def main():
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--repeat", type=int, default=1, help="runs per case; the fastest counts (default 1)")
+    parser.add_argument("--repeat", type=int, default=3, help="runs per case; the fastest counts (default 3)")
     args = parser.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
         ssp = build(Path(tmp))

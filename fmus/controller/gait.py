@@ -33,7 +33,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..common.parameters import load_specs, resolve
+from ..common.parameters import load_specs
 from .model import FIN_NAMES, SPECS as PAPER_SPECS, Controller
 
 GAIT_FILE = Path(__file__).with_name("gait.json")
@@ -161,17 +161,13 @@ class GaitController(Controller):
     specs = SPECS
 
     def __init__(self, parameter_set="gen2", **overrides):
-        super().__init__(parameter_set, **{k: v for k, v in overrides.items() if k not in GAIT_SPECS})
-        self.params = resolve(SPECS, overrides, parameter_set)
+        super().__init__(parameter_set, **overrides)
         p = self.params
         # a sample instant a rounding error before an entry's time still sees the entry
         self.schedule = GaitSchedule(parse_gait(p["gait"], p["kappa_hover"]), p["kappa_hover"], p["Phi_max"],
                                      tolerance=1e-9 * p["Ts"])
         self.time = 0.0  # the time the next compute() evaluates the schedule at
         self.stroke_bias, self.curvature = self.schedule.commands(self.time)
-
-    def retune(self, values):
-        self.params = resolve(SPECS, dict(self.params, **values))
 
     def compute(self, u):
         """The schedule's commands at ``self.time``; the inputs ``u`` are ignored."""

@@ -29,6 +29,7 @@ from pathlib import Path
 import numpy as np
 
 from ..common.parameters import load_specs, resolve
+from ..common.sampling import SampleClock
 
 PARAMETER_FILE = Path(__file__).with_name("parameters.json")
 SPECS = load_specs(PARAMETER_FILE)
@@ -45,15 +46,17 @@ def wrap_angle(angle):
 class Controller:
     """Sampled depth and heading controller; parameters in ``parameters.json``."""
 
+    specs = SPECS
+
     def __init__(self, parameter_set="gen2", **overrides):
-        self.params = resolve(SPECS, overrides, parameter_set)
-        self.next_sample = None
+        self.params = resolve(self.specs, overrides, parameter_set)
+        self.clock = SampleClock()
         self.stroke_bias = np.zeros(4)
         self.curvature = np.full(4, self.params["kappa_hover"])
 
     def retune(self, values):
         """Change tunable parameters (gains, set points) during a run."""
-        self.params = resolve(SPECS, dict(self.params, **values))
+        self.params = resolve(self.specs, dict(self.params, **values))
 
     def depth_law(self, z, phi, theta, p, q, z_com):
         """Eq. (7): stroke biases (deg) for LF LB RF RB, saturated at Phi_max."""
@@ -93,12 +96,8 @@ class Controller:
 
     def sample(self, t, u):
         """At a sample instant (every Ts from the first call) recompute the held commands."""
-        Ts = self.params["Ts"]
-        if self.next_sample is None:
-            self.next_sample = t
-        if t + 1e-9 * Ts >= self.next_sample:
+        if self.clock.due(t, self.params["Ts"]):
             self.stroke_bias, self.curvature = self.compute(u)
-            self.next_sample += (math.floor((t - self.next_sample) / Ts + 1e-9) + 1) * Ts
         return self.outputs()
 
     def outputs(self):

@@ -64,10 +64,9 @@ class QuasiSteadyFins:
                 f"parameters thrust_reverse = {p['thrust_reverse']}, thrust_balance = "
                 f"{p['thrust_balance']}, kappa_balance = {p['kappa_balance']}, thrust_forward = "
                 f"{p['thrust_forward']} give a thrust-curvature law that is not increasing on [0, 1]")
-        self.positions = np.array([[p["x_F"], p["y_L"], p["z_P"]],
-                                   [p["x_B"], p["y_L"], p["z_P"]],
-                                   [p["x_F"], p["y_R"], p["z_P"]],
-                                   [p["x_B"], p["y_R"], p["z_P"]]])
+        # centres of pressure of LF LB RF RB as plain tuples: body_forces runs every step
+        self.positions = ((p["x_F"], p["y_L"], p["z_P"]), (p["x_B"], p["y_L"], p["z_P"]),
+                          (p["x_F"], p["y_R"], p["z_P"]), (p["x_B"], p["y_R"], p["z_P"]))
 
     def saturate(self, stroke_bias, curvature):
         """Commands clipped to the hardware range: |Phi| <= Phi_max (deg), kappa in [0, 1]."""
@@ -92,7 +91,7 @@ class QuasiSteadyFins:
         """tau = [X Y Z K M N] about the body origin from per-fin thrust and lift:
         the sums of F_i = [f_T, 0, -f_L] and r_i x F_i."""
         X = Z = K = M = N = 0.0
-        for (x, y, z), f_T, f_L in zip(self.positions.tolist(), thrust, lift):
+        for (x, y, z), f_T, f_L in zip(self.positions, thrust, lift):
             Fz = -f_L
             X += f_T
             Z += Fz

@@ -21,6 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from ..common.parameters import load_specs, resolve
+from ..common.sampling import SampleClock
 
 PARAMETER_FILE = Path(__file__).with_name("parameters.json")
 SPECS = load_specs(PARAMETER_FILE)
@@ -54,7 +55,7 @@ class Sensors:
         self.params = p = resolve(self.specs, overrides, parameter_set)
         streams = np.random.SeedSequence(int(p["seed"])).spawn(len(CHANNELS))
         self.rng = {name: np.random.Generator(np.random.PCG64(s)) for name, s in zip(CHANNELS, streams)}
-        self.next_sample = {name: None for name in CHANNELS}
+        self.clocks = {name: SampleClock() for name in CHANNELS}
         self.held = dict.fromkeys(OUTPUT_NAMES, 0.0)
 
     def _noise(self, channel, density, shape=()):
@@ -65,15 +66,7 @@ class Sensors:
 
     def _due(self, channel, t):
         """True when ``t`` is at or past the channel's next sample instant."""
-        period = self.params[f"T_{channel}"]
-        if self.next_sample[channel] is None:
-            self.next_sample[channel] = t
-        if t + 1e-9 * period < self.next_sample[channel]:
-            return False
-        # the next instant on the grid t0 + k T strictly after t
-        k = math.floor((t - self.next_sample[channel]) / period + 1e-9) + 1
-        self.next_sample[channel] += k * period
-        return True
+        return self.clocks[channel].due(t, self.params[f"T_{channel}"])
 
     def measure_gyro(self, omega):
         p = self.params

@@ -71,18 +71,6 @@ class Vehicle:
         self.nu = np.array([p[n + "0"] for n in STATE_NAMES[6:]], dtype=float)
 
     # -- equations ---------------------------------------------------------
-    def current_in_body(self, eta, current_ned):
-        """Linear current velocity [u_c v_c w_c] in body axes, m/s."""
-        R = marine.rotation_body_to_ned(eta[3], eta[4], eta[5])
-        return R.T @ current_ned
-
-    def added_mass_coriolis(self, nu_r):
-        """C_A(nu_r) with its linear-velocity blocks scaled by munk_factor (skew-symmetric for any factor)."""
-        C_A = marine.coriolis_from_mass_matrix(self.M_A, nu_r)
-        C_A[:3, 3:] *= self.munk_factor
-        C_A[3:, :3] *= self.munk_factor
-        return C_A
-
     def damping(self, nu_r):
         """D(nu_r) nu_r: linear plus diagonal quadratic damping force, N and N m."""
         return (self.D_linear + self.D_quadratic * np.abs(nu_r)) * nu_r

@@ -437,34 +437,45 @@ class Execution:
         slave = self.slaves[name]
         seen = len(slave.log)
         status = slave.fmu._functions[function_name](*args)
-        if status > fmi2Warning or len(slave.log) > seen:
-            def fail():
-                if status > fmi2Warning:
-                    raise FMICallException(function=function_name, status=status)
-            self._call(name, fail, what, _seen=seen)
+        if status > fmi2Warning:
+            self._fail(name, what, FMICallException(function=function_name, status=status))
+        if len(slave.log) > seen:
+            self._check_log(name, what, seen)
 
-    def _call(self, name, function, what, *args, _seen=None):
+    def _call(self, name, function, what, *args):
         """``function(*args)`` into an FMU; a failure or an error message becomes RunError
         naming the component, ``what`` (a string, or a (format, argument) pair) and the FMU's message."""
         slave = self.slaves.get(name)
-        seen = (len(slave.log) if slave else 0) if _seen is None else _seen
+        seen = len(slave.log) if slave else 0
         try:
             result = function(*args)
         except Exception as error:
-            what = what if isinstance(what, str) else what[0].format(*what[1:])
-            detail = ""
-            if name in self.slaves:
-                status = getattr(error, "status", 4)
-                self.slaves[name].failed = "fatal" if status >= 4 else "error"
-                detail = self.slaves[name].last_error()
-            message = f"component {name}: {what} failed: {detail or error}"
-            raise RunError(message) from error
-        errors = [m for status, m in slave.log[seen:] if status >= 3] if slave and len(slave.log) > seen else []
-        if errors:  # the FMU reported an error yet returned (pythonfmu cannot return fmi2Error)
-            what = what if isinstance(what, str) else what[0].format(*what[1:])
-            slave.failed = "error"
-            raise RunError(f"component {name}: {what} failed: {errors[0]}")
+            self._fail(name, what, error)
+        if slave and len(slave.log) > seen:
+            self._check_log(name, what, seen)
         return result
+
+    @staticmethod
+    def _describe(what):
+        return what if isinstance(what, str) else what[0].format(*what[1:])
+
+    def _fail(self, name, what, error):
+        """Raise RunError for a failed call, with the FMU's own last error message if it logged one."""
+        detail = ""
+        if name in self.slaves:
+            status = getattr(error, "status", 4)
+            self.slaves[name].failed = "fatal" if status >= 4 else "error"
+            detail = self.slaves[name].last_error()
+        raise RunError(f"component {name}: {self._describe(what)} failed: {detail or error}") from error
+
+    def _check_log(self, name, what, seen):
+        """Raise RunError if the FMU logged an error since ``seen`` yet returned
+        (pythonfmu cannot return fmi2Error); warnings pass."""
+        slave = self.slaves[name]
+        errors = [m for status, m in slave.log[seen:] if status >= 3]
+        if errors:
+            slave.failed = "error"
+            raise RunError(f"component {name}: {self._describe(what)} failed: {errors[0]}")
 
     # running
     def run(self, stop_time, step_size, progress=None):

@@ -83,15 +83,21 @@ def _stage(recipe, staging):
     return entry, package_dir
 
 
-def _rewrite_reproducibly(path):
-    with zipfile.ZipFile(path) as archive:
-        entries = {info.filename: archive.read(info) for info in archive.infolist()}
+def write_archive(path, entries):
+    """A zip archive of ``{name: bytes}`` that depends only on them: sorted
+    entries, a fixed timestamp and fixed permissions (FMUs and .ssp alike)."""
     with zipfile.ZipFile(path, "w", compression=zipfile.ZIP_DEFLATED) as archive:
         for name in sorted(entries):
             info = zipfile.ZipInfo(name, date_time=ZIP_DATE)
             info.compress_type = zipfile.ZIP_DEFLATED
             info.external_attr = 0o644 << 16
             archive.writestr(info, entries[name])
+
+
+def _rewrite_reproducibly(path):
+    with zipfile.ZipFile(path) as archive:
+        entries = {info.filename: archive.read(info) for info in archive.infolist()}
+    write_archive(path, entries)
 
 
 def build_fmu(recipe, out_dir):

@@ -18,6 +18,8 @@ from fmpy import read_model_description
 
 import ssp as ssp_data
 
+from .build import write_archive
+
 SSD_TEMPLATE = Path(ssp_data.__file__).resolve().parent / "SystemStructure.ssd"
 NS = {"ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
       "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon",
@@ -283,12 +285,8 @@ def package(out_dir, components, ssd=SSD_TEMPLATE):
             write_ssv(staging / "resources" / f"{set_name}_{name}.ssv", f"{set_name}_{name}", values, specs)
     tree.write(str(staging / "SystemStructure.ssd"), xml_declaration=True, encoding="UTF-8")
     archive_path = out_dir / SSP_NAME
-    with zipfile.ZipFile(archive_path, "w", zipfile.ZIP_DEFLATED) as archive:
-        for file in sorted(staging.rglob("*")):
-            if file.is_file():
-                info = zipfile.ZipInfo(str(file.relative_to(staging)), date_time=(1980, 1, 1, 0, 0, 0))
-                info.compress_type = zipfile.ZIP_DEFLATED
-                archive.writestr(info, file.read_bytes())
+    write_archive(archive_path, {str(file.relative_to(staging)): file.read_bytes()
+                                 for file in staging.rglob("*") if file.is_file()})
     shutil.rmtree(staging)
     return archive_path
 

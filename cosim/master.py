@@ -14,6 +14,7 @@ Time advances on an integer step counter (t = t0 + n h), never by t += h.
 """
 import functools
 import math
+import operator
 from ctypes import byref
 from dataclasses import dataclass
 from typing import Dict, List, Optional, Tuple
@@ -317,6 +318,8 @@ class Recorder:
         self.interval = max(1, int(interval))
         self.rows = []
         self._groups = None
+        self._readers = None
+        self._columns = None
 
     def record(self, execution, step_index, t):
         if step_index % self.interval:
@@ -325,16 +328,22 @@ class Recorder:
             self._groups = {}
             for column, (component, variable) in enumerate(self.variables):
                 self._groups.setdefault(component, []).append((column, variable))
-        row = [0.0] * len(self.variables)
-        for component, entries in self._groups.items():
-            values = execution.read_values(component, [variable for _, variable in entries])
-            for (column, _), value in zip(entries, values):
-                row[column] = value
-        self.rows.append((t,) + tuple(row))
+            self._readers = [execution.reader(component, [variable for _, variable in entries])
+                             for component, entries in self._groups.items()]
+            self._columns = [column for entries in self._groups.values() for column, _ in entries]
+        row = [t]
+        for read in self._readers:
+            row += read()
+        self.rows.append(row)  # columns grouped by component; results() restores the order
 
     def results(self):
         dtype = [("time", float)] + [(f"{c}.{v}", float) for c, v in self.variables]
-        return np.array(self.rows, dtype=dtype)
+        data = np.array(self.rows, dtype=float).reshape(len(self.rows), len(self.variables) + 1)
+        table = np.empty(len(self.rows), dtype=dtype)
+        table["time"] = data[:, 0]
+        for position, column in enumerate(self._columns or ()):
+            table[dtype[column + 1][0]] = data[:, position + 1]
+        return table
 
 
 # -- manipulators --------------------------------------------------------------
@@ -371,6 +380,32 @@ class Schedule:
 
 
 # -- the execution ------------------------------------------------------------------
+class _Exchange:
+    """One component's part of the value exchange, bound once after instantiation: its
+    FMI functions (:attr:`Slave.raw`), value-reference and value buffers, where its
+    outputs go in :attr:`Execution.slots` (``first:last``) and where its inputs come
+    from (``gather(slots)``). A step of five FMUs makes fifteen such exchanges, so
+    nothing here is looked up twice."""
+    __slots__ = ("log", "get", "set", "step", "out_vrs", "out_values", "n_out", "first", "last",
+                 "in_vrs", "in_values", "n_in", "gather")
+
+    def __init__(self, execution, name):
+        slave = execution.slaves[name]
+        outputs, connections = execution.outputs_of[name], execution.inputs_of[name]
+        self.log = slave.log
+        self.get, self.set, self.step = slave.raw["getReal"], slave.raw["setReal"], slave.raw["doStep"]
+        self.n_out, self.n_in = len(outputs), len(connections)
+        self.out_vrs = (fmi2ValueReference * self.n_out)(*[slave.vr(o) for o in outputs])
+        self.out_values = (fmi2Real * self.n_out)()
+        self.first = execution.slot_of[(name, outputs[0])] if outputs else 0
+        self.last = self.first + self.n_out
+        self.in_vrs = (fmi2ValueReference * self.n_in)(*[slave.vr(c.end_connector) for c in connections])
+        self.in_values = (fmi2Real * self.n_in)()
+        sources = [execution.slot_of[(c.start_element, c.start_connector)] for c in connections]
+        self.gather = (operator.itemgetter(*sources) if len(sources) > 1
+                       else lambda slots, i=(sources or [0])[0]: (slots[i],))
+
+
 class Execution:
     """Instantiates the system's FMUs and runs them at a fixed communication step."""
 
@@ -379,7 +414,6 @@ class Execution:
         self.algorithm = algorithm or GaussSeidel()
         self.start_time = start_time
         self.slaves: Dict[str, Slave] = {}
-        self.values: Dict[Tuple[str, str], float] = {}
         self.inputs_of: Dict[str, List] = {name: [] for name in system.components}
         self.outputs_of: Dict[str, List[str]] = {name: [] for name in system.components}
         for c in system.connections:
@@ -390,9 +424,13 @@ class Execution:
         self.manipulators = []
         self.time = start_time
         self._extracted = {}
-        self._buffers = {}
         self._read_buffers = {}
-        self._output_keys = {name: [(name, o) for o in outputs] for name, outputs in self.outputs_of.items()}
+        # the newest value of every connected output, in one list (a component's outputs
+        # side by side); inputs are gathered from it by index
+        self.slot_of: Dict[Tuple[str, str], int] = {(name, output): index for index, (name, output) in enumerate(
+            (name, output) for name, outputs in self.outputs_of.items() for output in outputs)}
+        self.slots: List[float] = [0.0] * len(self.slot_of)
+        self._exchange: Dict[str, _Exchange] = {}
         self.stop_requested = False
 
     def request_stop(self):
@@ -408,6 +446,7 @@ class Execution:
             slave = make_slave(component, self._extracted[fmu])
             slave.instantiate()
             self.slaves[name] = slave
+            self._exchange[name] = _Exchange(self, name)
         check_algebraic_loops(self.system, self.slaves)
         self.algorithm.setup(self)
 
@@ -420,7 +459,7 @@ class Execution:
                 raise RunError(f"component {name} failed in the previous run and cannot be reset")
             slave.log.clear()
             self._call(name, slave.fmu.reset, "reset")
-        self.values.clear()
+        self.slots[:] = [0.0] * len(self.slots)
         self.time = self.start_time
         self.stop_requested = False
 
@@ -442,7 +481,7 @@ class Execution:
             for name in order:
                 self.transfer_inputs(name)
                 self.read_outputs(name)
-            snapshot = dict(self.values)
+            snapshot = list(self.slots)
             if snapshot == previous:
                 break
             previous = snapshot
@@ -454,44 +493,57 @@ class Execution:
             self.transfer_inputs(name)
         self.time = self.start_time
 
-    # value exchange (ctypes arrays are made once per component: the exchange runs every step)
-    def _exchange_buffers(self, name):
-        buffers = self._buffers.get(name)
-        if buffers is None:
-            slave = self.slaves[name]
-            outputs = self.outputs_of[name]
-            connections = self.inputs_of[name]
-            buffers = ((fmi2ValueReference * len(outputs))(*[slave.vr(o) for o in outputs]),
-                       (fmi2Real * len(outputs))(),
-                       (fmi2ValueReference * len(connections))(*[slave.vr(c.end_connector) for c in connections]),
-                       (fmi2Real * len(connections))(),
-                       [(c.start_element, c.start_connector) for c in connections])
-            self._buffers[name] = buffers
-        return buffers
-
+    # the value exchange: the hot path, every component every step (see _Exchange)
     def read_outputs(self, name):
-        outputs = self.outputs_of[name]
-        if not outputs:
+        x = self._exchange[name]
+        if not x.n_out:
             return
-        vrs, values, _, _, _ = self._exchange_buffers(name)
-        self._fmi(name, "getReal", "getReal", vrs, len(outputs), values)
+        seen = len(x.log)
+        status = x.get(x.out_vrs, x.n_out, x.out_values)
+        if status > fmi2Warning or len(x.log) > seen:  # fmi3Warning alike
+            self._after_call(name, "getReal", "getReal", status, seen)
+        values = x.out_values[:]
         if not all(map(math.isfinite, values)):
-            output, value = next((o, v) for o, v in zip(outputs, values) if not math.isfinite(v))
+            output, value = next((o, v) for o, v in zip(self.outputs_of[name], values) if not math.isfinite(v))
             raise RunError(f"component {name}: output {output} = {value!r} is not finite at t = {self.time:g} s")
-        self.values.update(zip(self._output_keys[name], values))
+        self.slots[x.first:x.last] = values
 
     def transfer_inputs(self, name):
-        connections = self.inputs_of[name]
-        if not connections:
+        x = self._exchange[name]
+        if not x.n_in:
             return
-        _, _, vrs, values, sources = self._exchange_buffers(name)
-        current = self.values
-        for i, source in enumerate(sources):
-            values[i] = current.get(source, 0.0)
-        self._fmi(name, "setReal", "setReal", vrs, len(connections), values)
+        x.in_values[:] = x.gather(self.slots)
+        seen = len(x.log)
+        status = x.set(x.in_vrs, x.n_in, x.in_values)
+        if status > fmi2Warning or len(x.log) > seen:
+            self._after_call(name, "setReal", "setReal", status, seen)
 
     def do_step(self, name, t, h):
-        self._fmi(name, "doStep", ("doStep at t = {:g} s", t), t, h)
+        x = self._exchange[name]
+        seen = len(x.log)
+        status = x.step(t, h)
+        if status > fmi2Warning or len(x.log) > seen:
+            self._after_call(name, "doStep", ("doStep at t = {:g} s", t), status, seen)
+
+    def reader(self, component, variables):
+        """A function of no arguments that returns the current values of ``variables`` of
+        one component as a list, with one getReal if all are Real (observers call it
+        every step); otherwise through :meth:`read_values`."""
+        slave = self.slaves[component]
+        if not variables or any(slave.variables[v].type != "Real" for v in variables):
+            return lambda: self.read_values(component, variables)
+        count = len(variables)
+        vrs = (fmi2ValueReference * count)(*[slave.vr(v) for v in variables])
+        values = (fmi2Real * count)()
+        get, log = slave.raw["getReal"], slave.log
+
+        def read():
+            seen = len(log)
+            status = get(vrs, count, values)
+            if status > fmi2Warning or len(log) > seen:
+                self._after_call(component, "getReal", "getReal", status, seen)
+            return values[:]
+        return read
 
     def read_values(self, component, variables):
         """Current values of several variables of one component (Real, Integer or Boolean)."""
@@ -512,27 +564,31 @@ class Execution:
         return [values[v] for v in variables]
 
     def value(self, component, variable):
-        key = (component, variable)
-        if key in self.values:
-            return self.values[key]
+        slot = self.slot_of.get((component, variable))
+        if slot is not None:
+            return self.slots[slot]
         return self.slaves[component].get_value(variable)
 
     def set_value(self, component, variable, value):
         self._call(component, lambda: self.slaves[component].set_value(variable, value),
                    f"setting {variable} = {value!r} at t = {self.time:g} s")
-        self.values.pop((component, variable), None)
 
     def _fmi(self, name, kind, what, *args):
-        """The hot path: an FMI function (``kind`` of :attr:`Slave.raw`) called straight
-        through ctypes (fmpy's wrapper costs as much as the call), its status and the FMU's
-        log checked."""
+        """An FMI function (``kind`` of :attr:`Slave.raw`) called straight through ctypes
+        (fmpy's wrapper costs as much as the call), its status and the FMU's log checked."""
         slave = self.slaves[name]
         seen = len(slave.log)
         status = slave.raw[kind](*args)
-        if status > fmi2Warning:  # fmi3Warning alike
+        if status > fmi2Warning or len(slave.log) > seen:  # fmi3Warning alike
+            self._after_call(name, kind, what, status, seen)
+
+    def _after_call(self, name, kind, what, status, seen):
+        """Raise RunError if a call (``kind`` of :attr:`Slave.raw`) failed or the FMU logged
+        an error during it (since log entry ``seen``)."""
+        slave = self.slaves[name]
+        if status > fmi2Warning:
             self._fail(name, what, FMICallException(function=slave.FUNCTION_NAMES[kind], status=status))
-        if len(slave.log) > seen:
-            self._check_log(name, what, seen)
+        self._check_log(name, what, seen)
 
     def _call(self, name, function, what, *args):
         """``function(*args)`` into an FMU; a failure or an error message becomes RunError

@@ -32,6 +32,7 @@ class Fmi2Export(BlockSlave, Fmi2Slave):
             if causality == "output":
                 arguments["initial"] = Fmi2Initial.calculated
             self.register_variable(VARIABLE_TYPES[kind](name, **arguments))
+        self.bind_real_access(Real)
 
     def to_xml(self, model_options=dict()):
         root = super().to_xml(model_options)
@@ -68,12 +69,10 @@ class Fmi2Export(BlockSlave, Fmi2Slave):
         self.start_time = start_time
 
     def get_real(self, vrs):
-        self.before_get()
-        return super().get_real(vrs)
+        return self.get_reals(vrs, super().get_real)
 
     def set_real(self, vrs, values):
-        super().set_real(vrs, values)
-        self.after_set()
+        self.set_reals(vrs, values, super().set_real)
 
     def set_integer(self, vrs, values):
         super().set_integer(vrs, values)

@@ -51,6 +51,7 @@ class Fmi3Export(BlockSlave, Fmi3Slave):
                                        variability=Fmi3Variability.continuous,
                                        description="simulation time", getter=lambda: self.current_time))
         self.variable_units[TIME] = "s"
+        self.bind_real_access(Float64)  # every variable here is a scalar
 
     def to_xml(self, model_options=dict()):
         root = super().to_xml(model_options)
@@ -108,12 +109,10 @@ class Fmi3Export(BlockSlave, Fmi3Slave):
         return done
 
     def get_float64(self, vrs):
-        self.before_get()
-        return super().get_float64(vrs)
+        return self.get_reals(vrs, super().get_float64)
 
     def set_float64(self, vrs, values):
-        super().set_float64(vrs, values)
-        self.after_set()
+        self.set_reals(vrs, values, super().set_float64)
 
     def set_int32(self, vrs, values):
         super().set_int32(vrs, values)

@@ -124,6 +124,36 @@ class BlockSlave:
                 self._real_getters[name] = getter
         return table
 
+    def bind_real_access(self, real_type):
+        """Index the getters and setters of every scalar variable of ``real_type`` (the
+        exporter library's Real or Float64) by value reference, once all are registered.
+        The exchange gets and sets every step, and the libraries' own loops check each
+        variable's type on every call; :meth:`get_reals` and :meth:`set_reals` skip that."""
+        self._real_get = {vr: v.getter for vr, v in self.vars.items() if isinstance(v, real_type)}
+        self._real_set = {vr: v.setter for vr, v in self.vars.items()
+                          if isinstance(v, real_type) and v.setter is not None}
+
+    def get_reals(self, vrs, library_get):
+        """The Real values of ``vrs``; ``library_get(vrs)`` (the library's own getter) for
+        a reference that is not a Real, so that its error names it."""
+        if self._stale or self.failure is not None:
+            self.before_get()
+        getters = self._real_get
+        try:
+            return [float(getters[vr]()) for vr in vrs]
+        except KeyError:
+            return library_get(vrs)
+
+    def set_reals(self, vrs, values, library_set):
+        """Set the Real values of ``vrs``; ``library_set`` as for :meth:`get_reals`."""
+        setters = self._real_set
+        try:
+            for vr, value in zip(vrs, values):
+                setters[vr](value)
+        except KeyError:
+            library_set(vrs, values)
+        self._stale = True
+
     def unit_definitions(self):
         """The UnitDefinitions element of every unit a registered variable uses (the
         same element in FMI 2.0 and 3.0)."""
@@ -226,6 +256,8 @@ class BlockSlave:
 
     def _finite(self, values, kind, time):
         """True if every value is finite; else fail naming the first that is not."""
+        if all(map(math.isfinite, values.values())):
+            return True
         for name, value in values.items():
             if not math.isfinite(value):
                 when = "at initialization" if time is None else f"at t = {time:g} s"

@@ -154,8 +154,8 @@ class FullVehicle(Vehicle):
     def _rhs(self, x, tau, current):
         derivative = super()._rhs(x, tau, current)
         extra = self.added_forces(self._relative_velocity(x, current))
-        for i, row in enumerate(self._M_inv_rows):
-            derivative[6 + i] += sum(m * extra[j] for j, m in row)
+        for i, value in enumerate(self._M_inv_times(extra)):
+            derivative[6 + i] += value
         return derivative
 
     def accelerations(self, eta, nu, tau, current_ned=np.zeros(3), R=None):

@@ -10,6 +10,7 @@ FMU slave in ``slave.py`` only exposes it. Body axes x forward, y starboard,
 z down; NED earth axes; SI units throughout.
 """
 import math
+import operator
 from pathlib import Path
 
 import numpy as np
@@ -24,9 +25,15 @@ STATE_NAMES = ("x", "y", "z", "phi", "theta", "psi", "u", "v", "w", "p", "q", "r
 FORCE_NAMES = ("X", "Y", "Z", "K", "M", "N")
 
 
-def _sparse_rows(matrix):
-    """Each row of a matrix as [(column, value)] of its non-zero entries."""
-    return [[(j, float(value)) for j, value in enumerate(row) if value != 0.0] for row in np.asarray(matrix)]
+def _product(matrix):
+    """v -> matrix @ v on plain floats, as a function: entrywise for a diagonal matrix (the
+    paper's M_RB and M, whose origin is the CG), over each row's non-zero entries otherwise."""
+    matrix = np.asarray(matrix, dtype=float)
+    if not np.count_nonzero(matrix - np.diag(np.diag(matrix))):
+        diagonal = np.diag(matrix).tolist()
+        return lambda v: list(map(operator.mul, diagonal, v))
+    rows = [[(j, float(value)) for j, value in enumerate(row) if value != 0.0] for row in matrix]
+    return lambda v: [sum(m * v[j] for j, m in row) for row in rows]
 
 
 class Vehicle:
@@ -60,11 +67,10 @@ class Vehicle:
                                       p["Kpp"], p["Mqq"], p["Nrr"]])
         self.munk_factor = p["munk_factor"]
         self.h_max = p["h_max"]
-        # the same matrices as nested lists for the scalar right-hand side used by step()
-        # (sparse rows: the paper's diagonal M makes most entries zero)
-        self._M_RB_rows = _sparse_rows(self.M_RB)
+        # the same matrices on plain floats for the scalar right-hand side used by step()
+        self._M_RB_times = _product(self.M_RB)
         self._M_A = np.diag(self.M_A).tolist()
-        self._M_inv_rows = _sparse_rows(self.M_inv)
+        self._M_inv_times = _product(self.M_inv)
         self._D_linear = self.D_linear.tolist()
         self._D_quadratic = self.D_quadratic.tolist()
         self.eta = np.array([p[n + "0"] for n in STATE_NAMES[:6]], dtype=float)
@@ -130,8 +136,8 @@ class Vehicle:
         wc = R02 * cN + R12 * cE + R22 * cD
         ur, vr, wr = u - uc, v - vc, w - wc
         nu = (u, v, w, p, q, r)
-        a = [sum(m * nu[j] for j, m in row) for row in self._M_RB_rows[:3]]
-        b = [sum(m * nu[j] for j, m in row) for row in self._M_RB_rows[3:]]
+        momentum = self._M_RB_times(nu)
+        a, b = momentum[:3], momentum[3:]
         # C_RB(nu) nu = [omega x a, v x a + omega x b]
         f = [q * a[2] - r * a[1], r * a[0] - p * a[2], p * a[1] - q * a[0],
              v * a[2] - w * a[1] + q * b[2] - r * b[1],
@@ -139,14 +145,19 @@ class Vehicle:
              u * a[1] - v * a[0] + p * b[1] - q * b[0]]
         A = self._M_A
         k = self.munk_factor
-        aa = (A[0] * ur, A[1] * vr, A[2] * wr)
         ba = (A[3] * p, A[4] * q, A[5] * r)
-        f[0] += k * (q * aa[2] - r * aa[1])
-        f[1] += k * (r * aa[0] - p * aa[2])
-        f[2] += k * (p * aa[1] - q * aa[0])
-        f[3] += k * (vr * aa[2] - wr * aa[1]) + q * ba[2] - r * ba[1]
-        f[4] += k * (wr * aa[0] - ur * aa[2]) + r * ba[0] - p * ba[2]
-        f[5] += k * (ur * aa[1] - vr * aa[0]) + p * ba[1] - q * ba[0]
+        if k:
+            aa = (A[0] * ur, A[1] * vr, A[2] * wr)
+            f[0] += k * (q * aa[2] - r * aa[1])
+            f[1] += k * (r * aa[0] - p * aa[2])
+            f[2] += k * (p * aa[1] - q * aa[0])
+            f[3] += k * (vr * aa[2] - wr * aa[1]) + q * ba[2] - r * ba[1]
+            f[4] += k * (wr * aa[0] - ur * aa[2]) + r * ba[0] - p * ba[2]
+            f[5] += k * (ur * aa[1] - vr * aa[0]) + p * ba[1] - q * ba[0]
+        else:  # the default's munk_factor = 0 scales the linear-velocity terms out
+            f[3] += q * ba[2] - r * ba[1]
+            f[4] += r * ba[0] - p * ba[2]
+            f[5] += p * ba[1] - q * ba[0]
         nu_r = (ur, vr, wr, p, q, r)
         DL, DQ = self._D_linear, self._D_quadratic
         W, B = self.W, self.B
@@ -158,10 +169,11 @@ class Vehicle:
              -(xg * W - xb * B) * cth * sphi - (yg * W - yb * B) * sth)
         # M_A nu_c_dot with nu_c_dot = [-omega x v_c, 0]
         current_rate = (A[0] * -(q * wc - r * vc), A[1] * -(r * uc - p * wc), A[2] * -(p * vc - q * uc))
-        forces = [tau[i] - f[i] - (DL[i] + DQ[i] * abs(nu_r[i])) * nu_r[i] - g[i]
-                  + (current_rate[i] if i < 3 else 0.0) for i in range(6)]
-        nu_dot = [sum(m * forces[j] for j, m in row) for row in self._M_inv_rows]
-        return eta_dot + nu_dot
+        forces = [t - fi - (dl + dq * abs(n)) * n - gi for t, fi, dl, dq, n, gi in zip(tau, f, DL, DQ, nu_r, g)]
+        forces[0] += current_rate[0]
+        forces[1] += current_rate[1]
+        forces[2] += current_rate[2]
+        return eta_dot + self._M_inv_times(forces)
 
     # -- integration -------------------------------------------------------
     def step(self, dt, tau, current_ned=np.zeros(3), t=0.0):

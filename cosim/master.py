@@ -385,13 +385,15 @@ class _Exchange:
     FMI functions (:attr:`Slave.raw`), value-reference and value buffers, where its
     outputs go in :attr:`Execution.slots` (``first:last``) and where its inputs come
     from (``gather(slots)``). A step of five FMUs makes fifteen such exchanges, so
-    nothing here is looked up twice."""
+    nothing here is looked up twice. ``current``: the slots hold what a getReal of the
+    outputs would return now (no input set and no step since they were read)."""
     __slots__ = ("log", "get", "set", "step", "out_vrs", "out_values", "n_out", "first", "last",
-                 "in_vrs", "in_values", "n_in", "gather")
+                 "in_vrs", "in_values", "n_in", "gather", "current")
 
     def __init__(self, execution, name):
         slave = execution.slaves[name]
-        outputs, connections = execution.outputs_of[name], execution.inputs_of[name]
+        outputs, connections = execution.read_of[name], execution.inputs_of[name]
+        self.current = False
         self.log = slave.log
         self.get, self.set, self.step = slave.raw["getReal"], slave.raw["setReal"], slave.raw["doStep"]
         self.n_out, self.n_in = len(outputs), len(connections)
@@ -420,15 +422,22 @@ class Execution:
             self.inputs_of[c.end_element].append(c)
             if c.start_connector not in self.outputs_of[c.start_element]:
                 self.outputs_of[c.start_element].append(c.start_connector)
+        # what each exchange reads: the connected outputs, then every other Real output (so
+        # that observers find them read already, as libcosim's observers do)
+        self.read_of: Dict[str, List[str]] = {
+            name: self.outputs_of[name] + [v.name for v in component.model_description.modelVariables
+                                           if v.causality == "output" and v.type == "Real"
+                                           and v.name not in self.outputs_of[name]]
+            for name, component in system.components.items()}
         self.observers = []
         self.manipulators = []
         self.time = start_time
         self._extracted = {}
         self._read_buffers = {}
-        # the newest value of every connected output, in one list (a component's outputs
-        # side by side); inputs are gathered from it by index
+        # the newest value of every output read, in one list (a component's outputs side
+        # by side); inputs are gathered from it by index
         self.slot_of: Dict[Tuple[str, str], int] = {(name, output): index for index, (name, output) in enumerate(
-            (name, output) for name, outputs in self.outputs_of.items() for output in outputs)}
+            (name, output) for name, outputs in self.read_of.items() for output in outputs)}
         self.slots: List[float] = [0.0] * len(self.slot_of)
         self._exchange: Dict[str, _Exchange] = {}
         self.stop_requested = False
@@ -460,6 +469,8 @@ class Execution:
             slave.log.clear()
             self._call(name, slave.fmu.reset, "reset")
         self.slots[:] = [0.0] * len(self.slots)
+        for x in self._exchange.values():
+            x.current = False
         self.time = self.start_time
         self.stop_requested = False
 
@@ -504,15 +515,17 @@ class Execution:
             self._after_call(name, "getReal", "getReal", status, seen)
         values = x.out_values[:]
         if not all(map(math.isfinite, values)):
-            output, value = next((o, v) for o, v in zip(self.outputs_of[name], values) if not math.isfinite(v))
+            output, value = next((o, v) for o, v in zip(self.read_of[name], values) if not math.isfinite(v))
             raise RunError(f"component {name}: output {output} = {value!r} is not finite at t = {self.time:g} s")
         self.slots[x.first:x.last] = values
+        x.current = True
 
     def transfer_inputs(self, name):
         x = self._exchange[name]
         if not x.n_in:
             return
         x.in_values[:] = x.gather(self.slots)
+        x.current = False
         seen = len(x.log)
         status = x.set(x.in_vrs, x.n_in, x.in_values)
         if status > fmi2Warning or len(x.log) > seen:
@@ -520,6 +533,7 @@ class Execution:
 
     def do_step(self, name, t, h):
         x = self._exchange[name]
+        x.current = False
         seen = len(x.log)
         status = x.step(t, h)
         if status > fmi2Warning or len(x.log) > seen:
@@ -527,8 +541,30 @@ class Execution:
 
     def reader(self, component, variables):
         """A function of no arguments that returns the current values of ``variables`` of
-        one component as a list, with one getReal if all are Real (observers call it
-        every step); otherwise through :meth:`read_values`."""
+        one component as a list (observers call it every step): outputs from the slots
+        while they are current, the rest with one getReal if all are Real, otherwise
+        through :meth:`read_values`."""
+        x, slots = self._exchange[component], self.slots
+        slotted = [(position, self.slot_of[component, v]) for position, v in enumerate(variables)
+                   if (component, v) in self.slot_of]
+        rest = [(position, v) for position, v in enumerate(variables) if (component, v) not in self.slot_of]
+        read_all, read_rest = self._getter(component, variables), self._getter(component, [v for _, v in rest])
+        rest_positions = [position for position, _ in rest]
+
+        def read():
+            if not x.current:
+                return read_all()
+            values = [0.0] * len(variables)
+            for position, slot in slotted:
+                values[position] = slots[slot]
+            if rest_positions:
+                for position, value in zip(rest_positions, read_rest()):
+                    values[position] = value
+            return values
+        return read
+
+    def _getter(self, component, variables):
+        """A function of no arguments: the current values of ``variables`` read from the FMU."""
         slave = self.slaves[component]
         if not variables or any(slave.variables[v].type != "Real" for v in variables):
             return lambda: self.read_values(component, variables)
@@ -565,11 +601,12 @@ class Execution:
 
     def value(self, component, variable):
         slot = self.slot_of.get((component, variable))
-        if slot is not None:
+        if slot is not None and self._exchange[component].current:
             return self.slots[slot]
         return self.slaves[component].get_value(variable)
 
     def set_value(self, component, variable, value):
+        self._exchange[component].current = False  # a tunable parameter can change outputs
         self._call(component, lambda: self.slaves[component].set_value(variable, value),
                    f"setting {variable} = {value!r} at t = {self.time:g} s")
 

@@ -22,6 +22,7 @@ import numpy as np
 from . import sensitivity
 from .api import build, check_output_folder, run
 from .master import Interrupted, RunError
+from .scenario import load
 from .variants import use_table
 
 RAD_TO_DEG = 180.0 / math.pi
@@ -138,27 +139,33 @@ def scenario_names():
     return names
 
 
-def _run_one(task):
-    name, ssp = task
-    return run(name, ssp=ssp)
+def _work(task):
+    """One piece of the report's work, in a worker process: a run of the FMUs
+    ("run", scenario, ssp) or a sensitivity case ("case", Case, None)."""
+    kind, item, ssp = task
+    return run(item, ssp=ssp) if kind == "run" else sensitivity.run_case(item)
 
 
-def run_all(ssp, progress=None, workers=None):
+def run_all(ssp, progress=None, workers=None, with_sensitivity=False):
     """{scenario: RunResult} for every run the report needs, on local worker
-    processes (one per core by default; 1: in this process)."""
+    processes (one per core by default; 1: in this process), costliest first.
+    With ``with_sensitivity``, the sensitivity cases run in the same processes and
+    (results, :class:`cosim.sensitivity.Spread`) is returned.
+
+    progress  callable(done, total, label) or None
+    """
     from .sweep import map_in_processes
     names = scenario_names()
-    if workers == 1:
-        results = {}
-        for i, name in enumerate(names):
-            results[name] = run(name, ssp=ssp)
-            if progress:
-                progress(i + 1, len(names), name)
+    cases = sensitivity.simulated_cases() if with_sensitivity else []
+    tasks = [("run", name, ssp) for name in names] + [("case", case, None) for _, case in cases]
+    costs = [load(name).stop_time for name in names] + [sensitivity.CASE_COST] * len(cases)
+    outcomes = map_in_processes(_work, tasks, workers, costs,
+                                progress and (lambda done, total: progress(done, total, "runs")))
+    results = dict(zip(names, outcomes))
+    if not with_sensitivity:
         return results
-    results = dict(zip(names, map_in_processes(_run_one, [(name, ssp) for name in names], workers)))
-    if progress:
-        progress(len(names), len(names), "")
-    return results
+    found = {key: value for (key, _), value in zip(cases, outcomes[len(names):])}
+    return results, sensitivity.spread(results, found)
 
 
 def _error(ours, paper):
@@ -273,13 +280,12 @@ def main(argv=None):
     with tempfile.TemporaryDirectory() as tmp:
         ssp = build(Path(tmp), use=args.use)
         try:
-            results = run_all(ssp, progress, workers=args.workers)
+            results, spread = run_all(ssp, progress, workers=args.workers, with_sensitivity=True)
         except RunError as error:
             if isinstance(error, Interrupted):
                 raise
             print(f"error: {error}", file=sys.stderr)
             return 1
-    spread = sensitivity.compute(results, workers=args.workers, progress=progress)
     try:
         path, ok = report(results, Path(args.out), spread, args.use)
     except OSError as error:  # the runs are done: keep their report

@@ -91,6 +91,7 @@ def run(parameters=None, stop_time=20.0, step_size=0.01, schedule=(), record=("v
     sensors, controller = new_sensors(), Controller(parameter_set, **controller_values)
 
     def row(t):
+        nonlocal vehicle_out
         vehicle_out = model.outputs(*tau_and_current(fin))
         sources = {"vehicle": dict(vehicle_out, **inputs), "fins": fin_out, "sensors": measured,
                    "controller": commands}
@@ -100,19 +101,23 @@ def run(parameters=None, stop_time=20.0, step_size=0.01, schedule=(), record=("v
     steps = int(round(stop_time / step_size))
     if not math.isclose(steps * step_size, stop_time, rel_tol=1e-9):
         raise ValueError(f"stop_time {stop_time:g} s is not a whole number of steps of {step_size:g} s")
+    vehicle_out = None
     rows = [row(0.0)]
     for n in range(steps):
         t = n * step_size
         retune = {}
+        truth = vehicle_out  # the outputs row() computed, unless an input of the vehicle changes now
         for change in schedule:
             if change.time - 0.5 * step_size <= t < change.time + 0.5 * step_size:
                 if change.component == "vehicle":
                     inputs[change.variable] = change.value
+                    truth = None
                 else:
                     retune[change.variable] = change.value
         if retune:
             controller.retune(retune)
-        truth = model.outputs(*tau_and_current(fin))
+        if truth is None:
+            truth = model.outputs(*tau_and_current(fin))
         measured = sensors.sample(t, _truth(truth))
         commands = controller.sample(t, _controller_inputs(measured))
         fin_out, fin = fin_forces(commands, truth["u_r"])

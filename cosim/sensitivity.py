@@ -16,8 +16,6 @@ metrics end. The nominal column and the threshold column come from the report's
 own runs of the FMUs.
 """
 import math
-import os
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
 from typing import Dict, Optional, Tuple
 
@@ -148,37 +146,37 @@ class Spread:
         return [self.nominal[key]] + [found[key] for found in self.by_case.values()]
 
 
+def simulated_cases():
+    """[((assumption, case label), Case)] of the cases with runs of their own (the
+    threshold cases re-read the report's runs)."""
+    return [((a.name, c.label), c) for a in ASSUMPTIONS for c in a.cases if c.fraction is None]
+
+
+# a case's cost relative to a run of the FMUs of the same simulated time (measured on
+# 2026-12-14: the pure loop takes about half the time per simulated second), for ordering work
+CASE_COST = 0.5 * sum(stop_time for stop_time, _ in RUNS.values())
+
+
+def spread(results, found):
+    """The :class:`Spread` of the predictions from the report's runs ({scenario: RunResult})
+    and ``found``: {case key: :func:`run_case` of it} for every :func:`simulated_cases` case."""
+    nominal = {(p.scenario, p.metric): results[p.scenario].metrics[p.metric] for p in PREDICTIONS}
+    by_case = {(a.name, c.label): found[a.name, c.label] if c.fraction is None else with_fraction(results, c.fraction)
+               for a in ASSUMPTIONS for c in a.cases}
+    return Spread(nominal, by_case)
+
+
 def compute(results, workers=None, progress=None):
     """The :class:`Spread` of the predictions; ``results`` are the report's runs ({scenario: RunResult}).
 
     workers   processes for the runs; None: one per CPU (at most one per case)
     progress  callable(done, total, label) or None
     """
-    nominal = {(p.scenario, p.metric): results[p.scenario].metrics[p.metric] for p in PREDICTIONS}
-    by_case, runs = {}, []
-    for assumption in ASSUMPTIONS:
-        for case in assumption.cases:
-            key = (assumption.name, case.label)
-            if case.fraction is not None:
-                by_case[key] = with_fraction(results, case.fraction)
-            else:
-                runs.append((key, case))
-    workers = max(1, min(len(runs), workers or os.cpu_count() or 1))
-    if workers == 1:
-        outcomes = map(run_case, [case for _, case in runs])
-    else:
-        pool = ProcessPoolExecutor(max_workers=workers)
-        outcomes = pool.map(run_case, [case for _, case in runs])
-    try:
-        for done, ((key, _), found) in enumerate(zip(runs, outcomes), 1):
-            by_case[key] = found
-            if progress:
-                progress(done, len(runs), "sensitivity")
-    finally:
-        if workers > 1:
-            pool.shutdown()
-    ordered = {(a.name, c.label): by_case[a.name, c.label] for a in ASSUMPTIONS for c in a.cases}
-    return Spread(nominal, ordered)
+    from .sweep import map_in_processes
+    cases = simulated_cases()
+    outcomes = map_in_processes(run_case, [case for _, case in cases], workers,
+                                progress=progress and (lambda done, total: progress(done, total, "sensitivity")))
+    return spread(results, {key: found for (key, _), found in zip(cases, outcomes)})
 
 
 def _number(value):

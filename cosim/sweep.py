@@ -41,7 +41,7 @@ import threading
 import time
 import tomllib
 import zipfile
-from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, as_completed, wait
 from dataclasses import dataclass, field
 from multiprocessing import get_context
 from pathlib import Path
@@ -651,16 +651,36 @@ def _pool_context():
     return get_context("forkserver")
 
 
-def map_in_processes(function, items, workers=None):
+def map_in_processes(function, items, workers=None, costs=None, progress=None):
     """``[function(item) for item in items]`` on local worker processes (forkserver,
-    Ctrl-C left to this process); in this process when workers is 1."""
+    Ctrl-C left to this process); in this process when workers is 1.
+
+    costs     an estimate of each item's cost (any unit), or None: the items start
+              costliest first, so that the last to finish is a short one
+    progress  callable(done, total) after each item, or None
+    """
     items = list(items)
     workers = min(workers or os.cpu_count() or 1, len(items) or 1)
+    order = sorted(range(len(items)), key=lambda i: -costs[i]) if costs else range(len(items))
+    results = [None] * len(items)
     if workers == 1:
-        return [function(item) for item in items]
+        for done, i in enumerate(order, 1):
+            results[i] = function(items[i])
+            if progress:
+                progress(done, len(items))
+        return results
     with ProcessPoolExecutor(max_workers=workers, mp_context=_pool_context(),
                              initializer=_ignore_interrupts) as pool:
-        return list(pool.map(function, items))
+        futures = {pool.submit(function, items[i]): i for i in order}  # started in this order
+        try:
+            for done, future in enumerate(as_completed(futures), 1):
+                results[futures[future]] = future.result()
+                if progress:
+                    progress(done, len(items))
+        finally:
+            for future in futures:
+                future.cancel()
+    return results
 
 
 def _execute_dask(tasks, scenario, spec, client, ssps):

@@ -14,7 +14,7 @@ from pathlib import Path
 import pytest
 
 import cosim
-from cosim import cli, paper, sensitivity
+from cosim import cli, paper
 from cosim.api import RunResult
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -107,8 +107,8 @@ def test_paper_check_exit_code(monkeypatch, tmp_path, capsys, paper_results, pap
     results = paper_results
     if dive_time is not None:
         results = _doctored(paper_results, "dive", "dive: time to 90 % of 40 cm", dive_time)
-    monkeypatch.setattr(paper, "run_all", lambda ssp, progress=None, workers=None: results)
-    monkeypatch.setattr(sensitivity, "compute", lambda results, workers=None, progress=None: paper_spread)
+    monkeypatch.setattr(paper, "run_all", lambda ssp, progress=None, workers=None, with_sensitivity=False:
+                        (results, paper_spread) if with_sensitivity else results)
     assert cli.main(["paper", "--check", "--out", str(tmp_path / "report")]) == exit_code
     out, err = capsys.readouterr()
     report = (tmp_path / "report" / "report.md").read_text(encoding="utf-8")

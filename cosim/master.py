@@ -17,7 +17,7 @@ import math
 import operator
 from ctypes import byref
 from dataclasses import dataclass
-from typing import Dict, List, Optional, Tuple
+from typing import Dict, List, Tuple
 
 import numpy as np
 from fmpy import extract

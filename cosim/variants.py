@@ -10,7 +10,6 @@ connectors in the SSD: name, type, causality, unit) before anything runs.
 import zipfile
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Dict, Union
 
 from fmpy import read_model_description
 

@@ -1,6 +1,4 @@
 """Slave of the cycle-averaged fins (model in ``model.py``)."""
-import numpy as np
-
 from ..common.slave import BlockSlave, Port
 from .model import FIN_NAMES, SPECS, QuasiSteadyFins, thrust_law_coefficients, zero_thrust_curvature
 

@@ -9,6 +9,7 @@ import math
 import os
 import shutil
 import signal
+import subprocess
 import threading
 import tomllib
 import zipfile
@@ -134,15 +135,18 @@ def test_an_unusable_out_folder_is_refused_before_the_run(make, message, tmp_pat
     assert status == 2 and message in err
 
 
-@pytest.mark.skipif(os.geteuid() == 0, reason="root may write anywhere")
 def test_a_read_only_out_folder_is_refused(tmp_path, capsys):
     locked = tmp_path / "locked"
     locked.mkdir()
-    locked.chmod(0o500)
+    # root may write into any folder whatever its mode, but not into an immutable one
+    lock, unlock = ((["chattr", "+i", str(locked)], ["chattr", "-i", str(locked)]) if os.geteuid() == 0
+                    else (["chmod", "500", str(locked)], ["chmod", "700", str(locked)]))
+    if subprocess.run(lock, capture_output=True).returncode != 0:
+        pytest.skip(f"this file system cannot make {locked} read-only with {' '.join(lock[:2])}")
     try:
         status, _, err = run_cli(["run", "dive", "--out", locked / "out"], capsys)
     finally:
-        locked.chmod(0o700)
+        subprocess.run(unlock, check=True)
     assert status == 2 and "permission denied" in err
 
 

@@ -1,6 +1,4 @@
 """Slave of the 6-DOF vehicle (model in ``model.py``)."""
-import numpy as np
-
 from ..common.slave import BlockSlave, Port
 from .model import FORCE_NAMES, SPECS, STATE_NAMES, Vehicle
 
@@ -33,6 +31,9 @@ OUTPUTS = (
             depends_on=CURRENT_NAMES)))
 
 
+FORCE_INPUTS = tuple((f"fin_{n}", f"ext_{n}") for n in FORCE_NAMES)
+
+
 class VehicleSlave(BlockSlave):
     """Gen2 four-fin UUV hull: Fossen 6-DOF equations, RK4 inside the FMU."""
 
@@ -46,9 +47,7 @@ class VehicleSlave(BlockSlave):
 
     def _forces(self):
         u = self.input_values
-        tau = np.array([u[f"fin_{n}"] + u[f"ext_{n}"] for n in FORCE_NAMES])
-        current = np.array([u[name] for name in CURRENT_NAMES])
-        return tau, current
+        return [u[fin] + u[ext] for fin, ext in FORCE_INPUTS], [u[name] for name in CURRENT_NAMES]
 
     def evaluate(self, initializing):
         return self.model.outputs(*self._forces())

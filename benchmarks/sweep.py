@@ -17,7 +17,7 @@ from pathlib import Path
 
 import cosim
 import cosim.api as api
-from cosim import sweep as sweeps
+from cosim import study as sweeps
 from cosim.scenario import load as load_scenario
 from cosim.ssp import load_system
 

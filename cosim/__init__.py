@@ -2,3 +2,4 @@
 
 from .api import (Interrupted, OutputError, RunError, RunResult, ScenarioError, ScenarioWarning,  # noqa: F401
                   SystemDescriptionError, VariantError, build, run)
+from .study import SweepError, SweepResult, sweep  # noqa: F401

@@ -12,7 +12,7 @@ from .scenario import ScenarioError
 from .ssp import SystemDescriptionError
 from . import variants
 from .variants import VariantError
-from .sweep import SweepError
+from .study import SweepError
 
 
 EXIT_BAD_INPUT, EXIT_RUN_FAILED, EXIT_INTERRUPTED = 2, 1, 130
@@ -60,14 +60,14 @@ def _run(args):
 
 
 def _sweep(args):
-    from . import sweep
-    spec = sweep.load_spec(args.spec)
+    from . import study
+    spec = study.load_spec(args.spec)
     out = Path(args.out) if args.out else Path("out") / (spec.path.stem if spec.path else "sweep")
     try:
-        result = sweep.sweep(spec, workers=args.workers, client=args.dask, out_dir=out, resume=args.resume,
+        result = study.sweep(spec, workers=args.workers, client=args.dask, out_dir=out, resume=args.resume,
                              overwrite=args.overwrite, progress=True)
-    except sweep.SweepInterrupted as stopped:
-        print(f"{stopped}; the finished rows are in {out / sweep.CSV_NAME}", file=sys.stderr)
+    except study.SweepInterrupted as stopped:
+        print(f"{stopped}; the finished rows are in {out / study.CSV_NAME}", file=sys.stderr)
         return EXIT_INTERRUPTED
     failed = len(result.failed)
     print(f"sweep {spec.path.stem if spec.path else ''}: {len(result.rows)} runs, {failed} failed")

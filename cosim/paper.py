@@ -152,7 +152,7 @@ def run_all(ssp, progress=None, workers=None, with_sensitivity=False):
 
     progress  callable(done, total, label) or None
     """
-    from .sweep import map_in_processes
+    from .study import map_in_processes
     names = scenario_names()
     cases = sensitivity.simulated_cases() if with_sensitivity else []
     tasks = [("run", name, ssp) for name in names] + [("case", case, None) for _, case in cases]

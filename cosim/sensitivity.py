@@ -172,7 +172,7 @@ def compute(results, workers=None, progress=None):
     workers   processes for the runs; None: one per CPU (at most one per case)
     progress  callable(done, total, label) or None
     """
-    from .sweep import map_in_processes
+    from .study import map_in_processes
     cases = simulated_cases()
     outcomes = map_in_processes(run_case, [case for _, case in cases], workers,
                                 progress=progress and (lambda done, total: progress(done, total, "sensitivity")))

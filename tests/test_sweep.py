@@ -12,10 +12,10 @@ import pytest
 
 import cosim
 import cosim.api as api
-from cosim import cli, sweep as sweeps
+from cosim import cli, study as sweeps
 from cosim.scenario import load as load_scenario
 from cosim.ssp import load_system
-from cosim.sweep import SweepError, expand, load_spec
+from cosim.study import SweepError, expand, load_spec
 
 from pathlib import Path
 

@@ -22,12 +22,13 @@ import numpy as np
 from . import metrics as metric_functions
 from .outputs import (OutputError, check_format, check_output_folder, now, plot, summary,  # noqa: F401
                       write_outputs)
-from .quantities import UnitError, convert
+from .quantities import UnitError, convert, pint_expression
 from .build import build_fmus
 from .master import Execution, GaussSeidel, Interrupted, Jacobi, Recorder, RunError, Schedule
 from .scenario import ALGORITHMS, Scenario, ScenarioError, _split, check_times, did_you_mean, load
 from .ssp import (PARAMETER_SETS, SSD_TEMPLATE, SystemDescriptionError, bound_parameter_file, describe_source,
                   load_system, package, parse_ssd, read_ssv)
+from .show import value_range
 from .variants import DEFAULT_VARIANTS, VARIANTS, VariantError, check_choice, parse_fmi, parse_use, use_table
 
 
@@ -97,17 +98,19 @@ def _parameter_values(system, parameter_set, overrides, sources=None):
         raise ScenarioError(f"parameter set {parameter_set!r} is not one of {', '.join(PARAMETER_SETS)}"
                             f"{did_you_mean(parameter_set, PARAMETER_SETS)}")
     sources = sources or {}
-    values, origin, applied = {}, {}, {}
+    values, origin, applied, units = {}, {}, {}, {}
     for name in system.components:
         path = bound_parameter_file(system, name, parameter_set)
         source = describe_source(system, path) if path else None
+        units[name] = {}
         try:
-            values[name] = read_ssv(path) if path else {}
+            values[name] = read_ssv(path, units[name]) if path else {}
         except SystemDescriptionError as error:  # name the file inside its archive, not the temporary copy
             raise SystemDescriptionError([p.replace(str(path), source) for p in error.problems]) from None
         for variable in values[name]:
             origin[(name, variable)] = source
     problems = []
+    driven = {(c.end_element, c.end_connector): f"{c.start_element}.{c.start_connector}" for c in system.connections}
     for key, value in overrides.items():
         component, variable = key.split(".")
         where = sources.get(key, "overrides")
@@ -121,6 +124,11 @@ def _parameter_values(system, parameter_set, overrides, sources=None):
         if found is None:
             problems.append(f"{where}: component {component} has no parameter or input {variable!r}"
                             f"{_suggest(variable, settable)} (`uuv-cosim show {component}` lists them)")
+            continue
+        if (component, variable) in driven:
+            problems.append(f"{where}: {key} is an input the connection from {driven[component, variable]} "
+                            f"drives, so a value set here is overwritten at once: set {driven[component, variable]} "
+                            "(or its parameters) instead")
             continue
         if isinstance(value, str) and found.type in ("Real", "Integer"):
             try:
@@ -137,23 +145,52 @@ def _parameter_values(system, parameter_set, overrides, sources=None):
             problems.append(f"{where}: {key} = {value!r}: {component}.{variable} is a {found.type}")
             continue
         values[component][variable] = value
+        units[component].pop(variable, None)  # converted above, if it had a unit
         origin[(component, variable)] = where
         applied[key] = {"value": value, "unit": found.unit or "", "source": where}
     for component, assignments in values.items():
         variables = {v.name: v for v in system.components[component].model_description.modelVariables}
-        for variable, value in assignments.items():
-            declared = variables.get(variable)
-            if declared is None or declared.type not in ("Real", "Integer"):
+        specs = block_specs(system, component)
+        for variable, value in list(assignments.items()):
+            declared, where = variables.get(variable), origin[(component, variable)]
+            if declared is None or declared.causality not in ("parameter", "input"):
+                settable = {v.name: v for v in variables.values() if v.causality in ("parameter", "input")}
+                problems.append(f"{where}: component {component} has no parameter or input {variable!r}"
+                                f"{_suggest(variable, settable)}")
                 continue
+            if declared.type not in ("Real", "Integer"):
+                continue
+            unit = units[component].get(variable)
+            if unit and unit != (declared.unit or ""):
+                try:
+                    value = assignments[variable] = convert(f"{value!r} {pint_expression(unit)}", declared.unit,
+                                                            f"{where}: {variable} (unit {unit!r})")
+                except UnitError as error:
+                    problems.append(str(error))
+                    continue
+            spec = specs.get(variable)
             low = float(declared.min) if declared.min is not None else -math.inf
             high = float(declared.max) if declared.max is not None else math.inf
-            if not low <= value <= high:
+            # our block's own declaration knows exclusive bounds (m > 0), FMI's min and max do not
+            if spec.problem(value) if spec is not None else not low <= value <= high:
                 unit = f" {declared.unit}" if declared.unit else ""
-                problems.append(f"{origin[(component, variable)]}: {component}.{variable} = {value!r}{unit} "
-                                f"is outside its declared range [{declared.min or '-inf'}, {declared.max or 'inf'}]")
+                interval = (value_range(spec) if spec is not None
+                            else f"[{declared.min or '-inf'}, {declared.max or 'inf'}]")
+                problems.append(f"{where}: {component}.{variable} = {value!r}{unit} "
+                                f"is outside its declared range {interval}")
     if problems:
         raise ScenarioError("; ".join(problems))
     return values, applied
+
+
+def block_specs(system, component):
+    """{parameter: ParameterSpec} of a component built from one of our blocks (found by
+    its FMU's model identifier), {} for any other FMU."""
+    identifier = system.components[component].model_description.coSimulation.modelIdentifier
+    for recipe in VARIANTS.get(component, {}).values():
+        if recipe.identifier == identifier:
+            return recipe.slave_class().specs
+    return {}
 
 
 def _suggest(name, variables):

@@ -5,7 +5,8 @@ from .scenario import ScenarioError, builtin_names, did_you_mean, load, resolve_
 from .variants import DEFAULT_VARIANTS, VARIANTS
 
 
-def _range(spec):
+def value_range(spec):
+    """A parameter's declared range as an interval, "(0, inf]" ("-" for Boolean and String)."""
     if spec.type in ("Boolean", "String"):
         return "-"
     low = "-inf" if spec.minimum is None else f"{spec.minimum:g}"
@@ -27,7 +28,7 @@ def describe_block(block, variant=None):
     for name, spec in slave.specs.items():
         gen1 = spec.values.get("gen1", spec.default)
         source = spec.sources.get("gen2", "")
-        lines.append(f"  {name:16s} {spec.unit or '1':12s} {_range(spec):18s} {_value(spec.default):>12s} "
+        lines.append(f"  {name:16s} {spec.unit or '1':12s} {value_range(spec):18s} {_value(spec.default):>12s} "
                      f"{_value(gen1):>12s}  {spec.description}; {source}")
     for kind, ports in (("inputs", slave.inputs), ("outputs", slave.outputs)):
         lines += ["", f"{kind}:"]

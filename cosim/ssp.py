@@ -304,8 +304,9 @@ def write_ssv(path, name, values, specs):
     etree.ElementTree(root).write(str(path), xml_declaration=True, encoding="UTF-8", pretty_print=True)
 
 
-def read_ssv(path):
-    """{name: value} of a parameter set file (values typed: float, int, bool or str)."""
+def read_ssv(path, units=None):
+    """{name: value} of a parameter set file (values typed: float, int, bool or str);
+    ``units``, a dict, receives {name: unit} of the Real values that declare one."""
     tree = _parse_valid(Path(path), "SystemStructureParameterValues.xsd", "parameter set")
     values = {}
     for node in tree.getroot().findall("ssv:Parameters/ssv:Parameter", NS):
@@ -314,6 +315,8 @@ def read_ssv(path):
         text = typed.get("value")
         values[node.get("name")] = {"Real": float, "Integer": int, "String": str,
                                     "Boolean": lambda s: s in ("true", "1")}[kind](text)
+        if units is not None and kind == "Real" and typed.get("unit"):
+            units[node.get("name")] = typed.get("unit")
     return values
 
 

@@ -65,7 +65,7 @@ def _sweep(args):
     out = Path(args.out) if args.out else Path("out") / (spec.path.stem if spec.path else "sweep")
     try:
         result = study.sweep(spec, workers=args.workers, client=args.dask, out_dir=out, resume=args.resume,
-                             overwrite=args.overwrite, progress=True)
+                             overwrite=args.overwrite, progress=True, names=("--out", "--workers", "--dask"))
     except study.SweepInterrupted as stopped:
         print(f"{stopped}; the finished rows are in {out / study.CSV_NAME}", file=sys.stderr)
         return EXIT_INTERRUPTED

@@ -22,6 +22,17 @@ A sweep spec (TOML) names a scenario and the runs::
     "sensors.seed" = { integers = [0, 999999] }
     "vehicle.m,vehicle.volume" = { uniform = [0.9, 1.1], relative = true }   # one factor for both
 
+A value may carry a unit (``"3 deg/cm"``, in [grid], parameters and choice
+lists); it is converted to the variable's declared unit (the FMU's) before
+anything runs, so rows, sweep.csv and plots hold numbers in that unit
+(manifest.json's ``units`` names it). Uniform, integers and normal bounds are
+numbers in the declared unit (or factors, relative = true).
+
+Before any run and before any file is written, every name (variable, trace)
+and value is checked against the built systems, with a "did you mean"; grid,
+choice, uniform and integers values must lie in the variable's declared range
+(a normal's mean too: a draw beyond the range is a failed row).
+
 The runs are grid points x use x seeds x random draws. Each worker loads each
 built .ssp once and reuses its FMU instances from run to run (fmi2Reset),
 which gives the same rows as fresh instances; a failed run is a row with
@@ -65,6 +76,7 @@ SAMPLINGS = ("lhs", "random")
 FIXED_COLUMNS = ("run_id",)
 TAIL_COLUMNS = ("status", "error", "wall_time_s")
 CSV_NAME = "sweep.csv"
+DASK_TIMEOUT = 10.0  # s, to connect to a scheduler
 
 
 class SweepError(ValueError):
@@ -122,6 +134,7 @@ class SweepSpec:
     random_seed: int = 0
     sampling: str = "random"
     text: str = ""
+    units: Dict[str, str] = field(default_factory=dict)   # swept variable -> declared unit (after check_values)
 
     @property
     def digest(self):
@@ -195,7 +208,10 @@ def _draw(where, table):
     if not isinstance(relative, bool):
         raise SweepError(f"{where}: relative = {relative!r} must be true or false")
     if kind == "choice":
-        return Draw(kind, list(_values_list(f"{where}: choice", arguments)), relative)
+        values = list(_values_list(f"{where}: choice", arguments))
+        if relative:
+            values = [_number(f"{where}: choice (relative = true: factors)", v) for v in values]
+        return Draw(kind, values, relative)
     if not isinstance(arguments, list) or len(arguments) != 2:
         raise SweepError(f"{where}: {kind} = {arguments!r} must be two numbers")
     numbers = [_number(f"{where}: {kind}", a) for a in arguments]
@@ -357,6 +373,101 @@ def _random_draws(spec):
                   for name, u in zip(names, row) for target in spec.random[name].targets) for row in unit]
 
 
+# -- the spec against the built systems -------------------------------------------------------------
+def check_values(spec, scenario, systems):
+    """The spec with every value checked against each of the sweep's loaded
+    systems (``api._parameter_values``: names with a did-you-mean, types, declared
+    ranges) and every value with a unit converted to the variable's declared unit;
+    ``units`` {variable: declared unit} filled in. Checked: ``parameters`` (with the
+    scenario's), each grid value, each choice, the bounds of uniform and integers,
+    a normal's mean (relative draws as factors on the run's value), ``traces``
+    against what the runs record, ``seeds`` against the components' seed
+    parameters. SweepError naming the spec file, the key and the value."""
+    where = str(spec.path) if spec.path else "sweep spec"
+    checked = copy.deepcopy(spec)
+    converted = {}   # (key, index) -> value in the declared unit, the same in every system
+    for system in systems:
+        base = Runner.base_scenario(scenario, spec)
+        fixed = _checked_values(system, base, base.parameters, base.sources)
+        for variable in spec.parameters:
+            _agree(converted, ("parameters", variable, None), fixed[variable], f"{where}: parameters {variable}")
+        for variable, values in spec.grid.items():
+            for i, value in enumerate(values):
+                _agree(converted, ("grid", variable, i), _checked_value(system, base, variable, value,
+                                                                        f"{where}: [grid]"),
+                       f"{where}: [grid] {variable}")
+        for key, draw in spec.random.items():
+            arguments = [draw.arguments[0]] if draw.kind == "normal" else draw.arguments
+            label = f"{where}: [random] {key} {draw.kind} = {draw.arguments!r}{' (relative)' if draw.relative else ''}"
+            for target in draw.targets:
+                for i, value in enumerate(arguments):
+                    if draw.relative:
+                        value *= _nominal_named(system, base, target, label)
+                    value = _checked_value(system, base, target, value, label)
+                    if draw.kind == "choice" and not draw.relative:
+                        _agree(converted, ("random", key, i), value, f"{label}: {target}")
+        for variable in spec.variables:
+            _agree(checked.units, variable, _declared_unit(system, variable), f"{where}: {variable}'s unit")
+        try:
+            recorded = [f"{c}.{v}" for c, v in api._record_list(system, base)]
+        except ScenarioError as error:
+            raise SweepError(str(error)) from None
+        for name in spec.traces:
+            if name not in recorded:
+                raise SweepError(f"{where}: traces: {name!r} is not recorded in these runs"
+                                 f"{did_you_mean(name, recorded)} (`uuv-cosim show` lists the outputs)")
+        if spec.seeds and not _seeded(system):
+            raise SweepError(f"{where}: seeds = {spec.seeds!r}: no component of this system has a seed parameter "
+                             f"(variants: {' '.join(f'{b}={v}' for b, v in api.variants_of(system).items())})")
+    for (kind, key, i), value in converted.items():
+        if kind == "parameters":
+            checked.parameters[key] = value
+        else:
+            (checked.grid[key] if kind == "grid" else checked.random[key].arguments)[i] = value
+    return checked
+
+
+def _checked_values(system, scenario, values, sources):
+    """{variable: value in its declared unit} of checked start values (SweepError)."""
+    try:
+        _, applied = api._parameter_values(system, scenario.parameter_set, values, sources)
+    except (ScenarioError, SystemDescriptionError) as error:
+        raise SweepError(str(error)) from None
+    return {variable: applied[variable]["value"] for variable in values}
+
+
+def _checked_value(system, scenario, variable, value, where):
+    return _checked_values(system, scenario, {variable: value}, {variable: where})[variable]
+
+
+def _nominal_named(system, scenario, variable, where):
+    """The value a relative draw multiplies; an unknown variable named with a did-you-mean."""
+    try:
+        return Runner._nominal(system, scenario, variable)
+    except ScenarioError as error:
+        _checked_value(system, scenario, variable, 1.0, where)  # refuses an unknown name, with a did-you-mean
+        raise SweepError(f"{where}: {error}") from None
+
+
+def _declared_unit(system, variable):
+    component, name = variable.split(".")
+    declared = {v.name: v for v in system.components[component].model_description.modelVariables}
+    return declared[name].unit or ""
+
+
+def _agree(table, key, value, where):
+    """table[key] = value, refused when another system (a variant) gave another value."""
+    if table.setdefault(key, value) != value:
+        raise SweepError(f"{where}: {table[key]!r} in one variant of the system, {value!r} in another "
+                         "(declared in different units): sweep the variants apart")
+
+
+def _seeded(system):
+    """The components with a ``seed`` parameter."""
+    return [name for name, c in system.components.items()
+            if any(v.name == "seed" and v.causality == "parameter" for v in c.model_description.modelVariables)]
+
+
 # -- a worker's runs ---------------------------------------------------------------------------------
 class Runner:
     """Runs of one sweep in one process: each .ssp is loaded (extracted, FMUs
@@ -411,11 +522,17 @@ class Runner:
         row["wall_time_s"] = time.perf_counter() - started
         return row
 
-    def _scenario(self, system, run, row):
-        scenario = copy.deepcopy(self.scenario)
-        for variable, value in self.spec.parameters.items():
+    @staticmethod
+    def base_scenario(scenario, spec):
+        """A copy of the scenario with the spec's fixed parameters: what every run starts from."""
+        scenario = copy.deepcopy(scenario)
+        for variable, value in spec.parameters.items():
             scenario.parameters[variable] = value
-            scenario.sources[variable] = f"{self.spec.path or 'sweep spec'}: parameters"
+            scenario.sources[variable] = f"{spec.path or 'sweep spec'}: parameters"
+        return scenario
+
+    def _scenario(self, system, run, row):
+        scenario = self.base_scenario(self.scenario, self.spec)
         for variable, value, relative in run.values:
             if relative:
                 nominal = self._nominal(system, scenario, variable)
@@ -427,9 +544,7 @@ class Runner:
         row["use"] = run.use_label
         if run.seed is not None:
             row["seed"] = run.seed
-            seeded = [name for name, c in system.components.items()
-                      if any(v.name == "seed" and v.causality == "parameter"
-                             for v in c.model_description.modelVariables)]
+            seeded = _seeded(system)
             if not seeded:
                 raise ScenarioError(f"seeds: no component of this system has a seed parameter "
                                     f"(variants: {run.use_label})")
@@ -442,7 +557,10 @@ class Runner:
     def _nominal(system, scenario, variable):
         """The value a relative draw multiplies: the scenario's, else the parameter set's, else the start."""
         if variable in scenario.parameters:
-            return float(scenario.parameters[variable])
+            value = scenario.parameters[variable]
+            if isinstance(value, str):  # with a unit
+                value = _checked_value(system, scenario, variable, value, scenario.sources.get(variable, variable))
+            return float(value)
         component, name = variable.split(".")
         if component not in system.components:
             raise ScenarioError(f"[random] {variable}: no component {component!r}")
@@ -506,17 +624,25 @@ def _read_rows(path):
         return list(csv.DictReader(file))
 
 
-def sweep(spec, workers=None, client=None, out_dir=None, resume=False, overwrite=False, progress=False):
+def sweep(spec, workers=None, client=None, out_dir=None, resume=False, overwrite=False, progress=False,
+          names=("out_dir", "workers", "client")):
     """Run every run of a sweep spec; returns a :class:`SweepResult`.
 
     spec      a SweepSpec, a path to a TOML spec or a dict of the same keys
-    workers   local worker processes (default: one per core; 1 runs in this process)
+    workers   local worker processes, a whole number >= 1 (default: one per core;
+              1 runs in this process)
     client    a dask.distributed Client, or a scheduler address, to run on instead
     out_dir   where sweep.csv, manifest.json, traces/ and plots go; None: nowhere
     resume    skip the runs already in out_dir/sweep.csv (same spec only)
     overwrite replace an earlier sweep's files in out_dir (else they are refused)
     progress  a progress bar on stderr (runs done, failures, time left)
+    names     what the caller calls out_dir, workers and client in its messages
+              (the CLI: --out, --workers, --dask)
 
+    Everything is checked before any run starts and before any file is written
+    (SweepError, OutputError, ScenarioError, VariantError): the spec, then the
+    arguments, the output folder, the Dask scheduler (connected to), and the
+    spec's names and values against the built systems (:func:`check_values`).
     A failed run is a row with status "failed"; Ctrl-C raises SweepInterrupted
     with every finished row (already on disk when out_dir is given).
     """
@@ -526,51 +652,84 @@ def sweep(spec, workers=None, client=None, out_dir=None, resume=False, overwrite
         scenario.stop_time = spec.stop_time
     if spec.step_size is not None:
         scenario.step_size = spec.step_size
+    if workers is not None:
+        _integer(names[1], workers, 1)
+    done_rows, csv_path = [], None
+    if out_dir is not None:
+        out_dir = Path(out_dir)
+        api.check_output_folder(out_dir, names[0])
+        csv_path = out_dir / CSV_NAME
+        done_rows = _previous_rows(out_dir, spec, resume, overwrite)
+    client, own_client = _connect(client, names[2])
+    try:
+        with tempfile.TemporaryDirectory(prefix="uuv_cosim_sweep_") as tmp:
+            ssps = {}
+            for use in spec.use:
+                key = tuple(sorted(use.items()))
+                ssps[key] = api.build(Path(tmp) / f"build_{len(ssps)}", use=use)
+            spec = check_values(spec, scenario, [load_system(path, extract_dir=Path(tmp) / f"check_{i}")
+                                                 for i, path in enumerate(ssps.values())])
+            return _run_all(spec, scenario, ssps, workers, client, out_dir, done_rows, progress, names[0])
+    finally:
+        if own_client:
+            client.close()
+
+
+def _run_all(spec, scenario, ssps, workers, client, out_dir, done_rows, progress, out_name):
+    """The runs of a checked spec not among done_rows, their rows written to out_dir as they finish."""
     runs = expand(spec)
     metric_names = [m["name"] for m in scenario.metrics if spec.metrics is None or m["name"] in spec.metrics]
     extra = (["use"] if len(spec.use) > 1 or spec.use != [{}] else []) + (["seed"] if spec.seeds else [])
     columns = list(FIXED_COLUMNS) + spec.variables + extra + metric_names + list(TAIL_COLUMNS)
-    done_rows, csv_path = [], None
-    if out_dir is not None:
-        out_dir = Path(out_dir)
-        api.check_output_folder(out_dir)
-        csv_path = out_dir / CSV_NAME
-        done_rows = _previous_rows(out_dir, spec, resume, overwrite)
     done_ids = {int(row["run_id"]) for row in done_rows}
     pending = [run for run in runs if run.run_id not in done_ids]
     result = SweepResult(spec, columns, list(done_rows), len(runs), out_dir)
-    with tempfile.TemporaryDirectory(prefix="uuv_cosim_sweep_") as tmp:
-        ssps = {}
-        for use in spec.use:
-            key = tuple(sorted(use.items()))
-            ssps[key] = api.build(Path(tmp) / f"build_{len(ssps)}", use=use)
-        digests = {key: _digest(path) for key, path in ssps.items()}
-        if out_dir is not None:
-            out_dir.mkdir(parents=True, exist_ok=True)
-            _write_manifest(out_dir, spec, ssps, digests, len(runs))
-            writer = _RowWriter(csv_path, columns, append=bool(done_rows))
-        else:
-            writer = None
-        tasks = [{"run": run, "digest": digests[run.use], "ssp": str(ssps[run.use]), "sweep": spec.text}
-                 for run in pending]
-        bar = _progress_bar(len(runs), len(done_rows)) if progress else None
+    digests = {key: _digest(path) for key, path in ssps.items()}
+    writer = None
+    if out_dir is not None:
         try:
-            for row in _execute(tasks, scenario, spec, workers, client, ssps):
-                trace = row.pop("_trace", None)
-                if trace is not None and out_dir is not None:
-                    _write_trace(out_dir, row["run_id"], trace)
-                result.rows.append(row)
-                if writer:
-                    writer.write(row)
-                if bar:
-                    bar.update(1)
-                    bar.set_postfix(failed=len(result.failed))
-        except KeyboardInterrupt:
-            raise SweepInterrupted(_finish(result, writer)) from None
-        finally:
+            out_dir.mkdir(parents=True, exist_ok=True)
+        except OSError as error:
+            raise SweepError(f"{out_name} {out_dir}: cannot create the folder ({error.strerror or error})") from None
+        units = dict(spec.units, **{m["name"]: m.get("unit", "") for m in scenario.metrics
+                                    if m["name"] in metric_names})
+        _write_manifest(out_dir, spec, ssps, digests, len(runs), units)
+        writer = _RowWriter(out_dir / CSV_NAME, columns, append=bool(done_rows))
+    tasks = [{"run": run, "digest": digests[run.use], "ssp": str(ssps[run.use]), "sweep": spec.text}
+             for run in pending]
+    bar = _progress_bar(len(runs), len(done_rows)) if progress else None
+    try:
+        for row in _execute(tasks, scenario, spec, workers, client, ssps):
+            trace = row.pop("_trace", None)
+            if trace is not None and out_dir is not None:
+                _write_trace(out_dir, row["run_id"], trace)
+            result.rows.append(row)
+            if writer:
+                writer.write(row)
             if bar:
-                bar.close()
+                bar.update(1)
+                bar.set_postfix(failed=len(result.failed))
+    except KeyboardInterrupt:
+        raise SweepInterrupted(_finish(result, writer)) from None
+    finally:
+        if bar:
+            bar.close()
     return _finish(result, writer, plots=True)
+
+
+def _connect(client, name):
+    """(a dask.distributed Client or None, whether this sweep opened it): a scheduler
+    address is connected to here, before anything is written."""
+    if not isinstance(client, str):
+        return client, False
+    try:
+        from distributed import Client
+    except ImportError:
+        raise SweepError(f"{name}: a Dask cluster needs dask.distributed: pip install \"uuv-cosim[dask]\"") from None
+    try:
+        return Client(client, timeout=DASK_TIMEOUT), True
+    except (OSError, ValueError, TypeError) as error:
+        raise SweepError(f"{name} {client}: cannot reach the scheduler ({error})") from None
 
 
 def _finish(result, writer, plots=False):
@@ -616,8 +775,6 @@ def _execute(tasks, scenario, spec, workers, client, ssps):
         yield from _execute_dask(tasks, scenario, spec, client, ssps)
         return
     workers = workers or os.cpu_count() or 1
-    if workers < 1:
-        raise SweepError(f"workers = {workers}: must be >= 1")
     if workers == 1:
         runner = Runner(scenario, spec)
         try:
@@ -684,29 +841,16 @@ def map_in_processes(function, items, workers=None, costs=None, progress=None):
 
 
 def _execute_dask(tasks, scenario, spec, client, ssps):
+    from distributed import as_completed
+    # the .ssp travels as bytes: the workers need not share a file system with us
+    data = {key: client.scatter(Path(path).read_bytes(), broadcast=True) for key, path in ssps.items()}
+    futures = [client.submit(_dask_task, task, scenario, spec, data[task["run"].use], pure=False)
+               for task in tasks]
     try:
-        from distributed import Client, as_completed
-    except ImportError:
-        raise SweepError("a Dask cluster needs dask.distributed: pip install \"uuv-cosim[dask]\"") from None
-    own = isinstance(client, str)
-    if own:
-        try:
-            client = Client(client, timeout=10)
-        except OSError as error:
-            raise SweepError(f"--dask {client}: cannot reach the scheduler ({error})") from None
-    try:
-        # the .ssp travels as bytes: the workers need not share a file system with us
-        data = {key: client.scatter(Path(path).read_bytes(), broadcast=True) for key, path in ssps.items()}
-        futures = [client.submit(_dask_task, task, scenario, spec, data[task["run"].use], pure=False)
-                   for task in tasks]
-        try:
-            for future in as_completed(futures):
-                yield future.result()
-        finally:
-            client.cancel(futures)
+        for future in as_completed(futures):
+            yield future.result()
     finally:
-        if own:
-            client.close()
+        client.cancel(futures)
 
 
 class _RowWriter:
@@ -753,12 +897,13 @@ def _write_trace(out_dir, run_id, trace):
         writer.writerows(zip(*(trace[n].tolist() for n in names)))
 
 
-def _write_manifest(out_dir, spec, ssps, digests, total):
+def _write_manifest(out_dir, spec, ssps, digests, total, units):
     manifest = {
         "spec_file": str(spec.path) if spec.path else None,
         "spec": spec.text,
         "spec_sha256": spec.digest,
         "runs": total,
+        "units": units,   # sweep.csv column -> unit: swept values in the variables' declared units
         "package_version": package_version(),
         "started": now(),
         "systems": [{"use": dict(key), "ssp_sha256_16": digests[key], "fmus": _fmu_checksums(path)}

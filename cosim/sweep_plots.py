@@ -5,6 +5,9 @@
 * two grid variables: a heat map of the metric's mean over the other axes;
 * a Monte Carlo without a grid: the metric's distribution (histogram, with
   median and 5-95 % band) and its scatter against each drawn variable.
+
+The swept values are numbers in their variables' declared units (the spec as
+checked by ``cosim.study.check_values``), which the axes name.
 """
 import re
 
@@ -23,6 +26,12 @@ def _numeric(rows, name):
         except (TypeError, ValueError):
             values.append(np.nan)
     return np.array(values)
+
+
+def _label(spec, variable):
+    """``controller.K_z (deg/m)``: a swept variable with its declared unit."""
+    unit = spec.units.get(variable)
+    return f"{variable} ({unit})" if unit else variable
 
 
 def plot_sweep(result, out_dir):
@@ -46,7 +55,7 @@ def plot_sweep(result, out_dir):
         elif len(grid) == 1:
             figure = _against_one(plt, rows, grid[0], metric, y, spec)
         elif spec.random:
-            figure = _spread(plt, rows, [d.targets[0] for d in spec.random.values()], metric, y)
+            figure = _spread(plt, rows, [d.targets[0] for d in spec.random.values()], metric, y, spec)
         else:
             continue
         path = out_dir / f"sweep_{_slug(metric)}.png"
@@ -68,7 +77,7 @@ def _against_one(plt, rows, variable, metric, y, spec):
         axis.plot(levels, [np.median(g) if len(g) else np.nan for g in groups], "o-", alpha=0.6)
     else:
         axis.plot(levels, [g[0] if len(g) else np.nan for g in groups], "o-")
-    axis.set_xlabel(variable)
+    axis.set_xlabel(_label(spec, variable))
     axis.set_ylabel(metric, fontsize=8)
     axis.grid(True, alpha=0.3)
     axis.set_title(f"{metric} against {variable} ({len(rows)} runs)", fontsize=9)
@@ -93,14 +102,14 @@ def _heat_map(plt, rows, grid, metric, y, spec):
             text = f"{table[i, j]:.3g}" if np.isfinite(table[i, j]) else "n/a"  # n/a: NaN (e.g. never reached)
             axis.text(j, i, text, ha="center", va="center", fontsize=7,
                       color="w" if np.isfinite(table[i, j]) else "k")
-    axis.set_xlabel(grid[0])
-    axis.set_ylabel(grid[1])
+    axis.set_xlabel(_label(spec, grid[0]))
+    axis.set_ylabel(_label(spec, grid[1]))
     figure.colorbar(image, ax=axis, label=metric)
     axis.set_title(metric, fontsize=9)
     return figure
 
 
-def _spread(plt, rows, variables, metric, y):
+def _spread(plt, rows, variables, metric, y, spec):
     finite = np.isfinite(y)
     figure, axes = plt.subplots(1, 1 + len(variables), figsize=(3.2 * (1 + len(variables)), 3.2), squeeze=False)
     axes = axes[0]
@@ -113,7 +122,7 @@ def _spread(plt, rows, variables, metric, y):
     axes[0].legend(fontsize=7)
     for axis, variable in zip(axes[1:], variables):
         axis.scatter(_numeric(rows, variable)[finite], y[finite], s=8, alpha=0.6)
-        axis.set_xlabel(variable, fontsize=8)
+        axis.set_xlabel(_label(spec, variable), fontsize=8)
         axis.grid(True, alpha=0.3)
     figure.suptitle(f"{metric}: {finite.sum()} runs", fontsize=9)
     return figure

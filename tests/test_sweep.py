@@ -2,6 +2,7 @@
 process pool and a real dask.distributed cluster (processes), failures,
 resume and Ctrl-C."""
 import csv
+import json
 import math
 import os
 import signal
@@ -29,8 +30,8 @@ def spec_dict(**extra):
     return spec
 
 
-GRID = spec_dict(grid={"controller.K_z": [150.0, 300.0], "controller.K_theta": [50.0, 100.0]},
-                 parameters={"vehicle.xg": 0.002}, traces=["vehicle.depth"])
+GRID = spec_dict(grid={"controller.K_z": [150.0, "3 deg/cm"], "controller.K_theta": [50.0, 100.0]},
+                 parameters={"vehicle.xg": "2 mm"}, traces=["vehicle.depth"])  # units: 300 deg/m, 0.002 m
 MONTE_CARLO = {"scenario": SHORT_DIVE, "use": {"sensors": "realistic"},
                "random": {"n": 4, "seed": 3, "sampling": "lhs",
                           "sensors.seed": {"integers": [0, 999]},
@@ -139,8 +140,11 @@ def test_the_sweep_table_has_a_row_per_run_and_its_files(in_process):
     assert [float(r["controller.K_z"]) for r in rows] == [150.0, 150.0, 300.0, 300.0]
     manifest = (out / "manifest.json").read_text()
     assert '"spec_sha256"' in manifest and "UuvVehicle.fmu" in manifest and '"package_version"' in manifest
+    assert json.loads(manifest)["units"] == {"controller.K_z": "deg/m", "controller.K_theta": "deg/rad",
+                                             "depth at 1.5-2 s": "m"}
+    assert result.spec.parameters == {"vehicle.xg": pytest.approx(0.002)}
     assert len(list((out / "traces").glob("run_*.csv"))) == 4
-    assert any(path.suffix == ".png" for path in result.files.values())
+    assert any(path.suffix == ".png" for path in result.files.values())  # the heat map of K_z x K_theta
     # the gains did something: the depths after 2 s differ between K_z values
     depths = depth_at_end(rows, out)
     assert depths[0] != depths[2]
@@ -153,32 +157,59 @@ def test_a_process_pool_gives_the_same_rows(in_process, tmp_path):
     assert depth_at_end(pooled.rows, tmp_path) == depth_at_end(reference.rows, reference_out)
 
 
-def test_a_dask_cluster_of_processes_gives_the_same_rows(in_process, tmp_path):
+@pytest.fixture(scope="module")
+def dask_client():
+    """A real dask.distributed LocalCluster of two worker processes (not threads)."""
     distributed = pytest.importorskip("distributed", reason="installed with the test extra")
-    reference, reference_out = in_process
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
                                   dashboard_address=None) as cluster, distributed.Client(cluster) as client:
-        remote = sweeps.sweep(GRID, client=client, out_dir=tmp_path)
+        yield client
+
+
+def assert_same_rows(a, b):
+    """Every column of every row the same, but the wall time."""
+    assert a.columns == b.columns and len(a.rows) == len(b.rows)
+    for name in a.columns:
+        if name != "wall_time_s":
+            np.testing.assert_array_equal(a.column(name), b.column(name), err_msg=name)
+
+
+def test_a_dask_cluster_of_processes_gives_the_same_rows(in_process, dask_client, tmp_path):
+    reference, reference_out = in_process
+    remote = sweeps.sweep(GRID, client=dask_client, out_dir=tmp_path)
     assert [r["status"] for r in remote.rows] == ["ok"] * 4
+    assert_same_rows(remote, reference)
     assert depth_at_end(remote.rows, tmp_path) == depth_at_end(reference.rows, reference_out)
 
 
-def test_a_monte_carlo_repeats_from_its_seed_in_the_pool(tmp_path):
-    once = sweeps.sweep(MONTE_CARLO, workers=1, out_dir=tmp_path / "a")
-    again = sweeps.sweep(MONTE_CARLO, workers=2, out_dir=tmp_path / "b")
+@pytest.fixture(scope="module")
+def monte_carlo_pooled(tmp_path_factory):
+    return sweeps.sweep(MONTE_CARLO, workers=2, out_dir=tmp_path_factory.mktemp("monte_carlo_pool"))
+
+
+def test_a_monte_carlo_repeats_from_its_seed_in_the_pool(monte_carlo_pooled, tmp_path):
+    once = sweeps.sweep(MONTE_CARLO, workers=1, out_dir=tmp_path)
     assert [r["status"] for r in once.rows] == ["ok"] * 4
-    for name in ("sensors.seed", "vehicle.m", "vehicle.volume", "vehicle.Zww", "depth at 1.5-2 s",
-                 "heave rate at 1-2 s"):
-        np.testing.assert_array_equal(once.column(name), again.column(name))
+    assert_same_rows(once, monte_carlo_pooled)
     masses, volumes = once.column("vehicle.m"), once.column("vehicle.volume")
     np.testing.assert_allclose(masses / volumes, 1000.0, rtol=1e-12)  # still neutrally buoyant
 
 
+def test_a_monte_carlo_on_a_dask_cluster_of_processes_gives_the_pools_rows(monte_carlo_pooled, dask_client,
+                                                                         tmp_path):
+    remote = sweeps.sweep(MONTE_CARLO, client=dask_client, out_dir=tmp_path)
+    assert [r["status"] for r in remote.rows] == ["ok"] * 4
+    assert_same_rows(remote, monte_carlo_pooled)
+    assert len(set(remote.column("sensors.seed"))) == 4  # four draws, not one four times
+
+
 # -- failures, resume, Ctrl-C ----------------------------------------------------------------------------------
 def test_a_failed_run_is_a_row_and_the_sweep_goes_on(tmp_path):
-    result = sweeps.sweep(spec_dict(grid={"vehicle.m": [15.0, -1.0, 16.0], }), workers=2, out_dir=tmp_path)
-    assert [r["status"] for r in result.rows] == ["ok", "failed", "ok"]
-    assert "vehicle.m = -1.0 kg is outside its declared range" in result.rows[1]["error"]
+    """A normal draw may land outside the declared range (its mean may not): that run fails."""
+    result = sweeps.sweep(spec_dict(random={"n": 3, "seed": 0, "vehicle.m": {"normal": [8.0, 8.0]}}),
+                          workers=2, out_dir=tmp_path)
+    assert [r["status"] for r in result.rows] == ["ok", "ok", "failed"]
+    assert "vehicle.m = -5.9" in result.rows[2]["error"] and "outside its declared range" in result.rows[2]["error"]
 
 
 def test_resume_runs_only_what_is_missing(tmp_path, monkeypatch):
@@ -226,3 +257,102 @@ def test_the_cli_runs_a_sweep_and_refuses_a_bad_one(tmp_path, capsys):
     spec.write_text('scenario = "dive"\n[grid]\n"controller.K_z" = "300"\n')
     assert cli.main(["sweep", str(spec)]) == 2
     assert f"{spec}: [grid] controller.K_z: must be a non-empty list" in capsys.readouterr().err
+
+
+# -- refused before any run, nothing written ---------------------------------------------------------------
+BUILT = {}  # use -> a built .ssp, for the refusals
+
+
+@pytest.fixture
+def nothing_runs(monkeypatch, tmp_path_factory):
+    """No run may start (Runner.run and the execution fail the test); the systems are built once."""
+    def never(*args, **kwargs):
+        raise AssertionError("a run started")
+
+    monkeypatch.setattr(sweeps.Runner, "run", never)
+    monkeypatch.setattr(sweeps, "_execute", never)
+
+    def build_once(out_dir, use=None):
+        key = tuple(sorted((use or {}).items()))
+        if key not in BUILT:
+            BUILT[key] = cosim.build(tmp_path_factory.mktemp("refusals_build"), use=use)
+        return BUILT[key]
+
+    monkeypatch.setattr(sweeps.api, "build", build_once)
+
+
+@pytest.mark.parametrize("change, message", [
+    (dict(grid={"controler.K_z": [1.0]}), "[grid]: no component 'controler' (did you mean 'controller'?)"),
+    (dict(grid={"controller.K_zz": [1.0]}), "has no parameter or input 'K_zz' (did you mean 'K_z'?)"),
+    (dict(grid={"vehicle.m": [15.0, -1.0]}), "[grid]: vehicle.m = -1.0 kg is outside its declared range"),
+    (dict(grid={"vehicle.m": ["abc"]}), "[grid]: vehicle.m: cannot read 'abc' as a number with a unit"),
+    (dict(grid={"vehicle.m": ["2 furlong"]}), "'2 furlong' is not in a unit of the variable's dimension (it is in kg)"),
+    (dict(grid={"controller.K_z": ["3 m"]}), "controller.K_z: '3 m' is not in a unit of the variable's dimension"),
+    (dict(parameters={"vehicle.xg": "2 kg"}), "parameters: vehicle.xg: '2 kg' is not in a unit"),
+    (dict(random={"n": 2, "controler.K_z": {"uniform": [1.0, 2.0]}}), "no component 'controler' (did you mean"),
+    (dict(random={"n": 2, "vehicle.mm": {"uniform": [0.9, 1.1], "relative": True}}),
+     "[random] vehicle.mm uniform = [0.9, 1.1] (relative): component vehicle has no parameter or input 'mm' "
+     "(did you mean 'm'?)"),
+    (dict(random={"n": 2, "vehicle.m": {"uniform": [-1.0, 20.0]}}),
+     "[random] vehicle.m uniform = [-1.0, 20.0]: vehicle.m = -1.0 kg is outside its declared range"),
+    (dict(random={"n": 2, "vehicle.m": {"uniform": [-0.1, 1.1], "relative": True}}), "is outside its declared range"),
+    (dict(random={"n": 2, "vehicle.m": {"integers": [-3, 20]}}), "vehicle.m = -3 kg is outside its declared range"),
+    (dict(random={"n": 2, "vehicle.m": {"normal": [-1.0, 1.0]}}), "vehicle.m = -1.0 kg is outside"),
+    (dict(random={"n": 2, "controller.K_z": {"choice": [300.0, "3 m"]}}), "'3 m' is not in a unit"),
+    (dict(random={"n": 2, "controller.K_z": {"choice": [300.0, "abc"]}}), "cannot read 'abc'"),
+    (dict(grid={"controller.K_z": [1.0]}, traces=["vehicle.dept"]),
+     "traces: 'vehicle.dept' is not recorded in these runs (did you mean 'vehicle.depth'?)"),
+    (dict(grid={"controller.K_z": [1.0]}, traces=["sensors.depth"]), "(did you mean 'sensors.depth_m'?)"),
+])
+def test_a_bad_name_or_value_is_refused_before_any_run_and_any_file(nothing_runs, tmp_path, change, message):
+    spec = tmp_path / "bad.toml"
+    spec.write_text(f'scenario = "{SHORT_DIVE}"\n')
+    out = tmp_path / "out"
+    data = spec_dict(**change)
+    with pytest.raises(SweepError) as refused:
+        sweeps.sweep(data, workers=2, out_dir=out)
+    assert message in str(refused.value) and str(refused.value).startswith("sweep spec: ")
+    assert not out.exists()
+
+
+def test_values_with_units_in_a_choice_are_converted(realistic_ssp):
+    spec = load_spec(spec_dict(random={"n": 4, "controller.K_z": {"choice": ["1 deg/cm", 300.0]}}))
+    checked = sweeps.check_values(spec, load_scenario(SHORT_DIVE), [load_system(realistic_ssp)])
+    assert checked.random["controller.K_z"].arguments == [pytest.approx(100.0), 300.0]
+    assert checked.units == {"controller.K_z": "deg/m"}
+    assert {round(v, 9) for run in expand(checked) for _, v, _ in run.values} <= {100.0, 300.0}
+    assert spec.random["controller.K_z"].arguments == ["1 deg/cm", 300.0]  # the spec as written is kept
+
+
+def cli_sweep(capsys, *argv):
+    status = cli.main(["sweep", *map(str, argv)])
+    out, err = capsys.readouterr()
+    return status, out, err
+
+
+@pytest.mark.parametrize("flags, message", [
+    (["--workers", "-3"], "error: --workers: -3 must be a whole number >= 1"),
+    (["--workers", "0"], "error: --workers: 0 must be a whole number >= 1"),
+    (["--dask", "tcp://127.0.0.1:1"], "error: --dask tcp://127.0.0.1:1: cannot reach the scheduler"),
+])
+def test_bad_flags_are_refused_before_anything_is_written(nothing_runs, monkeypatch, tmp_path, capsys, flags,
+                                                          message):
+    pytest.importorskip("distributed", reason="installed with the test extra")
+    monkeypatch.setattr(sweeps, "DASK_TIMEOUT", 1.0)
+    spec = tmp_path / "small.toml"
+    spec.write_text(f'scenario = "{SHORT_DIVE}"\n[grid]\n"controller.K_z" = [150.0, 300.0]\n')
+    status, _, err = cli_sweep(capsys, spec, *flags, "--out", tmp_path / "o")
+    assert status == 2 and err.startswith(message) and err.count("\n") == 1
+    assert not (tmp_path / "o").exists()
+    monkeypatch.undo()  # the retry with a correct flag runs
+    status, out, err = cli_sweep(capsys, spec, "--workers", "1", "--out", tmp_path / "o")
+    assert status == 0 and "2 runs, 0 failed" in out, err
+
+
+def test_an_output_folder_that_cannot_be_created_is_refused(nothing_runs, tmp_path, capsys):
+    spec = tmp_path / "small.toml"
+    spec.write_text(f'scenario = "{SHORT_DIVE}"\n[grid]\n"controller.K_z" = [150.0]\n')
+    status, _, err = cli_sweep(capsys, spec, "--workers", "1", "--out", "/proc/x")
+    assert status == 2 and err.startswith("error: --out /proc/x: ") and err.count("\n") == 1
+    with pytest.raises((SweepError, cosim.OutputError), match="^out_dir /proc/x: "):
+        sweeps.sweep(load_spec(spec), workers=1, out_dir="/proc/x")

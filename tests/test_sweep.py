@@ -20,6 +20,8 @@ from cosim.study import SweepError, expand, load_spec
 
 from pathlib import Path
 
+from test_provenance import run_cli
+
 SHORT = 2.0
 SHORT_DIVE = str(Path(__file__).with_name("data") / "short_dive.toml")
 
@@ -257,28 +259,23 @@ def test_the_cli_runs_a_sweep_and_refuses_a_bad_one(tmp_path, capsys):
     spec.write_text('scenario = "dive"\n[grid]\n"controller.K_z" = "300"\n')
     assert cli.main(["sweep", str(spec)]) == 2
     assert f"{spec}: [grid] controller.K_z: must be a non-empty list" in capsys.readouterr().err
+    spec.write_text(f'scenario = "{SHORT_DIVE}"\n[grid]\n"controller.K_zz" = [300.0]\n')
+    assert cli.main(["sweep", str(spec), "--out", str(tmp_path / "p")]) == 2
+    assert capsys.readouterr().err == (f"error: {spec}: [grid]: component controller has no parameter or input "
+                                       "'K_zz' (did you mean 'K_z'?) (`uuv-cosim show controller` lists them)\n")
+    assert not (tmp_path / "p").exists()
 
 
 # -- refused before any run, nothing written ---------------------------------------------------------------
-BUILT = {}  # use -> a built .ssp, for the refusals
-
-
 @pytest.fixture
-def nothing_runs(monkeypatch, tmp_path_factory):
-    """No run may start (Runner.run and the execution fail the test); the systems are built once."""
+def nothing_runs(monkeypatch, built_ssp):
+    """No run may start (Runner.run and the execution fail the test); the default system is built once."""
     def never(*args, **kwargs):
         raise AssertionError("a run started")
 
     monkeypatch.setattr(sweeps.Runner, "run", never)
     monkeypatch.setattr(sweeps, "_execute", never)
-
-    def build_once(out_dir, use=None):
-        key = tuple(sorted((use or {}).items()))
-        if key not in BUILT:
-            BUILT[key] = cosim.build(tmp_path_factory.mktemp("refusals_build"), use=use)
-        return BUILT[key]
-
-    monkeypatch.setattr(sweeps.api, "build", build_once)
+    monkeypatch.setattr(sweeps.api, "build", lambda out_dir, use=None: built_ssp)
 
 
 @pytest.mark.parametrize("change, message", [
@@ -305,8 +302,6 @@ def nothing_runs(monkeypatch, tmp_path_factory):
     (dict(grid={"controller.K_z": [1.0]}, traces=["sensors.depth"]), "(did you mean 'sensors.depth_m'?)"),
 ])
 def test_a_bad_name_or_value_is_refused_before_any_run_and_any_file(nothing_runs, tmp_path, change, message):
-    spec = tmp_path / "bad.toml"
-    spec.write_text(f'scenario = "{SHORT_DIVE}"\n')
     out = tmp_path / "out"
     data = spec_dict(**change)
     with pytest.raises(SweepError) as refused:
@@ -324,12 +319,6 @@ def test_values_with_units_in_a_choice_are_converted(realistic_ssp):
     assert spec.random["controller.K_z"].arguments == ["1 deg/cm", 300.0]  # the spec as written is kept
 
 
-def cli_sweep(capsys, *argv):
-    status = cli.main(["sweep", *map(str, argv)])
-    out, err = capsys.readouterr()
-    return status, out, err
-
-
 @pytest.mark.parametrize("flags, message", [
     (["--workers", "-3"], "error: --workers: -3 must be a whole number >= 1"),
     (["--workers", "0"], "error: --workers: 0 must be a whole number >= 1"),
@@ -341,18 +330,18 @@ def test_bad_flags_are_refused_before_anything_is_written(nothing_runs, monkeypa
     monkeypatch.setattr(sweeps, "DASK_TIMEOUT", 1.0)
     spec = tmp_path / "small.toml"
     spec.write_text(f'scenario = "{SHORT_DIVE}"\n[grid]\n"controller.K_z" = [150.0, 300.0]\n')
-    status, _, err = cli_sweep(capsys, spec, *flags, "--out", tmp_path / "o")
+    status, _, err = run_cli(["sweep", spec, *flags, "--out", tmp_path / "o"], capsys)
     assert status == 2 and err.startswith(message) and err.count("\n") == 1
     assert not (tmp_path / "o").exists()
     monkeypatch.undo()  # the retry with a correct flag runs
-    status, out, err = cli_sweep(capsys, spec, "--workers", "1", "--out", tmp_path / "o")
+    status, out, err = run_cli(["sweep", spec, "--workers", "1", "--out", tmp_path / "o"], capsys)
     assert status == 0 and "2 runs, 0 failed" in out, err
 
 
 def test_an_output_folder_that_cannot_be_created_is_refused(nothing_runs, tmp_path, capsys):
     spec = tmp_path / "small.toml"
     spec.write_text(f'scenario = "{SHORT_DIVE}"\n[grid]\n"controller.K_z" = [150.0]\n')
-    status, _, err = cli_sweep(capsys, spec, "--workers", "1", "--out", "/proc/x")
+    status, _, err = run_cli(["sweep", spec, "--workers", "1", "--out", "/proc/x"], capsys)
     assert status == 2 and err.startswith("error: --out /proc/x: ") and err.count("\n") == 1
     with pytest.raises((SweepError, cosim.OutputError), match="^out_dir /proc/x: "):
         sweeps.sweep(load_spec(spec), workers=1, out_dir="/proc/x")

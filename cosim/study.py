@@ -385,9 +385,9 @@ def check_values(spec, scenario, systems):
     parameters. SweepError naming the spec file, the key and the value."""
     where = str(spec.path) if spec.path else "sweep spec"
     checked = copy.deepcopy(spec)
-    converted = {}   # (key, index) -> value in the declared unit, the same in every system
+    converted = {}   # (kind, key, index) -> value in the declared unit, the same in every system
+    base = Runner.base_scenario(scenario, spec)
     for system in systems:
-        base = Runner.base_scenario(scenario, spec)
         fixed = _checked_values(system, base, base.parameters, base.sources)
         for variable in spec.parameters:
             _agree(converted, ("parameters", variable, None), fixed[variable], f"{where}: parameters {variable}")

@@ -50,7 +50,7 @@ class RunResult:
     variants: Dict[str, str] = field(default_factory=dict)       # block -> variant (or FMU file)
     overrides: Dict[str, dict] = field(default_factory=dict)     # key -> {value, unit, source}
     units: Dict[str, str] = field(default_factory=dict)          # recorded column -> unit
-    fmus: Dict[str, dict] = field(default_factory=dict)          # component -> {file, sha256}
+    fmus: Dict[str, dict] = field(default_factory=dict)          # component -> {file, sha256, fmi_version}
     started: str = ""
     wall_time_s: float = 0.0
 
@@ -62,6 +62,19 @@ class RunResult:
     @property
     def variants_label(self):
         return " ".join(f"{b}={v}" for b, v in self.chosen_variants.items()) or "default"
+
+    @property
+    def fmi3_components(self):
+        """The components whose FMUs are FMI 3.0 (the others are FMI 2.0)."""
+        return [c for c, fmu in self.fmus.items() if fmu.get("fmi_version", "").startswith("3.")]
+
+    @property
+    def fmi_label(self):
+        """"FMI 2.0", "FMI 3.0", or "FMI 3.0: fins; 2.0: the others" for a mixed system."""
+        fmi3 = self.fmi3_components
+        if not fmi3 or len(fmi3) == len(self.fmus):
+            return "FMI 3.0" if fmi3 else "FMI 2.0"
+        return f"FMI 3.0: {', '.join(fmi3)}; 2.0: the others"
 
 
 def build(out_dir, use=None, fmi=None):
@@ -493,7 +506,8 @@ def fmu_checksums(system):
     cached = getattr(system, "_fmu_checksums", None)
     if cached is None:
         cached = {name: {"file": Path(c.fmu_path).name,
-                         "sha256": hashlib.sha256(Path(c.fmu_path).read_bytes()).hexdigest()}
+                         "sha256": hashlib.sha256(Path(c.fmu_path).read_bytes()).hexdigest(),
+                         "fmi_version": c.model_description.fmiVersion}
                   for name, c in system.components.items()}
         system._fmu_checksums = cached
     return cached

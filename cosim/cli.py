@@ -47,14 +47,14 @@ def _run(args):
                          plot_panels=panels, fmi=args.fmi)
     except RunError as error:
         if error.results is not None:
-            print(api.summary(error.results, with_error=False))
+            _print_summary(error.results)
             _print_files(error.results)
         if isinstance(error, Interrupted):
             print(f"{error} (the rows recorded up to then are written)", file=sys.stderr)
             return EXIT_INTERRUPTED
         print(f"error: {error}", file=sys.stderr)
         return EXIT_RUN_FAILED
-    print(api.summary(result))
+    _print_summary(result)
     _print_files(result)
     return 0
 
@@ -110,8 +110,20 @@ def _modelcard(args):
     return main(args.rest)
 
 
+_shown_warnings = []
+
+
 def _show_warning(message, category, filename, lineno, file=None, line=None):
+    _shown_warnings.append(str(message))
     print(f"warning: {message}", file=sys.stderr)
+
+
+def _print_summary(result):
+    """The summary on stdout; its warnings once, on stderr, with those shown as they came."""
+    print(api.summary(result, with_error=False, with_warnings=False))
+    for warning in result.warnings:
+        if warning not in _shown_warnings:
+            print(f"warning: {warning}", file=sys.stderr)
 
 
 def main(argv=None):

@@ -333,7 +333,7 @@ class Recorder:
             self._columns = [column for entries in self._groups.values() for column, _ in entries]
         row = [t]
         for read in self._readers:
-            row += read()
+            row += read(execution)
         self.rows.append(row)  # columns grouped by component; results() restores the order
 
     def results(self):
@@ -540,10 +540,12 @@ class Execution:
             self._after_call(name, "doStep", ("doStep at t = {:g} s", t), status, seen)
 
     def reader(self, component, variables):
-        """A function of no arguments that returns the current values of ``variables`` of
+        """A function of the execution that returns the current values of ``variables`` of
         one component as a list (observers call it every step): outputs from the slots
         while they are current, the rest with one getReal if all are Real, otherwise
-        through :meth:`read_values`."""
+        through :meth:`read_values`. It holds no reference to the execution, so that an
+        observer keeping it makes no reference cycle: an execution is freed (and its FMU
+        instances with it) as soon as it is dropped, not at some later garbage collection."""
         x, slots = self._exchange[component], self.slots
         slotted = [(position, self.slot_of[component, v]) for position, v in enumerate(variables)
                    if (component, v) in self.slot_of]
@@ -551,33 +553,33 @@ class Execution:
         read_all, read_rest = self._getter(component, variables), self._getter(component, [v for _, v in rest])
         rest_positions = [position for position, _ in rest]
 
-        def read():
+        def read(execution):
             if not x.current:
-                return read_all()
+                return read_all(execution)
             values = [0.0] * len(variables)
             for position, slot in slotted:
                 values[position] = slots[slot]
             if rest_positions:
-                for position, value in zip(rest_positions, read_rest()):
+                for position, value in zip(rest_positions, read_rest(execution)):
                     values[position] = value
             return values
         return read
 
     def _getter(self, component, variables):
-        """A function of no arguments: the current values of ``variables`` read from the FMU."""
+        """A function of the execution: the current values of ``variables`` read from the FMU."""
         slave = self.slaves[component]
         if not variables or any(slave.variables[v].type != "Real" for v in variables):
-            return lambda: self.read_values(component, variables)
+            return lambda execution: execution.read_values(component, variables)
         count = len(variables)
         vrs = (fmi2ValueReference * count)(*[slave.vr(v) for v in variables])
         values = (fmi2Real * count)()
         get, log = slave.raw["getReal"], slave.log
 
-        def read():
+        def read(execution):
             seen = len(log)
             status = get(vrs, count, values)
             if status > fmi2Warning or len(log) > seen:
-                self._after_call(component, "getReal", "getReal", status, seen)
+                execution._after_call(component, "getReal", "getReal", status, seen)
             return values[:]
         return read
 

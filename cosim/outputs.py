@@ -58,6 +58,9 @@ def check_format(data_format, name="data_format"):
 def run_stem(result):
     """``dive``, or ``dive_fins-flapping_sensors-realistic`` for non-default variants."""
     tags = [f"{block}-{re.sub(r'[^A-Za-z0-9_.-]+', '_', name)}" for block, name in result.chosen_variants.items()]
+    fmi3 = result.fmi3_components
+    if fmi3:  # FMI 3.0 runs are named apart from FMI 2.0 ones: dive_fmi3, dive_fmi3-fins
+        tags.append("fmi3" if len(fmi3) == len(result.fmus) else "fmi3-" + "-".join(fmi3))
     return "_".join([result.scenario.name] + tags)
 
 
@@ -187,21 +190,23 @@ def _format_value(value, unit):
     return f"{text} {unit}" if unit and unit != "1" and not isinstance(value, (str, bool)) else text
 
 
-def summary(result, with_error=True):
+def summary(result, with_error=True, with_warnings=True):
     """The run in a few lines: settings, variants, overrides with units, warnings,
     metrics with the reason of every NaN (and the error that stopped it, unless
-    ``with_error`` is False: the CLI prints that on stderr)."""
+    ``with_error`` is False, and the warnings unless ``with_warnings`` is False: the
+    CLI prints those on stderr)."""
     scenario = result.scenario
     lines = [f"scenario {scenario.name}: {scenario.description}",
              f"  parameter set {scenario.parameter_set}, {scenario.algorithm}, "
              f"step {scenario.step_size:g} s, stop {scenario.stop_time:g} s, "
              f"{len(result.results)} rows recorded",
-             f"  variants: {result.variants_label}"]
+             f"  variants: {result.variants_label}; {result.fmi_label}"]
     for key, applied in result.overrides.items():
         lines.append(f"  set {key} = {_format_value(applied['value'], applied['unit'])} ({applied['source']})")
     if result.error and with_error:
         lines.append(f"  STOPPED EARLY: {result.error}")
-    lines += [f"  warning: {w}" for w in result.warnings]
+    if with_warnings:
+        lines += [f"  warning: {w}" for w in result.warnings]
     for metric in scenario.metrics:
         value = result.metrics.get(metric["name"], float("nan"))
         line = f"  {metric['name']}: {value:.3f} {metric.get('unit', '')}".rstrip()
@@ -227,6 +232,7 @@ def manifest(result, files=None):
         "description": scenario.description,
         "parameter_set": scenario.parameter_set,
         "variants": result.variants,
+        "fmi_versions": {component: fmu.get("fmi_version") for component, fmu in result.fmus.items()},
         "overrides": result.overrides,
         "stop_time_s": scenario.stop_time,
         "step_size_s": scenario.step_size,

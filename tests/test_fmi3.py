@@ -13,6 +13,7 @@ Instances are driven through the master's own slaves (cosim.master.Slave and
 Slave3), so these tests exercise the calls the master makes.
 """
 import csv
+import json
 import ctypes
 import shutil
 import stat
@@ -300,8 +301,11 @@ def test_a_mixed_build_has_both_versions_in_its_ssp(tmp_path):
 
 def test_run_dive_fmi3_on_the_cli_writes_the_fmi2_result(tmp_path, capsys):
     assert cli.main(["run", "dive", "--fmi", "3", "--stop-time", "3", "--out", str(tmp_path)]) == 0
-    with open(tmp_path / "dive.csv", newline="") as handle:
+    assert "FMI 3.0" in capsys.readouterr().out
+    with open(tmp_path / "dive_fmi3.csv", newline="") as handle:  # named apart from an FMI 2.0 run's
         rows = list(csv.DictReader(handle))
+    manifest = json.loads((tmp_path / "dive_fmi3_manifest.json").read_text())
+    assert set(manifest["fmi_versions"].values()) == {"3.0"}
     reference = cosim.run("dive", stop_time=3.0).results
     depth = np.array([float(row["vehicle.depth [m]"]) for row in rows])
     assert len(depth) == len(reference) and np.max(np.abs(depth - reference["vehicle.depth"])) <= 1e-9

@@ -185,3 +185,11 @@ def test_derive_says_when_everything_matches(capsys):
     from cosim import derivation
     assert derivation.main([]) == 0
     assert "every derived value matches the parameter files" in capsys.readouterr().out
+
+
+def test_a_mixed_fmi_run_says_which_fmus_are_fmi3(tmp_path):
+    result = cosim.run("dive", fmi={"fins": 3}, stop_time=0.1, out_dir=tmp_path)
+    assert result.files["csv"].name == "dive_fmi3-fins.csv"
+    manifest = json.loads(result.files["manifest"].read_text())
+    assert manifest["fmi_versions"]["fins"] == "3.0" and manifest["fmi_versions"]["vehicle"] == "2.0"
+    assert "FMI 3.0: fins; 2.0: the others" in api.summary(result)

@@ -311,8 +311,48 @@ def test_a_refused_parameter_set_value_names_its_ssv_file(ssp, tmp_path):
     edit_parameter_set(ssp, tmp_path / "edited", "gen2_vehicle.ssv", "m", -1.0, edited)
     with pytest.raises(ScenarioError) as refused:
         cosim.run("dive", ssp=edited, stop_time=0.1)
-    assert f"{edited}:resources/gen2_vehicle.ssv: vehicle.m = -1.0 kg is outside its declared range" \
+    assert f"{edited}:resources/gen2_vehicle.ssv: vehicle.m = -1.0 kg is outside its declared range (0, inf]" \
         in str(refused.value)
+
+
+def test_a_parameter_set_naming_no_parameter_is_refused_before_the_run(ssp, tmp_path):
+    edited = tmp_path / "mission.ssp"
+    edit_parameter_set(ssp, tmp_path / "edited", "gen2_vehicle.ssv", "m", 15.28, edited, rename="mass")
+    with pytest.raises(ScenarioError, match=r"gen2_vehicle.ssv: component vehicle has no parameter or input 'mass' "
+                                            r"\(did you mean 'm', "):
+        cosim.run("dive", ssp=edited, stop_time=0.1)
+
+
+def test_a_parameter_set_value_is_read_in_its_unit(ssp, tmp_path):
+    """An .ssv value with a unit attribute is converted to the variable's unit: the vehicle's
+    mass given in grams runs as the same mass in kilograms."""
+    mass, _ = edit_parameter_set(ssp, tmp_path / "probe", "gen2_vehicle.ssv", "m", 1.0, tmp_path / "probe.ssp")
+    edited = tmp_path / "mission.ssp"
+    edit_parameter_set(ssp, tmp_path / "edited", "gen2_vehicle.ssv", "m", float(mass) * 1000.0, edited, unit="g")
+    result = cosim.run("heave_gen2", ssp=edited, stop_time=1.0)
+    reference = cosim.run("heave_gen2", ssp=ssp, stop_time=1.0)
+    assert np.max(np.abs(result.results["vehicle.depth"] - reference.results["vehicle.depth"])) < 1e-12
+    assert np.max(reference.results["vehicle.depth"]) > 1e-3  # it moved: the mass matters here
+
+
+def test_a_parameter_set_value_in_a_unit_of_another_dimension_is_refused(ssp, tmp_path):
+    edited = tmp_path / "mission.ssp"
+    edit_parameter_set(ssp, tmp_path / "edited", "gen2_vehicle.ssv", "m", 15.28, edited, unit="m")
+    with pytest.raises(ScenarioError, match=r"gen2_vehicle.ssv: m \(unit 'm'\): .* not in a unit of the variable's "
+                                            r"dimension \(it is in kg\)"):
+        cosim.run("dive", ssp=edited, stop_time=0.1)
+
+
+def test_an_exclusive_bound_is_checked_before_the_run(ssp, capsys):
+    status, out, err = run_cli(["run", "dive", "--ssp", ssp, "--set", "vehicle.m=0"], capsys)
+    assert status == 2 and "vehicle.m = 0.0 kg is outside its declared range (0, inf]" in err and out == ""
+
+
+def test_setting_an_input_a_connection_drives_is_refused(ssp, capsys):
+    """vehicle.current_N comes from the environment block: a value set on it would be overwritten."""
+    status, _, err = run_cli(["run", "dive", "--ssp", ssp, "--set", "vehicle.current_N=0.1"], capsys)
+    assert status == 2
+    assert "vehicle.current_N is an input the connection from environment.current_N drives" in err
 
 
 def test_overrides_name_their_flag_and_suggest_names(ssp, capsys):

@@ -119,3 +119,34 @@ def test_paper_check_exit_code(monkeypatch, tmp_path, capsys, paper_results, pap
         assert "| 16.500 s |" in out
     else:
         assert err.count("outside") == 0
+
+
+@pytest.mark.parametrize("args, message", [
+    (["run", "dive", "--stop-time", "-5"], "error: --stop-time -5"),
+    (["run", "dive", "--set", "controller.K_zz=1"], "did you mean 'K_z'"),
+    (["run", "dive", "--set", "vehicle.m=0"], "outside its declared range (0, inf]"),
+    (["build", "--out", "{file}"], "is a file"),
+    (["paper", "--out", "{file}"], "is a file"),
+    (["sweep", "dive_gains", "--workers", "0", "--out", "{tmp}/s"], "--workers"),
+])
+def test_bad_input_exits_2_with_one_line(tmp_path, built_ssp, args, message):
+    """Through the console script: exit 2, one line on stderr, nothing on stdout, before any run."""
+    (tmp_path / "afile").write_text("not a folder")
+    args = [a.format(file=tmp_path / "afile", tmp=tmp_path) for a in args]
+    if args[0] == "run":
+        args += ["--ssp", str(built_ssp)]
+    done = uuv_cosim(*args, cwd=tmp_path)
+    assert done.returncode == 2, (done.stdout, done.stderr)
+    assert message in done.stderr and len(done.stderr.strip().splitlines()) == 1
+    assert done.stdout == ""
+
+
+def test_a_failed_run_exits_1_and_keeps_its_rows(tmp_path, built_ssp):
+    """A pitch moment large enough to take theta through 90 deg: the vehicle stops the run at
+    the RK4 substep where it happens; the rows before it are written."""
+    done = uuv_cosim("run", "dive", "--ssp", built_ssp, "--stop-time", 5, "--set", "vehicle.ext_M=50",
+                     "--out", tmp_path / "o", cwd=tmp_path)
+    assert done.returncode == 1, (done.stdout, done.stderr)
+    assert "error: component vehicle: doStep at t = " in done.stderr and "Euler-angle kinematics" in done.stderr
+    rows = (tmp_path / "o" / "dive.csv").read_text().splitlines()
+    assert 2 < len(rows) < 501

@@ -47,6 +47,23 @@ def test_turn_prediction_and_yaw_rate_damping(results):
     assert damped["turn: overshoot"] < plain["turn: overshoot"]                    # Fig. 12
 
 
+# What our model computes, pinned to the accuracy it has (the paper's tolerances above are
+# the paper's; these catch a change of our own model: a gain halved, a term dropped). Times
+# are read on the 10 ms record grid; overshoots and errors are continuous in the parameters.
+@pytest.mark.parametrize("scenario, metric, value, tolerance", [
+    ("dive", "dive: time to 90 % of 40 cm", 14.07, 0.006),        # s
+    ("dive", "dive: overshoot", 0.1170, 0.0005),                  # %
+    ("dive", "dive: depth error 25-30 s", 0.0468, 0.0005),        # cm
+    ("dive", "resurfacing: time to 90 %", 14.07, 0.006),          # s
+    ("turn", "turn: time to 90 % of 180 deg", 6.05, 0.006),       # s
+    ("turn", "turn: overshoot", 17.581, 0.002),                   # %
+    ("turn_damped", "turn: overshoot", 13.520, 0.002),            # %
+])
+def test_our_predictions_are_pinned(results, scenario, metric, value, tolerance):
+    found = results[scenario].metrics[metric]
+    assert found == pytest.approx(value, abs=tolerance), f"{scenario}: {metric} = {found!r}"
+
+
 def test_report_and_figures(results, paper_spread, tmp_path):
     path, ok = paper.report(results, tmp_path, paper_spread)
     assert ok

@@ -19,9 +19,10 @@
  *   3. checks that numpy imports, then loads pythonfmu's binary beside this file
  *      and forwards every FMI call to it.
  *
- * Any failure is reported through the FMI logger (stderr when the host gives
- * none) and the instantiate function returns NULL: the host never crashes on a
- * missing or broken Python. pythonfmu's binary is unloaded with the loader; an
+ * Any failure is reported through the FMI logger and on stderr (some hosts, such
+ * as ecos, show no FMU log and run on when instantiate fails), and the
+ * instantiate function returns NULL: the host never crashes on a missing or
+ * broken Python. pythonfmu's binary is unloaded with the loader; an
  * interpreter the loader started stays until the process ends: finalizing
  * Python under FMUs that may still use it is unsafe.
  *
@@ -481,8 +482,7 @@ EXPORT fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String 
         message[n] = '\0';
         if (callbacks && callbacks->logger)
             callbacks->logger(callbacks->componentEnvironment, name, fmi2Error, "logStatusError", message);
-        else
-            fprintf(stderr, "%s: uuv-cosim loader: %s\n", name ? name : "FMU", setup_error);
+        fprintf(stderr, "%s: uuv-cosim loader: %s\n", name ? name : "FMU", setup_error);
         return NULL;
     }
     return real.fmi2Instantiate(name, type, guid, resources, callbacks, visible, loggingOn);
@@ -507,7 +507,7 @@ static void report(fmi3InstanceEnvironment environment, fmi3LogMessageCallback l
     char message[sizeof setup_error + 32];
     snprintf(message, sizeof message, "uuv-cosim loader: %s", text);
     if (log) log(environment, fmi3Error, "logStatusError", message);
-    else fprintf(stderr, "%s: %s\n", name ? name : "FMU", message);
+    fprintf(stderr, "%s: %s\n", name ? name : "FMU", message);
 }
 
 EXPORT fmi3Instance fmi3InstantiateCoSimulation(fmi3String name, fmi3String token, fmi3String resources,

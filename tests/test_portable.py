@@ -34,6 +34,7 @@ import cosim.api
 from cosim import portable
 from cosim.build import build_fmu
 from cosim.variants import DEFAULT_VARIANTS, VARIANTS
+from fmpy import read_model_description
 
 HOSTS = Path(__file__).with_name("hosts")
 STEP = 0.01
@@ -182,6 +183,24 @@ def test_each_fmu_in_the_ecos_cli(built, hosts, block, tmp_path):
               tmp_path)
     table = read_ecos_csv(fmu.with_suffix(".csv"))
     assert len(table["time"]) == 100 and np.all(np.isfinite(table[f"instance.{BLOCK_OUTPUT[block]}"]))
+    # ecos goes on, writing zeros, when an FMU fails to instantiate: the parameters it read
+    # back must be the FMU's start values (six decimals, as ecos writes them)
+    starts = {f"instance.{v.name}": float(v.start) for v in read_model_description(fmu).modelVariables
+              if v.causality == "parameter" and v.type == "Real"}
+    echoed = {name: table[name][0] for name in starts if name in table}
+    assert any(abs(value) > 1e-3 for value in echoed.values())
+    assert all(abs(echoed[name] - starts[name]) <= 5e-7 * max(1.0, abs(starts[name])) for name in echoed)
+
+
+def test_a_missing_python_in_ecos_is_said_on_stderr(built, hosts, tmp_path):
+    """ecos shows no FMI log message here and runs on with zeros: the loader says it on stderr too."""
+    _, fmus = built
+    fmu = tmp_path / fmus["fins"].name
+    shutil.copy2(fmus["fins"], fmu)
+    done = subprocess.run([str(hosts["ecos"]), "simulate", "--path", str(fmu), "--stepSize", str(STEP),
+                           "--stopTime", "1.0"], cwd=tmp_path, capture_output=True, text=True, timeout=120,
+                          env=dict(clean_environment(), UUV_COSIM_LIBPYTHON="/nonexistent/libpython3.11.so"))
+    assert "uuv-cosim loader: cannot load libpython '/nonexistent/libpython3.11.so'" in done.stderr
 
 
 @pytest.fixture(scope="module")

@@ -220,8 +220,10 @@ def _suggest(name, variables):
 
 
 def _check_targets(system, scenario):
+    """Refuse schedule entries that set no input or tunable parameter, or one a connection
+    drives; convert a value given with a unit ("30 cm") to the variable's unit."""
     problems = []
-    for change in scenario.schedule:
+    for number, change in enumerate(scenario.schedule, 1):
         component = system.components.get(change.component)
         variable = None
         if component is not None:
@@ -230,6 +232,11 @@ def _check_targets(system, scenario):
         if not ok:
             problems.append(f"{scenario.path}: schedule sets {change.component}.{change.variable}, "
                             "which is not an input or tunable parameter of any component")
+        elif isinstance(change.value, str):
+            try:
+                change.value = convert(change.value, variable.unit, f"{scenario.path}: [[schedule]] #{number} value")
+            except UnitError as error:
+                problems.append(str(error))
     connected = {(c.end_element, c.end_connector) for c in system.connections}
     for change in scenario.schedule:
         if (change.component, change.variable) in connected:

@@ -264,7 +264,9 @@ def load(name_or_path):
         time, ramp = _number(f"{where}: time", entry["time"]), _number(f"{where}: ramp", entry.get("ramp", 0.0))
         if time < 0 or ramp < 0:
             raise ScenarioError(f"{where}: time and ramp must be >= 0 s (time = {time:g}, ramp = {ramp:g})")
-        scenario.schedule.append(Change(time, component, variable, _number(f"{where}: value", entry["value"]), ramp))
+        # a value with a unit ("30 cm") stays text until the system says the variable's unit
+        value = entry["value"] if isinstance(entry["value"], str) else _number(f"{where}: value", entry["value"])
+        scenario.schedule.append(Change(time, component, variable, value, ramp))
     record = _table(f"{path}: [record]", data.get("record", {}))
     _unknown(f"{path}: [record]", record, RECORD_KEYS)
     scenario.record_interval = record.get("interval", 1)

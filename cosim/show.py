@@ -47,7 +47,7 @@ def describe_scenario(name):
     lines += [f"  start value {key} = {_value(value)}" for key, value in scenario.parameters.items()]
     for change in scenario.schedule:
         ramp = f" over {change.ramp_duration:g} s" if change.ramp_duration else ""
-        lines.append(f"  at t = {change.time:g} s set {change.component}.{change.variable} = {change.value:g}{ramp}")
+        lines.append(f"  at t = {change.time:g} s set {change.component}.{change.variable} = {_value(change.value)}{ramp}")
     for metric in scenario.metrics:
         arguments = ", ".join(f"{k} = {_value(v) if not isinstance(v, list) else v}" for k, v in metric.items()
                               if k not in ("name", "kind", "signal", "unit"))

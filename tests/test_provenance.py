@@ -193,3 +193,16 @@ def test_a_mixed_fmi_run_says_which_fmus_are_fmi3(tmp_path):
     manifest = json.loads(result.files["manifest"].read_text())
     assert manifest["fmi_versions"]["fins"] == "3.0" and manifest["fmi_versions"]["vehicle"] == "2.0"
     assert "FMI 3.0: fins; 2.0: the others" in api.summary(result)
+
+
+def test_a_schedule_value_takes_a_unit(tmp_path, built_ssp):
+    scenario = tmp_path / "dive30.toml"
+    scenario.write_text('description = "30 cm"\nstop_time = 0.5\n[[schedule]]\ntime = 0.2\n'
+                        'set = "controller.z_com"\nvalue = "30 cm"\n')
+    result = cosim.run(scenario, ssp=built_ssp)
+    z_com = result.results["controller.z_com"]
+    assert z_com[0] == 0.4 and z_com[-1] == pytest.approx(0.3, abs=1e-15)
+    scenario.write_text(scenario.read_text().replace("30 cm", "30 kg"))
+    with pytest.raises(cosim.ScenarioError, match=r"\[\[schedule\]\] #1 value: '30 kg' is not in a unit of the "
+                                                  r"variable's dimension \(it is in m\)"):
+        cosim.run(scenario, ssp=built_ssp)

@@ -388,6 +388,8 @@ def run(scenario="dive", overrides=None, stop_time=None, step_size=None, algorit
     """
     if not isinstance(scenario, Scenario):
         scenario = load(scenario)
+    if overrides is not None and not isinstance(overrides, dict):
+        raise ScenarioError(f"overrides: expected a dict {{\"component.variable\": value}}, not {overrides!r}")
     for key, value in (overrides or {}).items():
         _split("overrides", key)
         if not isinstance(value, (bool, str)) and not (isinstance(value, (int, float)) and math.isfinite(value)):
@@ -411,6 +413,15 @@ def run(scenario="dive", overrides=None, stop_time=None, step_size=None, algorit
     if out_dir is not None and write_files:
         check_output_folder(out_dir)
         check_format(data_format)
+    if scenario.parameter_set not in PARAMETER_SETS:
+        where = "parameter_set" if parameter_set is not None else str(scenario.path)
+        raise ScenarioError(f"{where}: parameter set {scenario.parameter_set!r} is not one of "
+                            f"{', '.join(PARAMETER_SETS)}{did_you_mean(scenario.parameter_set, PARAMETER_SETS)}")
+    if scenario.use:
+        try:
+            parse_use(scenario.use)
+        except VariantError as error:
+            raise VariantError(f"{scenario.path}: {error}") from None
     choices = dict(scenario.use)
     choices.update(use_table(use))
     if ssp is not None and choices:

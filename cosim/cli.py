@@ -1,5 +1,6 @@
 """The ``uuv-cosim`` command line."""
 import argparse
+import re
 import sys
 import warnings as python_warnings
 from pathlib import Path
@@ -133,7 +134,10 @@ def main(argv=None):
     try:
         return _main(argv)
     except BAD_INPUT as error:
-        print(f"error: {error}", file=sys.stderr)
+        message = str(error)
+        if isinstance(error, VariantError):  # the API's argument names are the CLI's flags here
+            message = re.sub(r"^(use|fmi) ", r"--\1 ", message)
+        print(f"error: {message}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except Interrupted as error:
         print(str(error), file=sys.stderr)

@@ -48,6 +48,21 @@ def check_output_folder(out_dir, name="out_dir"):
         raise OutputError(f"{name} {out_dir}: {existing} is a file, so the folder cannot be created")
     if not os.access(existing, os.W_OK | os.X_OK):
         raise OutputError(f"{name} {out_dir}: cannot write into {existing} (permission denied)")
+    # what the permissions do not tell (a read-only or virtual file system such as /proc):
+    # create the missing folders and a file in the innermost, and take them away again
+    created = []
+    try:
+        for folder in reversed([out_dir, *out_dir.parents][:len(out_dir.parents) + 1]):
+            if not folder.exists():
+                folder.mkdir()
+                created.append(folder)
+        with tempfile.TemporaryFile(dir=out_dir):
+            pass
+    except OSError as error:
+        raise OutputError(f"{name} {out_dir}: cannot write there ({error.strerror or error})") from None
+    finally:
+        for folder in reversed(created):
+            folder.rmdir()
 
 
 def check_format(data_format, name="data_format"):

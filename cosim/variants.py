@@ -65,6 +65,8 @@ def use_table(items):
         return {}
     if isinstance(items, dict):
         return {str(k): str(v) for k, v in items.items()}
+    if isinstance(items, str):  # one choice, "fins=flapping"
+        items = [items]
     return dict(_split(item) for item in items)
 
 

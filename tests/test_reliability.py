@@ -315,11 +315,15 @@ def test_a_refused_parameter_set_value_names_its_ssv_file(ssp, tmp_path):
         in str(refused.value)
 
 
-def test_a_parameter_set_naming_no_parameter_is_refused_before_the_run(ssp, tmp_path):
+@pytest.mark.parametrize("edit, message", [
+    ({"rename": "mass"}, r"gen2_vehicle.ssv: component vehicle has no parameter or input 'mass' \(did you mean 'm', "),
+    ({"unit": "m"}, r"gen2_vehicle.ssv: m \(unit 'm'\): .* not in a unit of the variable's dimension \(it is in kg\)"),
+])
+def test_a_parameter_set_entry_the_fmu_cannot_take_is_refused_before_the_run(ssp, tmp_path, edit, message):
+    """An .ssv naming no parameter of its FMU, or giving a value in a unit of another dimension."""
     edited = tmp_path / "mission.ssp"
-    edit_parameter_set(ssp, tmp_path / "edited", "gen2_vehicle.ssv", "m", 15.28, edited, rename="mass")
-    with pytest.raises(ScenarioError, match=r"gen2_vehicle.ssv: component vehicle has no parameter or input 'mass' "
-                                            r"\(did you mean 'm', "):
+    edit_parameter_set(ssp, tmp_path / "edited", "gen2_vehicle.ssv", "m", 15.28, edited, **edit)
+    with pytest.raises(ScenarioError, match=message):
         cosim.run("dive", ssp=edited, stop_time=0.1)
 
 
@@ -333,14 +337,6 @@ def test_a_parameter_set_value_is_read_in_its_unit(ssp, tmp_path):
     reference = cosim.run("heave_gen2", ssp=ssp, stop_time=1.0)
     assert np.max(np.abs(result.results["vehicle.depth"] - reference.results["vehicle.depth"])) < 1e-12
     assert np.max(reference.results["vehicle.depth"]) > 1e-3  # it moved: the mass matters here
-
-
-def test_a_parameter_set_value_in_a_unit_of_another_dimension_is_refused(ssp, tmp_path):
-    edited = tmp_path / "mission.ssp"
-    edit_parameter_set(ssp, tmp_path / "edited", "gen2_vehicle.ssv", "m", 15.28, edited, unit="m")
-    with pytest.raises(ScenarioError, match=r"gen2_vehicle.ssv: m \(unit 'm'\): .* not in a unit of the variable's "
-                                            r"dimension \(it is in kg\)"):
-        cosim.run("dive", ssp=edited, stop_time=0.1)
 
 
 def test_an_exclusive_bound_is_checked_before_the_run(ssp, capsys):

@@ -8,7 +8,7 @@
   (d) the same through a dask.distributed LocalCluster of two worker processes:
       target >= 1.7 x one worker.
 
-Usage: python benchmarks/sweep.py [--runs N] [--no-dask]
+Usage: python benchmarks/sweep.py [--runs N] [--no-dask]   (N = 24 by default)
 """
 import argparse
 import tempfile
@@ -73,7 +73,8 @@ def timed_sweep(runs, **where):
 
 def main():
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--runs", type=int, default=8, help="runs per sweep (default 8)")
+    parser.add_argument("--runs", type=int, default=24,
+                        help="runs per sweep (default 24: enough to amortize each worker's start, about a second)")
     parser.add_argument("--no-dask", action="store_true", help="skip the Dask cluster")
     args = parser.parse_args()
     with tempfile.TemporaryDirectory() as tmp:

@@ -191,8 +191,9 @@ def _main(argv):
                        help="block variant or path to your own .fmu (repeatable); the .ssp gets that combination")
     build.add_argument("--fmi", action="append", metavar="VERSION|BLOCK=VERSION", help=FMI_HELP)
     build.set_defaults(handler=_build)
-    show = commands.add_parser("show", help="a block's parameters, inputs and outputs, or a scenario")
-    show.add_argument("name", help="vehicle, fins, sensors, controller, BLOCK=VARIANT, or a scenario")
+    show = commands.add_parser("show", help="a block's parameters, inputs and outputs, an FMU's, or a scenario")
+    show.add_argument("name", help="vehicle, fins, sensors, controller, environment, BLOCK=VARIANT, FILE.fmu, "
+                                   "or a scenario")
     show.set_defaults(handler=_show)
     listing = commands.add_parser("list", help="list built-in scenarios and parameter sets")
     listing.set_defaults(handler=_list)

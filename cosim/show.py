@@ -1,6 +1,8 @@
 """``uuv-cosim show BLOCK|BLOCK=VARIANT|SCENARIO``: what a block's FMU exposes, or
 what a scenario does: every parameter, input and output with unit, range,
 Gen2 and Gen1 defaults and source."""
+from pathlib import Path
+
 from .scenario import ScenarioError, builtin_names, did_you_mean, load, resolve_path
 from .variants import DEFAULT_VARIANTS, VARIANTS
 
@@ -55,8 +57,31 @@ def describe_scenario(name):
     return "\n".join(lines)
 
 
+def describe_fmu(path):
+    """The text for an FMU file (ours or anyone's): what its model description declares."""
+    from .variants import fmu_archive_problem
+    problem = fmu_archive_problem(path)
+    if problem:
+        raise ScenarioError(f"show {path}: {problem}")
+    from fmpy import read_model_description
+    md = read_model_description(str(path), validate=False)
+    lines = [f"{Path(path).name}: {md.modelName}, FMI {md.fmiVersion} co-simulation"
+             + (f": {md.description}" if md.description else "")]
+    for causality in ("parameter", "input", "output"):
+        variables = [v for v in md.modelVariables if v.causality == causality]
+        lines += ["", f"{causality}s:"] if variables else []
+        for v in variables:
+            bounds = f"[{v.min if v.min is not None else '-inf'}, {v.max if v.max is not None else 'inf'}]" \
+                if v.min is not None or v.max is not None else "-"
+            start = "" if v.start is None else str(v.start)
+            lines.append(f"  {v.name:16s} {v.unit or '1':12s} {bounds:18s} {start:>12s}  {v.description or ''}")
+    return "\n".join(lines)
+
+
 def describe(name):
-    """``vehicle``, ``fins=flapping``, or a scenario name or file."""
+    """``vehicle``, ``fins=flapping``, an .fmu file, or a scenario name or file."""
+    if name.endswith(".fmu") and Path(name).is_file():
+        return describe_fmu(name)
     block, _, variant = name.partition("=")
     if block in VARIANTS:
         if variant and variant not in VARIANTS[block]:

@@ -3,6 +3,7 @@ a manifest per run, outputs named by variant, units in the data files,
 `uuv-cosim show`, and the options a user expects."""
 import json
 import math
+import zipfile
 from pathlib import Path
 
 import numpy as np
@@ -154,6 +155,18 @@ def test_show_a_scenario_and_refuse_unknown_names(capsys):
     assert status == 0 and "at t = 30 s set controller.z_com = 0" in out
     status, _, err = run_cli(["show", "vehicel"], capsys)
     assert status == 2 and "(did you mean 'vehicle'?)" in err
+
+
+def test_show_an_fmu_lists_what_it_declares(ssp, tmp_path, capsys):
+    with zipfile.ZipFile(ssp) as archive:
+        (tmp_path / "UuvController.fmu").write_bytes(archive.read("resources/UuvController.fmu"))
+    status, out, _ = run_cli(["show", str(tmp_path / "UuvController.fmu")], capsys)
+    assert status == 0 and "FMI 2.0 co-simulation" in out
+    line = next(l for l in out.splitlines() if l.strip().startswith("K_z "))
+    assert "deg/m" in line and "300.0" in line
+    (tmp_path / "notes.fmu").write_text("not an archive")
+    status, _, err = run_cli(["show", str(tmp_path / "notes.fmu")], capsys)
+    assert status == 2 and "is not an FMU (not a zip archive)" in err
 
 
 def test_a_refused_name_gets_a_hint_by_description(ssp, capsys):

@@ -654,11 +654,10 @@ def sweep(spec, workers=None, client=None, out_dir=None, resume=False, overwrite
         scenario.step_size = spec.step_size
     if workers is not None:
         _integer(names[1], workers, 1)
-    done_rows, csv_path = [], None
+    done_rows = []
     if out_dir is not None:
         out_dir = Path(out_dir)
         api.check_output_folder(out_dir, names[0])
-        csv_path = out_dir / CSV_NAME
         done_rows = _previous_rows(out_dir, spec, resume, overwrite)
     client, own_client = _connect(client, names[2])
     try:

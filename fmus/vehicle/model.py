@@ -73,6 +73,10 @@ class Vehicle:
         self._M_inv_times = _product(self.M_inv)
         self._D_linear = self.D_linear.tolist()
         self._D_quadratic = self.D_quadratic.tolist()
+        # the restoring forces' weight and moment arms, as plain floats (numpy scalars are slow)
+        W, B = self.W, self.B
+        (xg, yg, zg), (xb, yb, zb) = self.r_g.tolist(), self.r_b.tolist()
+        self._restoring = (W - B, yg * W - yb * B, zg * W - zb * B, xg * W - xb * B)
         self.eta = np.array([p[n + "0"] for n in STATE_NAMES[:6]], dtype=float)
         self.nu = np.array([p[n + "0"] for n in STATE_NAMES[6:]], dtype=float)
 
@@ -131,9 +135,12 @@ class Vehicle:
                    p + sphi * tth * q + cphi * tth * r, cphi * q - sphi * r, (sphi * q + cphi * r) / cth]
         # relative velocity and the current's body-axis rate (uniform current, constant in NED)
         cN, cE, cD = current
-        uc = R00 * cN + R10 * cE + R20 * cD
-        vc = R01 * cN + R11 * cE + R21 * cD
-        wc = R02 * cN + R12 * cE + R22 * cD
+        if cN or cE or cD:
+            uc = R00 * cN + R10 * cE + R20 * cD
+            vc = R01 * cN + R11 * cE + R21 * cD
+            wc = R02 * cN + R12 * cE + R22 * cD
+        else:  # still water
+            uc = vc = wc = 0.0
         ur, vr, wr = u - uc, v - vc, w - wc
         nu = (u, v, w, p, q, r)
         momentum = self._M_RB_times(nu)
@@ -160,13 +167,11 @@ class Vehicle:
             f[5] += p * ba[1] - q * ba[0]
         nu_r = (ur, vr, wr, p, q, r)
         DL, DQ = self._D_linear, self._D_quadratic
-        W, B = self.W, self.B
-        xg, yg, zg = self.r_g
-        xb, yb, zb = self.r_b
-        g = ((W - B) * sth, -(W - B) * cth * sphi, -(W - B) * cth * cphi,
-             -(yg * W - yb * B) * cth * cphi + (zg * W - zb * B) * cth * sphi,
-             (zg * W - zb * B) * sth + (xg * W - xb * B) * cth * cphi,
-             -(xg * W - xb * B) * cth * sphi - (yg * W - yb * B) * sth)
+        net, gy, gz, gx = self._restoring  # W - B, yg W - yb B, zg W - zb B, xg W - xb B
+        g = (net * sth, -net * cth * sphi, -net * cth * cphi,
+             -gy * cth * cphi + gz * cth * sphi,
+             gz * sth + gx * cth * cphi,
+             -gx * cth * sphi - gy * sth)
         # M_A nu_c_dot with nu_c_dot = [-omega x v_c, 0]
         current_rate = (A[0] * -(q * wc - r * vc), A[1] * -(r * uc - p * wc), A[2] * -(p * vc - q * uc))
         forces = [t - fi - (dl + dq * abs(n)) * n - gi for t, fi, dl, dq, n, gi in zip(tau, f, DL, DQ, nu_r, g)]

@@ -11,7 +11,7 @@ from xml.etree.ElementTree import SubElement
 from pythonfmu import Boolean, Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real, String
 from pythonfmu.enums import Fmi2Initial, Fmi2Status
 
-from .slave import GENERATION_DATE, BlockSlave, interface_token
+from .slave import GENERATION_DATE, BlockSlave, interface_token, real_getter, real_setter, stale_marking_setter
 
 VARIABLE_TYPES = {"Real": Real, "Integer": Integer, "Boolean": Boolean, "String": String}
 
@@ -68,20 +68,8 @@ class Fmi2Export(BlockSlave, Fmi2Slave):
     def setup_experiment(self, start_time, stop_time=None, tolerance=None):
         self.start_time = start_time
 
-    def get_real(self, vrs):
-        return self.get_reals(vrs, super().get_real)
-
-    def set_real(self, vrs, values):
-        self.set_reals(vrs, values, super().set_real)
-
-    def set_integer(self, vrs, values):
-        super().set_integer(vrs, values)
-        self.after_set()
-
-    def set_boolean(self, vrs, values):
-        super().set_boolean(vrs, values)
-        self.after_set()
-
-    def set_string(self, vrs, values):
-        super().set_string(vrs, values)
-        self.after_set()
+    get_real = real_getter(Fmi2Slave.get_real)
+    set_real = real_setter(Fmi2Slave.set_real)
+    set_integer = stale_marking_setter(Fmi2Slave.set_integer)
+    set_boolean = stale_marking_setter(Fmi2Slave.set_boolean)
+    set_string = stale_marking_setter(Fmi2Slave.set_string)

@@ -22,7 +22,7 @@ from xml.etree.ElementTree import SubElement
 from pythonfmu3 import Boolean, Fmi3Causality, Fmi3Initial, Fmi3Slave, Fmi3Status, Fmi3Variability, Float64, \
     Int32, String
 
-from .slave import GENERATION_DATE, BlockSlave, interface_token
+from .slave import GENERATION_DATE, BlockSlave, interface_token, real_getter, real_setter, stale_marking_setter
 
 VARIABLE_TYPES = {"Real": Float64, "Integer": Int32, "Boolean": Boolean, "String": String}
 TIME = "time"  # the independent variable's name, as FMI 2.0 implies it
@@ -108,20 +108,8 @@ class Fmi3Export(BlockSlave, Fmi3Slave):
             self.current_time = current_time + step_size
         return done
 
-    def get_float64(self, vrs):
-        return self.get_reals(vrs, super().get_float64)
-
-    def set_float64(self, vrs, values):
-        self.set_reals(vrs, values, super().set_float64)
-
-    def set_int32(self, vrs, values):
-        super().set_int32(vrs, values)
-        self.after_set()
-
-    def set_boolean(self, vrs, values):
-        super().set_boolean(vrs, values)
-        self.after_set()
-
-    def set_string(self, vrs, values):
-        super().set_string(vrs, values)
-        self.after_set()
+    get_float64 = real_getter(Fmi3Slave.get_float64)
+    set_float64 = real_setter(Fmi3Slave.set_float64)
+    set_int32 = stale_marking_setter(Fmi3Slave.set_int32)
+    set_boolean = stale_marking_setter(Fmi3Slave.set_boolean)
+    set_string = stale_marking_setter(Fmi3Slave.set_string)

@@ -134,15 +134,15 @@ class BlockSlave:
                           if isinstance(v, real_type) and v.setter is not None}
 
     def get_reals(self, vrs, library_get):
-        """The Real values of ``vrs``; ``library_get(vrs)`` (the library's own getter) for
-        a reference that is not a Real, so that its error names it."""
+        """The Real values of ``vrs``; ``library_get(self, vrs)`` (the library's own
+        getter) for a reference that is not a Real, so that its error names it."""
         if self._stale or self.failure is not None:
             self.before_get()
         getters = self._real_get
         try:
             return [float(getters[vr]()) for vr in vrs]
         except KeyError:
-            return library_get(vrs)
+            return library_get(self, vrs)
 
     def set_reals(self, vrs, values, library_set):
         """Set the Real values of ``vrs``; ``library_set`` as for :meth:`get_reals`."""
@@ -151,7 +151,7 @@ class BlockSlave:
             for vr, value in zip(vrs, values):
                 setters[vr](value)
         except KeyError:
-            library_set(vrs, values)
+            library_set(self, vrs, values)
         self._stale = True
 
     def unit_definitions(self):
@@ -263,6 +263,30 @@ class BlockSlave:
                 when = "at initialization" if time is None else f"at t = {time:g} s"
                 return self.fail(f"{self.instance_name}: {kind} {name} = {value!r} is not finite {when}")
         return True
+
+
+# The exporters' getters and setters, made from their library's own (unbound) ones: the
+# library calls them by its names (get_real, get_float64, set_int32, ...).
+def real_getter(library_get):
+    """A getter of Real values through :meth:`BlockSlave.get_reals`."""
+    def get(self, vrs):
+        return self.get_reals(vrs, library_get)
+    return get
+
+
+def real_setter(library_set):
+    """A setter of Real values through :meth:`BlockSlave.set_reals`."""
+    def set_values(self, vrs, values):
+        self.set_reals(vrs, values, library_set)
+    return set_values
+
+
+def stale_marking_setter(library_set):
+    """The library's setter, then :meth:`BlockSlave.after_set`."""
+    def set_values(self, vrs, values):
+        library_set(self, vrs, values)
+        self.after_set()
+    return set_values
 
 
 def interface_token(root):

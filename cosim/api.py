@@ -101,15 +101,20 @@ def build(out_dir, use=None, fmi=None):
     return package(out_dir, components)
 
 
+def check_parameter_set(parameter_set, where=""):
+    """Refuse a parameter set we have no .ssv files for; ``where`` names who asked for it."""
+    if parameter_set not in PARAMETER_SETS:
+        raise ScenarioError(f"{where + ': ' if where else ''}parameter set {parameter_set!r} is not one of "
+                            f"{', '.join(PARAMETER_SETS)}{did_you_mean(parameter_set, PARAMETER_SETS)}")
+
+
 def _parameter_values(system, parameter_set, overrides, sources=None):
     """({component: {variable: value}}, {key: {value, unit, source}} of the overrides):
     the set's .ssv files plus the overrides, checked by name, type and declared
     range, a value given with a unit ("3 deg/cm") converted to the variable's
     unit; every refusal names where the value came from (the .ssv inside its
     .ssp, the scenario file, the --set flag or the API's overrides)."""
-    if parameter_set not in PARAMETER_SETS:
-        raise ScenarioError(f"parameter set {parameter_set!r} is not one of {', '.join(PARAMETER_SETS)}"
-                            f"{did_you_mean(parameter_set, PARAMETER_SETS)}")
+    check_parameter_set(parameter_set)
     sources = sources or {}
     values, origin, applied, units = {}, {}, {}, {}
     for name in system.components:
@@ -413,10 +418,7 @@ def run(scenario="dive", overrides=None, stop_time=None, step_size=None, algorit
     if out_dir is not None and write_files:
         check_output_folder(out_dir)
         check_format(data_format)
-    if scenario.parameter_set not in PARAMETER_SETS:
-        where = "parameter_set" if parameter_set is not None else str(scenario.path)
-        raise ScenarioError(f"{where}: parameter set {scenario.parameter_set!r} is not one of "
-                            f"{', '.join(PARAMETER_SETS)}{did_you_mean(scenario.parameter_set, PARAMETER_SETS)}")
+    check_parameter_set(scenario.parameter_set, "parameter_set" if parameter_set is not None else str(scenario.path))
     if scenario.use:
         try:
             parse_use(scenario.use)

@@ -310,8 +310,9 @@ class Jacobi:
 # -- observers ---------------------------------------------------------------
 class Recorder:
     """Records variables every ``interval`` steps; ``results()`` returns a numpy
-    structured array with a ``time`` column and ``comp.var`` columns. Values are
-    read with one fmi2GetReal per component and record."""
+    structured array with a ``time`` column and ``comp.var`` columns. Values come
+    from the exchange's slots where they are current, else with one getReal per
+    component and record (:meth:`Execution.reader`)."""
 
     def __init__(self, variables, interval=1):
         self.variables = list(variables)  # [(component, variable)]
@@ -433,7 +434,6 @@ class Execution:
         self.manipulators = []
         self.time = start_time
         self._extracted = {}
-        self._read_buffers = {}
         # the newest value of every output read, in one list (a component's outputs side
         # by side); inputs are gathered from it by index
         self.slot_of: Dict[Tuple[str, str], int] = {(name, output): index for index, (name, output) in enumerate(
@@ -542,10 +542,10 @@ class Execution:
     def reader(self, component, variables):
         """A function of the execution that returns the current values of ``variables`` of
         one component as a list (observers call it every step): outputs from the slots
-        while they are current, the rest with one getReal if all are Real, otherwise
-        through :meth:`read_values`. It holds no reference to the execution, so that an
-        observer keeping it makes no reference cycle: an execution is freed (and its FMU
-        instances with it) as soon as it is dropped, not at some later garbage collection."""
+        while they are current, the rest read from the FMU (:meth:`_getter`). It holds no
+        reference to the execution, so that an observer keeping it makes no reference
+        cycle: an execution is freed (and its FMU instances with it) as soon as it is
+        dropped, not at some later garbage collection."""
         x, slots = self._exchange[component], self.slots
         slotted = [(position, self.slot_of[component, v]) for position, v in enumerate(variables)
                    if (component, v) in self.slot_of]
@@ -566,40 +566,31 @@ class Execution:
         return read
 
     def _getter(self, component, variables):
-        """A function of the execution: the current values of ``variables`` read from the FMU."""
+        """A function of the execution: the current values of ``variables`` read from the FMU,
+        the Real ones with one getReal, any others (Integer, Boolean) one by one."""
         slave = self.slaves[component]
-        if not variables or any(slave.variables[v].type != "Real" for v in variables):
-            return lambda execution: execution.read_values(component, variables)
-        count = len(variables)
-        vrs = (fmi2ValueReference * count)(*[slave.vr(v) for v in variables])
+        real_positions = [i for i, v in enumerate(variables) if slave.variables[v].type == "Real"]
+        others = [(i, v) for i, v in enumerate(variables) if slave.variables[v].type != "Real"]
+        count = len(real_positions)
+        vrs = (fmi2ValueReference * count)(*[slave.vr(variables[i]) for i in real_positions])
         values = (fmi2Real * count)()
         get, log = slave.raw["getReal"], slave.log
 
         def read(execution):
-            seen = len(log)
-            status = get(vrs, count, values)
-            if status > fmi2Warning or len(log) > seen:
-                execution._after_call(component, "getReal", "getReal", status, seen)
-            return values[:]
+            if count:
+                seen = len(log)
+                status = get(vrs, count, values)
+                if status > fmi2Warning or len(log) > seen:
+                    execution._after_call(component, "getReal", "getReal", status, seen)
+            if not others:
+                return values[:]
+            row = [0.0] * len(variables)
+            for position, value in zip(real_positions, values):
+                row[position] = value
+            for position, variable in others:
+                row[position] = float(slave.get_value(variable))
+            return row
         return read
-
-    def read_values(self, component, variables):
-        """Current values of several variables of one component (Real, Integer or Boolean)."""
-        slave = self.slaves[component]
-        key = (component, tuple(variables))
-        if key not in self._read_buffers:
-            reals = [v for v in variables if slave.variables[v].type == "Real"]
-            self._read_buffers[key] = (reals, (fmi2ValueReference * len(reals))(*[slave.vr(v) for v in reals]),
-                                       (fmi2Real * len(reals))())
-        reals, vrs, buffer = self._read_buffers[key]
-        values = {}
-        if reals:
-            self._fmi(component, "getReal", "getReal", vrs, len(reals), buffer)
-            values.update(zip(reals, buffer))
-        for v in variables:
-            if v not in values:
-                values[v] = float(slave.get_value(v))
-        return [values[v] for v in variables]
 
     def value(self, component, variable):
         slot = self.slot_of.get((component, variable))

@@ -144,26 +144,32 @@ def _work(task):
     return run(item, ssp=ssp) if kind == "run" else sensitivity.run_case(item)
 
 
-def run_all(ssp, progress=None, workers=None, with_sensitivity=False):
+def run_all(ssp, progress=None, workers=None):
     """{scenario: RunResult} for every run the report needs, on local worker
     processes (one per core by default; 1: in this process), costliest first.
-    With ``with_sensitivity``, the sensitivity cases run in the same processes and
-    (results, :class:`cosim.sensitivity.Spread`) is returned.
 
     progress  callable(done, total, label) or None
     """
+    return _run_in_processes(ssp, [], progress, workers)[0]
+
+
+def run_report(ssp, progress=None, workers=None):
+    """(the runs of :func:`run_all`, their :class:`cosim.sensitivity.Spread`): the
+    sensitivity cases run in the same worker processes as the runs."""
+    cases = sensitivity.simulated_cases()
+    results, found = _run_in_processes(ssp, cases, progress, workers)
+    return results, sensitivity.spread(results, found)
+
+
+def _run_in_processes(ssp, cases, progress, workers):
+    """({scenario: RunResult}, {case key: sensitivity values}) of the report's runs and ``cases``."""
     from .study import map_in_processes
     names = scenario_names()
-    cases = sensitivity.simulated_cases() if with_sensitivity else []
     tasks = [("run", name, ssp) for name in names] + [("case", case, None) for _, case in cases]
     costs = [load(name).stop_time for name in names] + [sensitivity.CASE_COST] * len(cases)
     outcomes = map_in_processes(_work, tasks, workers, costs,
                                 progress and (lambda done, total: progress(done, total, "runs")))
-    results = dict(zip(names, outcomes))
-    if not with_sensitivity:
-        return results
-    found = {key: value for (key, _), value in zip(cases, outcomes[len(names):])}
-    return results, sensitivity.spread(results, found)
+    return dict(zip(names, outcomes)), {key: value for (key, _), value in zip(cases, outcomes[len(names):])}
 
 
 def _error(ours, paper):
@@ -278,7 +284,7 @@ def main(argv=None):
     with tempfile.TemporaryDirectory() as tmp:
         ssp = build(Path(tmp), use=args.use)
         try:
-            results, spread = run_all(ssp, progress, workers=args.workers, with_sensitivity=True)
+            results, spread = run_report(ssp, progress, workers=args.workers)
         except RunError as error:
             if isinstance(error, Interrupted):
                 raise

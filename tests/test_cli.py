@@ -107,8 +107,7 @@ def test_paper_check_exit_code(monkeypatch, tmp_path, capsys, paper_results, pap
     results = paper_results
     if dive_time is not None:
         results = _doctored(paper_results, "dive", "dive: time to 90 % of 40 cm", dive_time)
-    monkeypatch.setattr(paper, "run_all", lambda ssp, progress=None, workers=None, with_sensitivity=False:
-                        (results, paper_spread) if with_sensitivity else results)
+    monkeypatch.setattr(paper, "run_report", lambda ssp, progress=None, workers=None: (results, paper_spread))
     assert cli.main(["paper", "--check", "--out", str(tmp_path / "report")]) == exit_code
     out, err = capsys.readouterr()
     report = (tmp_path / "report" / "report.md").read_text(encoding="utf-8")

@@ -52,7 +52,7 @@ def check_output_folder(out_dir, name="out_dir"):
     # create the missing folders and a file in the innermost, and take them away again
     created = []
     try:
-        for folder in reversed([out_dir, *out_dir.parents][:len(out_dir.parents) + 1]):
+        for folder in reversed([out_dir, *out_dir.parents]):
             if not folder.exists():
                 folder.mkdir()
                 created.append(folder)

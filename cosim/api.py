@@ -128,7 +128,7 @@ def _parameter_values(system, parameter_set, overrides, sources=None):
         for variable in values[name]:
             origin[(name, variable)] = source
     problems = []
-    driven = {(c.end_element, c.end_connector): f"{c.start_element}.{c.start_connector}" for c in system.connections}
+    driven = _driven_inputs(system)
     for key, value in overrides.items():
         component, variable = key.split(".")
         where = sources.get(key, "overrides")
@@ -242,13 +242,18 @@ def _check_targets(system, scenario):
                 change.value = convert(change.value, variable.unit, f"{scenario.path}: [[schedule]] #{number} value")
             except UnitError as error:
                 problems.append(str(error))
-    connected = {(c.end_element, c.end_connector) for c in system.connections}
+    driven = _driven_inputs(system)
     for change in scenario.schedule:
-        if (change.component, change.variable) in connected:
+        if (change.component, change.variable) in driven:
             problems.append(f"{scenario.path}: schedule sets {change.component}.{change.variable}, "
                             "which a connection already drives")
     if problems:
         raise ScenarioError("; ".join(problems))
+
+
+def _driven_inputs(system):
+    """{(component, input): "source.output"} of every input a connection drives."""
+    return {(c.end_element, c.end_connector): f"{c.start_element}.{c.start_connector}" for c in system.connections}
 
 
 def _record_list(system, scenario):

@@ -43,13 +43,7 @@ class Fmi2Export(BlockSlave, Fmi2Slave):
         for position, node in enumerate(root.find("ModelVariables"), start=1):
             name = node.get("name")
             index[name] = position
-            typed = node[0]
-            if self.variable_units.get(name):
-                typed.set("unit", self.variable_units[name])
-            if typed.get("start") is not None and self.exact_start(name) is not None:
-                typed.set("start", self.exact_start(name))
-            for key, value in self.range_attributes(name).items():
-                typed.set(key, value)
+            self.complete_variable(name, node[0])  # FMI 2.0: the attributes sit on the typed child
 
         structure = root.find("ModelStructure")
         for child in list(structure):

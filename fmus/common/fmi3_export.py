@@ -70,12 +70,7 @@ class Fmi3Export(BlockSlave, Fmi3Slave):
         for node in root.find("ModelVariables"):
             name = node.get("name")
             value_reference[name] = node.get("valueReference")
-            if self.variable_units.get(name):
-                node.set("unit", self.variable_units[name])
-            if node.get("start") is not None and self.exact_start(name) is not None:
-                node.set("start", self.exact_start(name))
-            for key, value in self.range_attributes(name).items():
-                node.set(key, value)
+            self.complete_variable(name, node)
 
         structure = root.find("ModelStructure")
         for child in list(structure):

@@ -165,6 +165,16 @@ class BlockSlave:
                 SubElement(unit_node, "BaseUnit", base)
         return definitions
 
+    def complete_variable(self, name, element):
+        """Write on a variable's element what the exporter libraries leave out or round: its
+        unit, its exact start value and its declared range."""
+        if self.variable_units.get(name):
+            element.set("unit", self.variable_units[name])
+        if element.get("start") is not None and self.exact_start(name) is not None:
+            element.set("start", self.exact_start(name))
+        for key, value in self.range_attributes(name).items():
+            element.set(key, value)
+
     def range_attributes(self, name):
         """{"min": ..., "max": ...} of a parameter with a declared range (exact decimal text)."""
         spec = self.specs.get(name)

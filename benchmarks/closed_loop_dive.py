@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 import cosim
-from cosim.api import build
+from cosim.runner.api import build
 from fmus.controller.model import Controller
 from fmus.environment.model import Current
 from fmus.fins.model import FIN_NAMES, QuasiSteadyFins

@@ -16,10 +16,10 @@ import time
 from pathlib import Path
 
 import cosim
-import cosim.api as api
-from cosim import study as sweeps
-from cosim.scenario import load as load_scenario
-from cosim.ssp import load_system
+import cosim.runner.api as api
+from cosim.study import sweep as sweeps
+from cosim.scenario.definition import load as load_scenario
+from cosim.system.ssd import load_system
 
 STOP_TIME = 30.0
 

@@ -1,5 +1,20 @@
-"""uuv-cosim: the co-simulation layer (build, SSP system, master algorithm, scenarios)."""
+"""uuv-cosim: the Gen2 four-fin UUV as FMI co-simulation FMUs, an SSP system and an fmpy master.
 
-from .api import (Interrupted, OutputError, RunError, RunResult, ScenarioError, ScenarioWarning,  # noqa: F401
-                  SystemDescriptionError, VariantError, build, run)
-from .study import SweepError, SweepResult, sweep  # noqa: F401
+The public API: :func:`run` a scenario, :func:`build` the FMUs and the .ssp,
+:func:`sweep` a study, and the errors they raise.
+"""
+from .errors import (
+                     Interrupted,
+                     OutputError,
+                     RunError,
+                     ScenarioError,
+                     ScenarioWarning,
+                     SweepError,
+                     SystemDescriptionError,
+                     VariantError,
+)
+from .runner.api import RunResult, build, run
+from .study.sweep import SweepResult, sweep
+
+__all__ = ["run", "build", "sweep", "RunResult", "SweepResult", "Interrupted", "OutputError", "RunError",
+           "ScenarioError", "ScenarioWarning", "SweepError", "SystemDescriptionError", "VariantError"]

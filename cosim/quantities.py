@@ -9,9 +9,7 @@ import functools
 import math
 import re
 
-
-class UnitError(ValueError):
-    """A value's unit cannot be read or does not fit the variable's."""
+from .errors import UnitError
 
 
 @functools.lru_cache(maxsize=1)
@@ -50,3 +48,17 @@ def convert(text, fmi_unit, where):
     if not math.isfinite(value):
         raise UnitError(f"{where}: {text.strip()!r} is not finite")
     return value
+
+
+def format_range(spec, notation="interval"):
+    """A parameter's declared range: ``"interval"`` as "(0, inf]" ("-" for a Boolean or
+    String), ``"bounds"`` as ">= 0, < 1" ("" when unbounded, a Boolean or a String)."""
+    if spec.type in ("Boolean", "String"):
+        return "-" if notation == "interval" else ""
+    if notation == "interval":
+        low = "-inf" if spec.minimum is None else f"{spec.minimum:g}"
+        high = "inf" if spec.maximum is None else f"{spec.maximum:g}"
+        return f"{'(' if spec.min_exclusive else '['}{low}, {high}{')' if spec.max_exclusive else ']'}"
+    low = "" if spec.minimum is None else f"{'>' if spec.min_exclusive else '>='} {spec.minimum:g}"
+    high = "" if spec.maximum is None else f"{'<' if spec.max_exclusive else '<='} {spec.maximum:g}"
+    return ", ".join(part for part in (low, high) if part)

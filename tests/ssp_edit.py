@@ -3,7 +3,7 @@ import zipfile
 
 from lxml import etree
 
-from cosim.ssp import NS
+from cosim.system.ssd import NS
 
 
 def edit_parameter_set(ssp, folder, ssv_name, parameter, value, edited, unit=None, rename=None):

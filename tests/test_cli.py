@@ -14,8 +14,9 @@ from pathlib import Path
 import pytest
 
 import cosim
-from cosim import cli, paper
-from cosim.api import RunResult
+from cosim.cli import main as cli
+from cosim.cli import paper
+from cosim.runner.api import RunResult
 
 ROOT = Path(__file__).resolve().parent.parent
 SCRIPT = Path(sys.executable).with_name("uuv-cosim")

@@ -25,9 +25,9 @@ import pytest
 from scipy.optimize import brentq
 
 import cosim
-from cosim import pure_loop
-from cosim.master import Change
-from cosim.scenario import Scenario
+from cosim.reports import pure_loop
+from cosim.master.execution import Change
+from cosim.scenario.definition import Scenario
 from fmus.controller.model import SPECS as CONTROLLER_SPECS
 from fmus.fins.model import SPECS as FIN_SPECS
 from fmus.sensors.model import SPECS as SENSOR_SPECS

@@ -15,8 +15,8 @@ import numpy as np
 import pytest
 from scipy.integrate import quad
 
-from cosim import derivation, modelcard
-from cosim.derivation import ASSUMED, PAPER, derive_all, differences
+from cosim.reports import derivation, modelcard
+from cosim.reports.derivation import ASSUMED, PAPER, derive_all, differences
 from fmus.fins.model import SPECS as FIN_SPECS
 from fmus.vehicle.model import SPECS as VEHICLE_SPECS, Vehicle
 

@@ -11,8 +11,8 @@ import numpy as np
 import pytest
 
 import cosim
-from cosim.ssp import SSD_TEMPLATE, parse_ssd
-from cosim.variants import DEFAULT_VARIANTS, VARIANTS
+from cosim.system.ssd import SSD_TEMPLATE, parse_ssd
+from cosim.catalog import DEFAULT_VARIANTS, VARIANTS
 from fmus.environment.constant import ConstantCurrent
 from fmus.environment.gauss_markov import GaussMarkovCurrent
 from fmus.environment.model import Current

@@ -31,12 +31,13 @@ from fmpy.fmi3 import FMU3Slave, fmi3LogMessageCallback
 from fmpy.validation import validate_fmu
 
 import cosim
-import cosim.portable
-from cosim import cli
-from cosim.build import build_fmu
-from cosim.master import make_slave
-from cosim.ssp import load_system, read_description
-from cosim.variants import DEFAULT_VARIANTS, VARIANTS
+import cosim.fmu.portable
+from cosim.cli import main as cli
+from cosim.fmu.build import build_fmu
+from cosim.master.execution import make_slave
+from cosim.system.ssd import load_system
+from cosim.system.interface import read_description
+from cosim.catalog import DEFAULT_VARIANTS, VARIANTS
 
 from test_portable import compile_host, run_clean, site_packages, values_printed
 
@@ -71,7 +72,7 @@ def test_every_fmi3_fmu_validates(twins, block, variant):
     assert md.fmiVersion == "3.0" and md.coSimulation.modelIdentifier == fmu.stem
     with zipfile.ZipFile(fmu) as archive:
         names = archive.namelist()
-    assert f"binaries/x86_64-linux/{cosim.portable.REAL_BINARY}" in names  # the loader replaced it
+    assert f"binaries/x86_64-linux/{cosim.fmu.portable.REAL_BINARY}" in names  # the loader replaced it
     assert f"binaries/x86_64-windows/{fmu.stem}.dll" in names
     assert not any(name.startswith("sources/") for name in names)
 
@@ -126,7 +127,7 @@ def test_parameter_start_values_are_exactly_the_parameter_files(twins):
 
 
 def test_fmi3_builds_are_reproducible(twins, tmp_path, monkeypatch):
-    monkeypatch.setattr(cosim.portable, "_compiled", {})  # the FMI 3.0 loader compiled afresh, too
+    monkeypatch.setattr(cosim.fmu.portable, "_compiled", {})  # the FMI 3.0 loader compiled afresh, too
     for (block, variant), fmus in twins.items():
         again = build_fmu(VARIANTS[block][variant], tmp_path / f"{block}_{variant}", fmi=3)
         assert again.read_bytes() == fmus[3].read_bytes(), f"{block} {variant}: two FMI 3.0 builds differ"

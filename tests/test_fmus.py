@@ -37,7 +37,7 @@ from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFr
 from fmpy.logging import addLoggerProxy
 from fmpy.validation import validate_fmu
 
-from cosim.build import build_fmus
+from cosim.fmu.build import build_fmus
 from fmus.controller.model import Controller
 from fmus.environment.model import Current
 from fmus.fins.model import FIN_NAMES, QuasiSteadyFins
@@ -711,8 +711,8 @@ def test_builds_are_reproducible(built_fmus, unzipped, instances, tmp_path, monk
 
     monkeypatch.setattr(pythonfmu.builder, "get_model_class", recording)
     first = build_fmus(tmp_path / "first")
-    import cosim.portable
-    monkeypatch.setattr(cosim.portable, "_compiled", {})  # compile the loader afresh: its bytes must not vary
+    import cosim.fmu.portable
+    monkeypatch.setattr(cosim.fmu.portable, "_compiled", {})  # compile the loader afresh: its bytes must not vary
     second = build_fmus(tmp_path / "second")
     extracted = [Path(d).resolve() for d in unzipped.values()]
     stale = [f for f in sources if any(root in Path(f).resolve().parents for root in extracted)]

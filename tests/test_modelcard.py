@@ -6,7 +6,8 @@ from pathlib import Path
 
 import pytest
 
-from cosim import derivation, modelcard
+from cosim.cli import main as cli
+from cosim.reports import derivation, modelcard
 
 ROOT = Path(__file__).resolve().parent.parent
 CARD = ROOT / "docs" / "model.md"
@@ -128,11 +129,11 @@ def test_prose_quotes_the_derived_values(card):
 
 def test_check_mode_reports_a_stale_card(tmp_path):
     path = tmp_path / "model.md"
-    assert modelcard.main(["--check", "--output", str(path)]) == 1        # missing
+    assert cli.main(["modelcard", "--check", "--output", str(path)]) == 1        # missing
     path.write_text("stale\n", encoding="utf-8")
-    assert modelcard.main(["--check", "--output", str(path)]) == 1        # out of date
-    assert modelcard.main(["--output", str(path)]) == 0
-    assert modelcard.main(["--check", "--output", str(path)]) == 0
+    assert cli.main(["modelcard", "--check", "--output", str(path)]) == 1        # out of date
+    assert cli.main(["modelcard", "--output", str(path)]) == 0
+    assert cli.main(["modelcard", "--check", "--output", str(path)]) == 0
     assert path.read_text(encoding="utf-8") == modelcard.render()
 
 

@@ -8,9 +8,9 @@ nothing was tuned to them. All runs happen once, as `uuv-cosim paper` does.
 import numpy as np
 import pytest
 
-from cosim import derivation, paper, sensitivity
-from cosim.api import build, evaluate_metrics
-from cosim.scenario import load
+from cosim.reports import derivation, paper, sensitivity
+from cosim.runner.api import build, evaluate_metrics
+from cosim.scenario.definition import load
 
 
 @pytest.fixture(scope="module")

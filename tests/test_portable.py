@@ -30,10 +30,10 @@ import numpy as np
 import pytest
 
 import cosim
-import cosim.api
-from cosim import portable
-from cosim.build import build_fmu
-from cosim.variants import DEFAULT_VARIANTS, VARIANTS
+import cosim.runner.api
+from cosim.fmu import portable
+from cosim.fmu.build import build_fmu
+from cosim.catalog import DEFAULT_VARIANTS, VARIANTS
 from fmpy import read_model_description
 
 HOSTS = Path(__file__).with_name("hosts")
@@ -83,7 +83,7 @@ def values_printed(stdout):
 def built(tmp_path_factory):
     """(the .ssp, {block: .fmu}) of a fresh build."""
     out = tmp_path_factory.mktemp("portable_build")
-    ssp = cosim.api.build(out)
+    ssp = cosim.runner.api.build(out)
     return ssp, {block: out / "fmus" / f"{VARIANTS[block][variant].identifier}.fmu"
                  for block, variant in DEFAULT_VARIANTS.items()}
 

@@ -10,8 +10,9 @@ import numpy as np
 import pytest
 
 import cosim
-import cosim.api as api
-from cosim import cli, modelcard, outputs
+from cosim.cli import main as cli
+from cosim.reports import checkout
+from cosim.runner import outputs
 from cosim.quantities import convert
 
 REPO = Path(__file__).resolve().parents[1]
@@ -63,7 +64,7 @@ def test_units_in_scenario_files_and_sweeps(ssp, tmp_path):
     result = cosim.run(scenario, ssp=ssp)
     assert result.overrides["controller.K_z"]["value"] == pytest.approx(200.0)
     assert result.overrides["vehicle.m"]["value"] == pytest.approx(15.0)
-    from cosim import study
+    from cosim.study import sweep as study
     table = study.sweep({"scenario": str(scenario), "grid": {"controller.K_z": ["1 deg/cm", "4 deg/cm"]}},
                         workers=1)
     assert [row["status"] for row in table.rows] == ["ok", "ok"]
@@ -76,7 +77,7 @@ def test_nan_metrics_give_their_reason(ssp):
     assert notes["dive: depth error 25-30 s"] == "window 25-30 s lies beyond the end of the run at 20 s"
     assert notes["dive: time to 90 % of 40 cm"] == "never reached 90 % of the change within 20 s of the command"
     assert notes["resurfacing: time to 90 %"].startswith("the command at t = 30 s lies beyond the end")
-    text = api.summary(result)
+    text = outputs.summary(result)
     assert "dive: time to 90 % of 40 cm: nan s (never reached 90 % of the change within 20 s" in text
     assert "dive: depth error" in text and all(math.isnan(result.metrics[n]) for n in notes)
 
@@ -181,22 +182,21 @@ def test_version(capsys):
 
 # -- the maintenance commands --------------------------------------------------------------------------------
 def test_modelcard_check_works_from_an_installed_copy_in_the_clone(monkeypatch, capsys):
-    monkeypatch.setattr(modelcard, "CARD_PATH", None)  # as after a plain `pip install .`
+    monkeypatch.setattr(checkout, "SOURCE_TREE", None)  # as after a plain `pip install .`
     monkeypatch.chdir(REPO)
-    assert modelcard.main(["--check"]) == 0
+    assert cli.main(["modelcard", "--check"]) == 0
     assert "is up to date" in capsys.readouterr().out
 
 
 def test_modelcard_outside_a_clone_says_what_it_needs(monkeypatch, tmp_path, capsys):
-    monkeypatch.setattr(modelcard, "CARD_PATH", None)
+    monkeypatch.setattr(checkout, "SOURCE_TREE", None)
     monkeypatch.chdir(tmp_path)
-    assert modelcard.main(["--check"]) == 2
+    assert cli.main(["modelcard", "--check"]) == 2
     assert "run it in the repository's folder (a clone), or give --output PATH" in capsys.readouterr().err
 
 
 def test_derive_says_when_everything_matches(capsys):
-    from cosim import derivation
-    assert derivation.main([]) == 0
+    assert cli.main(["derive"]) == 0
     assert "every derived value matches the parameter files" in capsys.readouterr().out
 
 
@@ -205,7 +205,7 @@ def test_a_mixed_fmi_run_says_which_fmus_are_fmi3(tmp_path):
     assert result.files["csv"].name == "dive_fmi3-fins.csv"
     manifest = json.loads(result.files["manifest"].read_text())
     assert manifest["fmi_versions"]["fins"] == "3.0" and manifest["fmi_versions"]["vehicle"] == "2.0"
-    assert "FMI 3.0: fins; 2.0: the others" in api.summary(result)
+    assert "FMI 3.0: fins; 2.0: the others" in outputs.summary(result)
 
 
 def test_a_schedule_value_takes_a_unit(tmp_path, built_ssp):

@@ -7,8 +7,8 @@ from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave
 
 import cosim
-from cosim import metrics
-from cosim.scenario import ScenarioError
+from cosim.scenario import metrics
+from cosim.errors import ScenarioError
 from fmus.vehicle.model import Vehicle
 
 

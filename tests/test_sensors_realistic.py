@@ -8,8 +8,8 @@ from fmpy import read_model_description
 from fmpy.validation import validate_fmu
 
 import cosim
-from cosim.build import build_fmu
-from cosim.variants import VARIANTS
+from cosim.fmu.build import build_fmu
+from cosim.catalog import VARIANTS
 from fmus.sensors.model import SPECS as IDEAL_SPECS
 from fmus.sensors.realistic import SPECS, RealisticSensors, load_overlay
 

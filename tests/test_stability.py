@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from cosim import stability
+from cosim.reports import stability
 from fmus.vehicle.full import FullVehicle
 from fmus.vehicle.model import Vehicle
 
@@ -118,7 +118,7 @@ def test_report_files_and_findings(tmp_path):
 
 
 def test_the_stability_command_runs_the_perturbed_surge_through_the_fmus(tmp_path, capsys):
-    from cosim.cli import main
+    from cosim.cli.main import main
     assert main(["stability", "--out", str(tmp_path)]) == 0
     printed = capsys.readouterr().out
     assert "| `6dof` | 1 mm/s | never | 1.200 m/s | +0.00 deg/s |" in printed

@@ -12,11 +12,13 @@ import numpy as np
 import pytest
 
 import cosim
-import cosim.api as api
-from cosim import cli, study as sweeps
-from cosim.scenario import load as load_scenario
-from cosim.ssp import load_system
-from cosim.study import SweepError, expand, load_spec
+import cosim.runner.api as api
+from cosim.cli import main as cli
+from cosim.study import sweep as sweeps
+from cosim.scenario.definition import load as load_scenario
+from cosim.system.ssd import load_system
+from cosim.errors import SweepError
+from cosim.study.sweep import expand, load_spec
 
 from pathlib import Path
 

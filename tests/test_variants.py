@@ -9,9 +9,11 @@ import numpy as np
 import pytest
 
 import cosim
-from cosim.api import build
-from cosim.ssp import SSD_TEMPLATE, load_system, parse_ssd
-from cosim.variants import DEFAULT_VARIANTS, VARIANTS, VariantError, interface_mismatches, parse_use
+from cosim.runner.api import build
+from cosim.system.ssd import SSD_TEMPLATE, load_system, parse_ssd
+from cosim.catalog import DEFAULT_VARIANTS, VARIANTS, parse_use
+from cosim.errors import VariantError
+from cosim.system.interface import interface_mismatches
 from fmus.fins.flapping import FlappingFins
 from fmus.fins.model import QuasiSteadyFins
 

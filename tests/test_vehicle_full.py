@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from scipy import integrate
 
-from cosim.derivation import Hull
+from cosim.reports.derivation import Hull
 from fmus.common import marine
 from fmus.fins.model import QuasiSteadyFins
 from fmus.vehicle.full import SPECS, FullVehicle, bessel_j0, low_aspect_ratio_lift_slope, stroke_projections

@@ -22,20 +22,6 @@ from pathlib import Path
 from typing import Dict, Optional
 
 DEFAULT_SET = "gen2"
-# the repository root when running from a source checkout (None when installed)
-SOURCE_TREE = Path(__file__).resolve().parents[2]
-if not (SOURCE_TREE / "pyproject.toml").is_file():
-    SOURCE_TREE = None
-
-
-def require_source_tree(what):
-    """The repository root; SystemExit naming ``what`` when running from an installed copy."""
-    if SOURCE_TREE is None:
-        raise SystemExit(f"{what} edits the repository's files: run it from a source checkout "
-                         "(pip install -e .), not from an installed copy")
-    return SOURCE_TREE
-
-
 @dataclass(frozen=True)
 class ParameterSpec:
     """One model parameter as the parameter file declares it."""

@@ -25,28 +25,8 @@ from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import FMU2Slave, fmi2Real, fmi2True, fmi2ValueReference, fmi2Warning
 from fmpy.fmi3 import FMU3Slave, fmi3Boolean, fmi3Error, fmi3Float64
 
-from .ssp import System
-
-
-class RunError(RuntimeError):
-    """A run stopped early; ``results`` holds what was recorded up to then."""
-
-    def __init__(self, message, results=None):
-        super().__init__(message)
-        self.results = results
-
-
-class Interrupted(RunError):
-    """A run stopped on request (Ctrl-C) at a communication point; ``time`` is
-    where, ``results`` what was recorded up to then."""
-
-    def __init__(self, time, results=None):
-        super().__init__(f"interrupted at t = {time:g} s", results)
-        self.time = time
-
-
-class AlgebraicLoopError(ValueError):
-    """A cycle of direct feedthrough between connected variables."""
+from ..errors import AlgebraicLoopError, Interrupted, RunError
+from ..system.ssd import System
 
 
 # -- slaves -----------------------------------------------------------------
@@ -66,7 +46,7 @@ class Slave:
         md = component.model_description
         self.name = component.name
         self.model_description = md
-        self.variables = {v.name: v for v in md.modelVariables}
+        self.variables = component.variables
         self.log: List[Tuple[int, str]] = []
         self.failed = None  # "error" (only fmi2FreeInstance may follow) or "fatal" (nothing may)
         self.fmu = self._make_fmu(md, unzip_dir, component.name)
@@ -82,9 +62,13 @@ class Slave:
                          modelIdentifier=md.coSimulation.modelIdentifier, instanceName=instance_name)
 
     def instantiate(self):
-        from fmpy.fmi2 import fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, \
-            fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE
         from fmpy import calloc, free
+        from fmpy.fmi2 import (
+            fmi2CallbackAllocateMemoryTYPE,
+            fmi2CallbackFreeMemoryTYPE,
+            fmi2CallbackFunctions,
+            fmi2CallbackLoggerTYPE,
+        )
 
         def logger(component_environment, instance_name, status, category, message):
             self.log.append((status, message.decode(errors="replace") if message else ""))

@@ -1,11 +1,12 @@
-"""Figures for the documentation that are not paper figures: ``python -m cosim.docs_figures``."""
+"""Figures for the documentation that are not paper figures: ``python -m cosim.reports.figures``."""
 import sys
 
 import numpy as np
 
-from fmus.common.parameters import require_source_tree
 from fmus.fins.flapping import FlappingFins
 
+from .checkout import require_source_tree
+from .stability import analyse, plot
 
 
 def flapping_thrust(path, kappa=1.0, U=0.0, cycles=2):
@@ -35,10 +36,9 @@ def flapping_thrust(path, kappa=1.0, U=0.0, cycles=2):
 
 
 def main(argv=None):
-    figures = require_source_tree("python -m cosim.docs_figures") / "docs" / "figures"
+    figures = require_source_tree("python -m cosim.reports.figures") / "docs" / "figures"
     figures.mkdir(parents=True, exist_ok=True)
     print(flapping_thrust(figures / "flapping_thrust.png"))
-    from .stability import analyse, plot
     print(plot(analyse(), figures / "stability.png"))
     return 0
 

@@ -3,17 +3,10 @@ what a scenario does: every parameter, input and output with unit, range,
 Gen2 and Gen1 defaults and source."""
 from pathlib import Path
 
-from .scenario import ScenarioError, builtin_names, did_you_mean, load, resolve_path
-from .variants import DEFAULT_VARIANTS, VARIANTS
-
-
-def value_range(spec):
-    """A parameter's declared range as an interval, "(0, inf]" ("-" for Boolean and String)."""
-    if spec.type in ("Boolean", "String"):
-        return "-"
-    low = "-inf" if spec.minimum is None else f"{spec.minimum:g}"
-    high = "inf" if spec.maximum is None else f"{spec.maximum:g}"
-    return f"{'(' if spec.min_exclusive else '['}{low}, {high}{')' if spec.max_exclusive else ']'}"
+from ..catalog import DEFAULT_VARIANTS, VARIANTS
+from ..errors import ScenarioError, did_you_mean
+from ..quantities import format_range
+from ..scenario.definition import builtin_names, load, resolve_path
 
 
 def _value(value):
@@ -30,7 +23,7 @@ def describe_block(block, variant=None):
     for name, spec in slave.specs.items():
         gen1 = spec.values.get("gen1", spec.default)
         source = spec.sources.get("gen2", "")
-        lines.append(f"  {name:16s} {spec.unit or '1':12s} {value_range(spec):18s} {_value(spec.default):>12s} "
+        lines.append(f"  {name:16s} {spec.unit or '1':12s} {format_range(spec):18s} {_value(spec.default):>12s} "
                      f"{_value(gen1):>12s}  {spec.description}; {source}")
     for kind, ports in (("inputs", slave.inputs), ("outputs", slave.outputs)):
         lines += ["", f"{kind}:"]
@@ -59,7 +52,7 @@ def describe_scenario(name):
 
 def describe_fmu(path):
     """The text for an FMU file (ours or anyone's): what its model description declares."""
-    from .variants import fmu_archive_problem
+    from ..fmu.archive import fmu_archive_problem
     problem = fmu_archive_problem(path)
     if problem:
         raise ScenarioError(f"show {path}: {problem}")
@@ -95,3 +88,16 @@ def describe(name):
                             f"{did_you_mean(name, list(VARIANTS) + builtin_names())} "
                             f"(scenarios: {', '.join(builtin_names())})") from None
     return describe_scenario(name)
+
+
+HELP = "a block's parameters, inputs and outputs, an FMU's, or a scenario"
+
+
+def add_arguments(parser):
+    parser.add_argument("name", help="vehicle, fins, sensors, controller, environment, BLOCK=VARIANT, FILE.fmu, "
+                                     "or a scenario")
+
+
+def run(args):
+    print(describe(args.name))
+    return 0

@@ -19,6 +19,8 @@ from pathlib import Path
 
 import numpy as np
 
+from ..errors import OutputError
+
 FORMATS = ("csv", "mat", "npz")
 RAD_TO_DEG = 180 / math.pi
 # the panels a plot may show (signal, label, scale); by default those that move in the run
@@ -29,10 +31,6 @@ PLOT_PANELS = (("vehicle.depth", "depth (m)", 1.0), ("vehicle.psi", "heading (de
                ("controller.Phi_bias_LF", "stroke bias LF (deg)", 1.0), ("controller.kappa_LF", "curvature LF", 1.0),
                ("controller.kappa_RF", "curvature RF", 1.0))
 FLAT = 1e-9  # a signal whose range stays below this is shown only when asked for
-
-
-class OutputError(ValueError):
-    """An output folder or file cannot be written (checked before the run)."""
 
 
 def check_output_folder(out_dir, name="out_dir"):

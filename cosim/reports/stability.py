@@ -22,9 +22,7 @@ report also runs the paper's open-loop surge (Fig. 13, ``surge_gen2``) through
 the FMUs with each variant and a 1 mm/s initial sway, the nonlinear answer to
 what the linear one predicts.
 """
-import argparse
 import math
-import sys
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -180,7 +178,7 @@ class SurgeRun:
 
 def perturbed_surge(variants=tuple(VEHICLES), initial_sway=1e-3):
     """[SurgeRun]: surge_gen2 (kappa = 1 on all fins, 60 s) with vehicle.v0 = initial_sway."""
-    from .api import run
+    from ..runner.api import run
     runs = []
     for name in variants:
         data = run("surge_gen2", use={"vehicle": name}, overrides={"vehicle.v0": initial_sway},
@@ -272,24 +270,3 @@ def report(results, out_dir, surge_runs=()):
     path = out_dir / "stability.md"
     path.write_text("\n".join(lines), encoding="utf-8")
     return path
-
-
-def main(argv=None):
-    parser = argparse.ArgumentParser(prog="uuv-cosim stability", description=__doc__.split("\n\n")[0])
-    parser.add_argument("--out", default="out/stability", help="report folder (default: out/stability)")
-    parser.add_argument("--parameter-set", default="gen2", choices=("gen2", "gen1"))
-    args = parser.parse_args(argv)
-    from .outputs import check_output_folder
-    check_output_folder(args.out, "--out")  # before the runs, not after them
-    results = analyse(parameter_set=args.parameter_set)
-    runs = perturbed_surge() if args.parameter_set == "gen2" else ()
-    path = report(results, args.out, runs)
-    print("\n".join(findings(results)))
-    if runs:
-        print("\n".join(surge_lines(runs)))
-    print(f"report: {path}")
-    return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())

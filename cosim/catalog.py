@@ -1,4 +1,6 @@
-"""Block variants: swap the fidelity of one block, keep the topology.
+"""What can be built and run: the blocks, their variants, the parameter sets, the FMI versions.
+
+Block variants: swap the fidelity of one block, keep the topology.
 
 Each SSD component is one block (vehicle, fins, sensors, controller, environment); a run
 or a build chooses one variant per block, by name or as a path to the user's
@@ -7,15 +9,39 @@ itself never forks: only the chosen component's FMU source changes. A
 variant's FMU is checked against the block's interface (the component's
 connectors in the SSD: name, type, causality, unit) before anything runs.
 """
-import zipfile
 from dataclasses import dataclass
 from pathlib import Path
 
-from fmpy import read_model_description
+from .errors import VariantError, did_you_mean
+from .fmu.archive import fmu_archive_problem
 
-from .build import FMI_VERSIONS, FmuRecipe
-from .scenario import did_you_mean
-from .ssp import connector_mismatches, read_description
+PARAMETER_SETS = ("gen2", "gen1")  # the value sets of every block's parameters.json, default first
+FMI_VERSIONS = (2, 3)
+
+
+@dataclass(frozen=True)
+class FmuRecipe:
+    """How one FMU is made: block folder, slave class and model identifier."""
+    block: str            # folder under fmus/
+    variant: str          # variant name within the block ("default", "flapping", ...)
+    slave_module: str     # module in the block folder holding the slave class
+    slave_class_name: str  # its class name
+    identifier: str       # FMI model identifier (and FMU file name)
+
+    def slave_class(self):
+        """The slave class (imported from the source tree)."""
+        module = __import__(f"fmus.{self.block}.{self.slave_module}", fromlist=[self.slave_class_name])
+        return getattr(module, self.slave_class_name)
+
+    @property
+    def package(self):
+        """The package the FMI 2.0 FMU bundles the block under."""
+        return self.package_for(2)
+
+    def package_for(self, fmi):
+        """The package an FMU of FMI version ``fmi`` bundles the block under."""
+        suffix = "" if self.variant == "default" else f"_{self.variant}"
+        return f"uuv_cosim_{self.block}{suffix}" + ("_fmi3" if fmi == 3 else "")
 
 VARIANTS = {
     "vehicle": {
@@ -44,10 +70,6 @@ VARIANTS = {
     },
 }
 DEFAULT_VARIANTS = {block: next(iter(variants)) for block, variants in VARIANTS.items()}
-
-
-class VariantError(ValueError):
-    """A variant choice is refused; the message lists every problem."""
 
 
 @dataclass(frozen=True)
@@ -126,39 +148,11 @@ def parse_fmi(spec):
     return versions
 
 
-def fmu_archive_problem(path):
-    """Why ``path`` is not a readable FMU, or None."""
-    if not zipfile.is_zipfile(path):
-        return f"{path} is not an FMU (not a zip archive)"
-    try:
-        with zipfile.ZipFile(path) as archive:
-            if "modelDescription.xml" not in archive.namelist():
-                return f"{path} is not an FMU (no modelDescription.xml in the archive)"
-        read_model_description(str(path), validate=False)
-    except Exception as error:  # fmpy raises bare exceptions for a broken model description
-        return f"{path}: cannot read its modelDescription.xml: {error}"
-    return None
-
-
 def _split(item):
     if "=" not in item:
         raise VariantError(f"use {item!r}: expected block=variant")
     block, name = item.split("=", 1)
     return block.strip(), name.strip()
-
-
-def interface_mismatches(component, fmu_path):
-    """Every way an FMU's variables differ from a component's SSD connectors."""
-    md = read_description(fmu_path)
-    return [f"{name}: {what}" for name, what in connector_mismatches(component.connectors, md)]
-
-
-def check_choice(component, choice, fmu_path):
-    """Raise VariantError listing every interface mismatch of ``fmu_path`` for ``component``."""
-    problems = interface_mismatches(component, fmu_path)
-    if problems:
-        raise VariantError(f"{choice.block} variant {choice.name} ({fmu_path.name}) does not fit the "
-                           f"{component.name} block's interface:\n  " + "\n  ".join(problems))
 
 
 def describe():

@@ -5,6 +5,7 @@ topology; nothing here or in the master repeats a connection. Every check
 returns all problems, each naming the file, the element and the name at
 fault, and :func:`load_system` raises :class:`SystemDescriptionError` listing them.
 """
+import functools
 import shutil
 import tempfile
 import weakref
@@ -13,35 +14,21 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Dict, List, Optional
 
-from lxml import etree
-
 import fmpy.ssp.ssd as fmpy_ssd
-from fmpy import read_model_description
+from lxml import etree
 
 import ssp as ssp_data
 
-from .archive import write_archive
+from ..errors import SystemDescriptionError
+from .interface import connector_mismatches, read_description
 
 SSD_TEMPLATE = Path(ssp_data.__file__).resolve().parent / "SystemStructure.ssd"
 NS = {"ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
       "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon",
       "ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues"}
 SCHEMA_DIR = Path(fmpy_ssd.__file__).parent / "schema"
-PARAMETER_SETS = ("gen2", "gen1")
 SSP_NAME = "gen2_uuv.ssp"
-# FMI 3.0 variable types under the SSP 1.0 connector type they carry (FMI 2.0 uses these names)
-SSP_TYPES = {"Float64": "Real", "Int32": "Integer"}
 
-
-class SystemDescriptionError(ValueError):
-    """The system description is refused; ``problems`` lists every fault."""
-
-    def __init__(self, problems):
-        self.problems = list(problems)
-        super().__init__("\n".join(self.problems))
-
-
-SystemError_ = SystemDescriptionError  # the former name, kept for scripts written against it
 
 
 @dataclass
@@ -60,6 +47,11 @@ class Component:
     binding_sources: List[str]
     fmu_path: Optional[Path] = None
     model_description: object = None
+
+    @functools.cached_property
+    def variables(self):
+        """{name: fmpy ModelVariable} of the component's FMU (once its model description is read)."""
+        return {v.name: v for v in self.model_description.modelVariables}
 
 
 @dataclass(frozen=True)
@@ -129,40 +121,6 @@ def parse_ssd(path):
     step = root.find(".//{http://opensimulationplatform.com/SSP/OSPAnnotations}FixedStepAlgorithm")
     step_size = float(step.get("baseStepSize")) if step is not None else None
     return System(system_node.get("name"), path, components, connections, step_size, stop_time, path.parent)
-
-
-def read_description(fmu):
-    """fmpy's model description of an FMU, FMI 2.0 or 3.0, with FMI 3.0's Float64 and
-    Int32 variables typed Real and Integer: the SSP 1.0 connector types that the SSD, the
-    parameter sets and the master compare with (``fmiVersion`` still tells them apart).
-    Other FMI 3.0 types keep their names, so connectors of those types never match."""
-    md = read_model_description(str(fmu), validate=False)
-    if md.fmiVersion.startswith("3."):
-        for variable in md.modelVariables:
-            variable.type = SSP_TYPES.get(variable.type, variable.type)
-    return md
-
-
-def connector_mismatches(connectors, model_description):
-    """[(connector name, what differs)] between SSD connectors and an FMU's variables
-    (presence, causality = kind, type, unit)."""
-    variables = {v.name: v for v in model_description.modelVariables}
-    found = []
-    for connector in connectors.values():
-        variable = variables.get(connector.name)
-        unit = f" in {connector.unit}" if connector.unit else ""
-        if variable is None:
-            found.append((connector.name, f"the FMU has no such variable (the SSD needs {connector.kind} "
-                                          f"{connector.type}{unit})"))
-            continue
-        if variable.causality != connector.kind:
-            found.append((connector.name, f"the FMU's variable is {variable.causality}, the SSD needs {connector.kind}"))
-        if variable.type != connector.type:
-            found.append((connector.name, f"the FMU's variable is {variable.type}, the SSD needs {connector.type}"))
-        if (variable.unit or None) != (connector.unit or None):
-            found.append((connector.name, f"the FMU's variable has unit {variable.unit}, "
-                                          f"the SSD needs {connector.unit}"))
-    return found
 
 
 def check_system(system):
@@ -318,41 +276,6 @@ def read_ssv(path, units=None):
         if units is not None and kind == "Real" and typed.get("unit"):
             units[node.get("name")] = typed.get("unit")
     return values
-
-
-def package(out_dir, components, ssd=SSD_TEMPLATE):
-    """Write ``out_dir/gen2_uuv.ssp``: the SSD, resources/*.fmu and resources/<set>_<component>.ssv.
-
-    ``components`` maps each SSD component to ``(fmu_path, specs)``: its FMU
-    and the parameter specs its parameter sets are written from (None for a
-    user's FMU, which then runs on its own start values, unbound). Only the
-    components' sources and bindings change; the topology is the SSD's.
-    """
-    out_dir = Path(out_dir)
-    tree = etree.parse(str(ssd))
-    with tempfile.TemporaryDirectory(prefix="uuv_cosim_package_") as tmp:
-        return _package(out_dir, components, tree, Path(tmp))
-
-
-def _package(out_dir, components, tree, staging):
-    (staging / "resources").mkdir(parents=True)
-    for node in tree.getroot().findall("ssd:System/ssd:Elements/ssd:Component", NS):
-        name = node.get("name")
-        fmu_path, specs = components[name]
-        node.set("source", f"resources/{Path(fmu_path).name}")
-        shutil.copy2(fmu_path, staging / "resources" / Path(fmu_path).name)
-        if specs is None:
-            for bindings in node.findall("ssd:ParameterBindings", NS):
-                node.remove(bindings)
-            continue
-        for set_name in PARAMETER_SETS:
-            values = {parameter: spec.values[set_name] for parameter, spec in specs.items()}
-            write_ssv(staging / "resources" / f"{set_name}_{name}.ssv", f"{set_name}_{name}", values, specs)
-    tree.write(str(staging / "SystemStructure.ssd"), xml_declaration=True, encoding="UTF-8")
-    archive_path = out_dir / SSP_NAME
-    write_archive(archive_path, {str(file.relative_to(staging)): file.read_bytes()
-                                 for file in staging.rglob("*") if file.is_file()})
-    return archive_path
 
 
 def bound_parameter_file(system, component_name, parameter_set):

@@ -8,7 +8,6 @@ import contextlib
 import hashlib
 import math
 import signal
-import sys
 import tempfile
 import threading
 import time
@@ -19,21 +18,26 @@ from typing import Dict, Optional
 
 import numpy as np
 
-from . import metrics as metric_functions
-from .outputs import (OutputError, check_format, check_output_folder, now, plot, summary,  # noqa: F401
-                      write_outputs)
-from .quantities import UnitError, convert, pint_expression
-from .build import build_fmus
-from .master import Execution, GaussSeidel, Interrupted, Jacobi, Recorder, RunError, Schedule
-from .scenario import ALGORITHMS, Scenario, ScenarioError, _split, check_times, did_you_mean, load
-from .ssp import (PARAMETER_SETS, SSD_TEMPLATE, SystemDescriptionError, bound_parameter_file, describe_source,
-                  load_system, package, parse_ssd, read_ssv)
-from .show import value_range
-from .variants import DEFAULT_VARIANTS, VARIANTS, VariantError, check_choice, parse_fmi, parse_use, use_table
-
-
-class ScenarioWarning(UserWarning):
-    """Something in a scenario that runs but probably not as meant (a change after the stop time)."""
+from ..catalog import DEFAULT_VARIANTS, PARAMETER_SETS, VARIANTS, parse_fmi, parse_use, use_table
+from ..errors import (
+    Interrupted,
+    RunError,
+    ScenarioError,
+    ScenarioWarning,
+    SystemDescriptionError,
+    UnitError,
+    VariantError,
+    did_you_mean,
+)
+from ..master.execution import Execution, GaussSeidel, Jacobi, Recorder, Schedule
+from ..progress import progress_reporter
+from ..quantities import convert, format_range, pint_expression
+from ..readers import check_times, variable_name
+from ..scenario import metrics as metric_functions
+from ..scenario.definition import ALGORITHMS, Scenario, load
+from ..system.packaging import build
+from ..system.ssd import bound_parameter_file, describe_source, load_system, read_ssv
+from .outputs import check_format, check_output_folder, now, write_outputs
 
 
 @dataclass
@@ -75,30 +79,6 @@ class RunResult:
         if not fmi3 or len(fmi3) == len(self.fmus):
             return "FMI 3.0" if fmi3 else "FMI 2.0"
         return f"FMI 3.0: {', '.join(fmi3)}; 2.0: the others"
-
-
-def build(out_dir, use=None, fmi=None):
-    """Build the FMUs and the system's .ssp into ``out_dir``; returns the .ssp path.
-
-    use  {block: variant name or .fmu path} or ["block=variant", ...]; None: the
-         default variant of every block (``uuv-cosim list`` shows them).
-    fmi  the FMI version of the FMUs built: 2 (None: the default) or 3, or
-         {block: version} (or ["fins=3", ...]) for a system of both.
-    Raises VariantError listing every interface mismatch of a chosen FMU.
-    """
-    out_dir = Path(out_dir)
-    choices = parse_use(use)
-    versions = parse_fmi(fmi)
-    recipes = [c.recipe for c in choices.values() if c.recipe is not None]
-    built = build_fmus(out_dir / "fmus", recipes, fmi=versions)
-    template = parse_ssd(SSD_TEMPLATE)
-    components = {}
-    for block, choice in choices.items():
-        fmu_path = built[block] if choice.recipe is not None else choice.fmu
-        check_choice(template.components[block], choice, Path(fmu_path))
-        specs = choice.recipe.slave_class().specs if choice.recipe is not None else None
-        components[block] = (fmu_path, specs)
-    return package(out_dir, components)
 
 
 def check_parameter_set(parameter_set, where=""):
@@ -167,7 +147,7 @@ def _parameter_values(system, parameter_set, overrides, sources=None):
         origin[(component, variable)] = where
         applied[key] = {"value": value, "unit": found.unit or "", "source": where}
     for component, assignments in values.items():
-        variables = {v.name: v for v in system.components[component].model_description.modelVariables}
+        variables = system.components[component].variables
         specs = block_specs(system, component)
         for variable, value in list(assignments.items()):
             declared, where = variables.get(variable), origin[(component, variable)]
@@ -192,7 +172,7 @@ def _parameter_values(system, parameter_set, overrides, sources=None):
             # our block's own declaration knows exclusive bounds (m > 0), FMI's min and max do not
             if spec.problem(value) if spec is not None else not low <= value <= high:
                 unit = f" {declared.unit}" if declared.unit else ""
-                interval = (value_range(spec) if spec is not None
+                interval = (format_range(spec) if spec is not None
                             else f"[{declared.min or '-inf'}, {declared.max or 'inf'}]")
                 problems.append(f"{where}: {component}.{variable} = {value!r}{unit} "
                                 f"is outside its declared range {interval}")
@@ -232,7 +212,7 @@ def _check_targets(system, scenario):
         component = system.components.get(change.component)
         variable = None
         if component is not None:
-            variable = {v.name: v for v in component.model_description.modelVariables}.get(change.variable)
+            variable = component.variables.get(change.variable)
         ok = variable is not None and (variable.causality == "input" or variable.variability == "tunable")
         if not ok:
             problems.append(f"{scenario.path}: schedule sets {change.component}.{change.variable}, "
@@ -270,7 +250,7 @@ def _record_list(system, scenario):
         if key not in variables:
             variables.append(key)
     unknown = [f"{c}.{v}" for c, v in variables if c not in system.components or
-               v not in {x.name for x in system.components[c].model_description.modelVariables}]
+               v not in system.components[c].variables]
     if unknown:
         raise ScenarioError(f"{scenario.path}: cannot record {', '.join(unknown)}: no such variable")
     return variables
@@ -320,20 +300,6 @@ def _why_nan(metric, t):
         until = min(end, metric.get("t_end", end))
         return f"never reached 90 % of the change by t = {until:g} s, so no overshoot is defined"
     return None
-
-
-def _progress_bar(total_seconds):
-    if total_seconds < 3 or not sys.stderr.isatty():
-        return None
-
-    def show(done, total):
-        if done % max(1, total // 50) == 0 or done == total:
-            filled = int(30 * done / total)
-            sys.stderr.write(f"\r[{'#' * filled}{'.' * (30 - filled)}] {100 * done / total:5.1f} %")
-            if done == total:
-                sys.stderr.write("\n")
-            sys.stderr.flush()
-    return show
 
 
 @contextlib.contextmanager
@@ -401,7 +367,7 @@ def run(scenario="dive", overrides=None, stop_time=None, step_size=None, algorit
     if overrides is not None and not isinstance(overrides, dict):
         raise ScenarioError(f"overrides: expected a dict {{\"component.variable\": value}}, not {overrides!r}")
     for key, value in (overrides or {}).items():
-        _split("overrides", key)
+        variable_name("overrides", key)
         if not isinstance(value, (bool, str)) and not (isinstance(value, (int, float)) and math.isfinite(value)):
             raise ScenarioError(f"overrides: {key} = {value!r} is not a finite number, a Boolean or a string")
         scenario.parameters[key] = value
@@ -493,8 +459,13 @@ def execute(execution, scenario, progress=False):
                 execution.instantiate()
             execution.apply_parameters(parameters)
             execution.initialize()
-            bar = _progress_bar(scenario.stop_time) if progress else None
-            execution.run(scenario.stop_time, scenario.step_size, bar)
+            # a run of a few seconds of simulated time ends before a bar could say anything
+            report = progress_reporter("step", enabled=progress and scenario.stop_time >= 3)
+            try:
+                execution.run(scenario.stop_time, scenario.step_size, report)
+            finally:
+                if report:
+                    report.close()
     except RunError as stopped:
         failure = stopped
     warnings = [message for slave in execution.slaves.values() for status, message in slave.log if status == 1]
@@ -537,6 +508,3 @@ def fmu_checksums(system):
         system._fmu_checksums = cached
     return cached
 
-
-__all__ = ["run", "build", "RunResult", "RunError", "Interrupted", "ScenarioError", "SystemDescriptionError",
-           "VariantError", "OutputError", "ScenarioWarning"]

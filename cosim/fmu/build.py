@@ -24,41 +24,15 @@ import shutil
 import sys
 import tempfile
 import zipfile
-from dataclasses import dataclass
 from pathlib import Path
 
 import fmus
 
+from ..catalog import DEFAULT_VARIANTS, FMI_VERSIONS, VARIANTS
 from .archive import write_archive
 from .portable import compile_loader, make_portable
 
 SOURCE_ROOT = Path(fmus.__file__).resolve().parent
-FMI_VERSIONS = (2, 3)
-
-
-@dataclass(frozen=True)
-class FmuRecipe:
-    """How one FMU is made: block folder, slave class and model identifier."""
-    block: str            # folder under fmus/
-    variant: str          # variant name within the block ("default", "flapping", ...)
-    slave_module: str     # module in the block folder holding the slave class
-    slave_class_name: str  # its class name
-    identifier: str       # FMI model identifier (and FMU file name)
-
-    def slave_class(self):
-        """The slave class (imported from the source tree)."""
-        module = __import__(f"fmus.{self.block}.{self.slave_module}", fromlist=[self.slave_class_name])
-        return getattr(module, self.slave_class_name)
-
-    @property
-    def package(self):
-        """The package the FMI 2.0 FMU bundles the block under."""
-        return self.package_for(2)
-
-    def package_for(self, fmi):
-        """The package an FMU of FMI version ``fmi`` bundles the block under."""
-        suffix = "" if self.variant == "default" else f"_{self.variant}"
-        return f"uuv_cosim_{self.block}{suffix}" + ("_fmi3" if fmi == 3 else "")
 
 
 ENTRY_TEMPLATE = '''"""FMU entry point written by `uuv-cosim build`; the model is in package {package}."""
@@ -173,10 +147,9 @@ def build_fmu(recipe, out_dir, fmi=2):
 
 def build_fmus(out_dir, recipes=None, fmi=2):
     """Build every recipe's FMU into ``out_dir`` (default: each block's default
-    variant, see :mod:`cosim.variants`); returns {block: path}. ``fmi``: the FMI
+    variant, see :mod:`cosim.catalog`); returns {block: path}. ``fmi``: the FMI
     version of every FMU (2 or 3), or {block: version} (blocks not named: 2)."""
     if recipes is None:
-        from .variants import DEFAULT_VARIANTS, VARIANTS
         recipes = [VARIANTS[block][name] for block, name in DEFAULT_VARIANTS.items()]
     versions = fmi if isinstance(fmi, dict) else {recipe.block: fmi for recipe in recipes}
     return {recipe.block: build_fmu(recipe, out_dir, versions.get(recipe.block, 2)) for recipe in recipes}

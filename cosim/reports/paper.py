@@ -9,19 +9,14 @@ the paper's gains. ``--check`` exits 1 when a number is outside its tolerance.
 A sensitivity section (:mod:`cosim.sensitivity`) gives each prediction's range
 over the inputs the paper leaves open; it does not enter the check.
 """
-import argparse
 import math
-import sys
-import tempfile
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Optional
 
+from ..catalog import use_table
+from ..runner.api import run
+from ..scenario.definition import load
 from . import sensitivity
-from .api import build, check_output_folder, run
-from .master import Interrupted, RunError
-from .scenario import load
-from .variants import use_table
 
 RAD_TO_DEG = 180.0 / math.pi
 
@@ -163,7 +158,7 @@ def run_report(ssp, progress=None, workers=None):
 
 def _run_in_processes(ssp, cases, progress, workers):
     """({scenario: RunResult}, {case key: sensitivity values}) of the report's runs and ``cases``."""
-    from .study import map_in_processes
+    from ..study.sweep import map_in_processes
     names = scenario_names()
     tasks = [("run", name, ssp) for name in names] + [("case", case, None) for _, case in cases]
     costs = [load(name).stop_time for name in names] + [sensitivity.CASE_COST] * len(cases)
@@ -262,44 +257,3 @@ def report(results, out_dir, spread=None, use=None):
     path = out_dir / "report.md"
     path.write_text("\n".join(lines), encoding="utf-8")
     return path, ok
-
-
-def main(argv=None):
-    parser = argparse.ArgumentParser(prog="uuv-cosim paper", description=__doc__.split("\n\n")[0])
-    parser.add_argument("--out", default="out/paper", help="report folder (default: out/paper)")
-    parser.add_argument("--check", action="store_true", help="exit 1 if a number is outside its tolerance")
-    parser.add_argument("--workers", type=int, help="local worker processes (default: one per core)")
-    parser.add_argument("--use", action="append", metavar="BLOCK=VARIANT",
-                        help="run the paper's runs with a block variant, e.g. vehicle=6dof_full (repeatable); "
-                             "the tolerances stay the paper's")
-    args = parser.parse_args(argv)
-
-    def progress(done, total, name):
-        sys.stderr.write(f"\r[{'#' * done}{'.' * (total - done)}] {done}/{total} {name:14s}")
-        if done == total:
-            sys.stderr.write("\n")
-        sys.stderr.flush()
-
-    check_output_folder(args.out, "--out")  # before the runs, not after them
-    with tempfile.TemporaryDirectory() as tmp:
-        ssp = build(Path(tmp), use=args.use)
-        try:
-            results, spread = run_report(ssp, progress, workers=args.workers)
-        except RunError as error:
-            if isinstance(error, Interrupted):
-                raise
-            print(f"error: {error}", file=sys.stderr)
-            return 1
-    try:
-        path, ok = report(results, Path(args.out), spread, args.use)
-    except OSError as error:  # the runs are done: keep their report
-        fallback = Path(tempfile.mkdtemp(prefix="uuv_cosim_paper_"))
-        print(f"warning: could not write the report to {args.out} ({error.strerror or error}); "
-              f"writing it to {fallback}", file=sys.stderr)
-        path, ok = report(results, fallback, spread, args.use)
-    print(table(results)[0])
-    print(f"report: {path}")
-    if args.check and not ok:
-        print("error: some numbers are outside their tolerance", file=sys.stderr)
-        return 1
-    return 0

@@ -26,6 +26,8 @@ import tempfile
 import warnings
 from pathlib import Path
 
+from ..errors import PortabilityWarning
+
 LOADER_SOURCE = Path(__file__).with_name("pythonfmu_loader.c")
 CONFIG_ENTRY = "resources/uuv_cosim_python.cfg"
 REAL_BINARY = "libpythonfmu-export.so"
@@ -35,10 +37,6 @@ ENVIRONMENT = ("UUV_COSIM_LIBPYTHON", "UUV_COSIM_PYTHONHOME", "UUV_COSIM_PYTHONP
 COMPILE_FLAGS = ["-shared", "-fPIC", "-O2", "-s", "-fvisibility=hidden"]
 
 _compiled = {}  # (compiler, source digest, FMI version) -> loader bytes, so one build compiles once
-
-
-class PortabilityWarning(UserWarning):
-    """An FMU was built that needs libpython preloaded by a host without Python."""
 
 
 @functools.lru_cache(maxsize=1)

@@ -17,16 +17,15 @@ with Lamb's three k-factors for its added mass, the same cross-flow coefficient
 on the local cross flow, Hoerner's body lift and the fins' lift slope
 (:func:`full_vehicle`).
 """
-import argparse
 import json
 import math
-import sys
 from dataclasses import dataclass
 from pathlib import Path
 
 import fmus
-from fmus.common.parameters import require_source_tree
 from fmus.fins.model import thrust_law_coefficients, zero_thrust_curvature
+
+from .checkout import require_source_tree
 
 BLOCKS_DIR = Path(fmus.__file__).resolve().parent
 
@@ -261,25 +260,3 @@ def write(derived=None):
             for name, value in blocks[block].items():
                 document["parameters"][name]["values"][set_name] = value
         path.write_text(json.dumps(document, indent=2) + "\n", encoding="utf-8")
-
-
-def main(argv=None):
-    parser = argparse.ArgumentParser(prog="uuv-cosim derive",
-                                     description="Check or rewrite the derived parameter values.")
-    parser.add_argument("--write", action="store_true", help="rewrite the parameter files")
-    args = parser.parse_args(argv)
-    derived = derive_all()
-    for set_name, blocks in derived.items():
-        print(f"{set_name}: " + ", ".join(f"{k} = {v:.4g}" for k, v in blocks["calibration"].items()))
-    if args.write:
-        write(derived)
-        print("parameter files rewritten")
-        return 0
-    found = differences(derived)
-    for path, name, set_name, current, value in found:
-        print(f"{path}: {name} [{set_name}] is {current}, derivation gives {value:.12g}")
-    if not found:
-        print("every derived value matches the parameter files")
-    else:
-        print(f"{len(found)} derived value(s) differ: `uuv-cosim derive --write` rewrites them", file=sys.stderr)
-    return 1 if found else 0

@@ -50,7 +50,6 @@ import signal
 import tempfile
 import threading
 import time
-import tomllib
 import zipfile
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, as_completed, wait
 from dataclasses import dataclass, field
@@ -60,13 +59,24 @@ from typing import Dict, List, Optional
 
 import numpy as np
 
-from . import api
-from .outputs import now, package_version
-from .master import Interrupted, RunError
-from .scenario import (ScenarioError, _number, _split, _table, _unknown, check_times, did_you_mean,
-                       load as load_scenario)
-from .ssp import SystemDescriptionError, bound_parameter_file, load_system, read_ssv
-from .variants import VariantError, parse_use
+from .. import readers
+from ..catalog import parse_use
+from ..errors import (
+    Interrupted,
+    RunError,
+    ScenarioError,
+    SweepError,
+    SweepInterrupted,
+    SystemDescriptionError,
+    VariantError,
+    did_you_mean,
+)
+from ..progress import progress_reporter
+from ..readers import check_times
+from ..runner import api
+from ..runner.outputs import now, package_version
+from ..scenario.definition import load as load_scenario
+from ..system.ssd import bound_parameter_file, load_system, read_ssv
 
 SPEC_KEYS = {"scenario", "stop_time", "step_size", "parameters", "seeds", "use", "metrics", "traces", "grid",
              "random"}
@@ -77,18 +87,6 @@ FIXED_COLUMNS = ("run_id",)
 TAIL_COLUMNS = ("status", "error", "wall_time_s")
 CSV_NAME = "sweep.csv"
 DASK_TIMEOUT = 10.0  # s, to connect to a scheduler
-
-
-class SweepError(ValueError):
-    """A sweep spec or its output folder is refused before anything runs."""
-
-
-class SweepInterrupted(RuntimeError):
-    """Ctrl-C during a sweep: every finished row is kept (``result``)."""
-
-    def __init__(self, result):
-        super().__init__(f"sweep interrupted after {len(result.rows)} of {result.total} runs")
-        self.result = result
 
 
 @dataclass
@@ -198,7 +196,7 @@ def _values_list(where, value):
 def _draw(where, table):
     if not isinstance(table, dict):
         raise SweepError(f"{where}: must be a table such as {{ uniform = [lo, hi] }}")
-    _unknown(where, table, set(DISTRIBUTIONS) | {"relative"})
+    readers.refuse_unknown_keys(where, table, set(DISTRIBUTIONS) | {"relative"})
     kinds = [k for k in DISTRIBUTIONS if k in table]
     if len(kinds) != 1:
         raise SweepError(f"{where}: give exactly one of {', '.join(DISTRIBUTIONS)}")
@@ -210,13 +208,13 @@ def _draw(where, table):
     if kind == "choice":
         values = list(_values_list(f"{where}: choice", arguments))
         if relative:
-            values = [_number(f"{where}: choice (relative = true: factors)", v) for v in values]
+            values = [readers.number(f"{where}: choice (relative = true: factors)", v) for v in values]
         return Draw(kind, values, relative)
     if not isinstance(arguments, list) or len(arguments) != 2:
         raise SweepError(f"{where}: {kind} = {arguments!r} must be two numbers")
-    numbers = [_number(f"{where}: {kind}", a) for a in arguments]
+    numbers = [readers.number(f"{where}: {kind}", a) for a in arguments]
     if kind == "integers":
-        numbers = [_integer(f"{where}: integers", a, -2**31) for a in arguments]
+        numbers = [readers.whole_number(f"{where}: integers", a, -2**31, SweepError) for a in arguments]
         if not numbers[0] <= numbers[1]:
             raise SweepError(f"{where}: integers = {arguments!r} needs lo <= hi")
     if kind == "uniform" and not numbers[0] < numbers[1]:
@@ -226,28 +224,17 @@ def _draw(where, table):
     return Draw(kind, numbers, relative)
 
 
-def _integer(where, value, minimum):
-    if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
-        raise SweepError(f"{where}: {value!r} must be a whole number >= {minimum}")
-    return value
-
-
-BUILTIN_DIR = Path(__file__).resolve().parent / "sweeps"
+BUILTIN_DIR = Path(__file__).resolve().parent / "builtins"
 
 
 def builtin_specs():
-    return sorted(p.stem for p in BUILTIN_DIR.glob("*.toml"))
+    """The built-in sweep specs' names."""
+    return readers.builtin_names(BUILTIN_DIR)
 
 
 def resolve_spec(name_or_path):
     """A built-in sweep name (``dive_gains``) or a path to a spec file."""
-    path = Path(name_or_path)
-    if path.suffix == ".toml" or path.exists():
-        return path
-    if (BUILTIN_DIR / f"{name_or_path}.toml").is_file():
-        return BUILTIN_DIR / f"{name_or_path}.toml"
-    raise SweepError(f"no sweep spec {str(name_or_path)!r}{did_you_mean(name_or_path, builtin_specs())}: "
-                     "not a file, and the built-ins are " + ", ".join(builtin_specs()))
+    return readers.resolve(name_or_path, BUILTIN_DIR, "sweep spec", SweepError)
 
 
 def load_spec(source):
@@ -259,18 +246,10 @@ def load_spec(source):
         path, data, text = None, source, json.dumps(source, sort_keys=True, default=str)
     else:
         path = resolve_spec(source)
-        try:
-            text = path.read_text(encoding="utf-8")
-            data = tomllib.loads(text)
-        except OSError as error:
-            raise SweepError(f"{path}: cannot read: {error.strerror or error}") from None
-        except UnicodeDecodeError:
-            raise SweepError(f"{path}: not a sweep spec (not UTF-8 text)") from None
-        except tomllib.TOMLDecodeError as error:
-            raise SweepError(f"{path}: not valid TOML: {error}") from None
+        data, text = readers.read_toml(path, "sweep spec", SweepError)
     where = str(path) if path else "sweep spec"
     try:
-        _unknown(where, data, SPEC_KEYS)
+        readers.refuse_unknown_keys(where, data, SPEC_KEYS)
     except ScenarioError as error:
         raise SweepError(str(error)) from None
     if "scenario" not in data or not isinstance(data["scenario"], str):
@@ -281,15 +260,15 @@ def load_spec(source):
     spec = SweepSpec(path=path, scenario=scenario, text=text)
     for key in ("stop_time", "step_size"):
         if key in data:
-            setattr(spec, key, _number(f"{where}: {key}", data[key]))
-    for key, value in _table(f"{where}: parameters", data.get("parameters", {})).items():
-        _split(f"{where}: parameters", key)
+            setattr(spec, key, readers.number(f"{where}: {key}", data[key]))
+    for key, value in readers.table(f"{where}: parameters", data.get("parameters", {})).items():
+        readers.variable_name(f"{where}: parameters", key)
         spec.parameters[key] = _values_list(f"{where}: parameters {key}", [value])[0]
     if "seeds" in data:
         seeds = data["seeds"]
         if not isinstance(seeds, list) or not seeds:
             raise SweepError(f"{where}: seeds must be a non-empty list of whole numbers")
-        spec.seeds = [_integer(f"{where}: seeds", s, 0) for s in seeds]
+        spec.seeds = [readers.whole_number(f"{where}: seeds", s, 0, SweepError) for s in seeds]
     if "use" in data:
         use = data["use"]
         use = [use] if isinstance(use, dict) else use
@@ -308,17 +287,17 @@ def load_spec(source):
                 raise SweepError(f"{where}: {key} must be a list of names")
             setattr(spec, key, list(names))
     for target in spec.traces:
-        _split(f"{where}: traces", target)
-    grid = _table(f"{where}: [grid]", data.get("grid", {}))
+        readers.variable_name(f"{where}: traces", target)
+    grid = readers.table(f"{where}: [grid]", data.get("grid", {}))
     for variable, values in grid.items():
-        _split(f"{where}: [grid]", variable)
+        readers.variable_name(f"{where}: [grid]", variable)
         spec.grid[variable] = _values_list(f"{where}: [grid] {variable}", values)
-    random = _table(f"{where}: [random]", data.get("random", {}))
+    random = readers.table(f"{where}: [random]", data.get("random", {}))
     if random:
         if "n" not in random:
             raise SweepError(f"{where}: [random] needs n, the number of draws")
-        spec.n_random = _integer(f"{where}: [random] n", random["n"], 1)
-        spec.random_seed = _integer(f"{where}: [random] seed", random.get("seed", 0), 0)
+        spec.n_random = readers.whole_number(f"{where}: [random] n", random["n"], 1, SweepError)
+        spec.random_seed = readers.whole_number(f"{where}: [random] seed", random.get("seed", 0), 0, SweepError)
         spec.sampling = random.get("sampling", "random")
         if spec.sampling not in SAMPLINGS:
             raise SweepError(f"{where}: [random] sampling = {spec.sampling!r} is not one of "
@@ -328,7 +307,7 @@ def load_spec(source):
                 continue
             targets = tuple(t.strip() for t in key.split(","))
             for variable in targets:
-                _split(f"{where}: [random]", variable)
+                readers.variable_name(f"{where}: [random]", variable)
                 if variable in spec.grid or variable in spec.variables:
                     raise SweepError(f"{where}: {variable} is swept twice ([grid] or [random])")
             draw = _draw(f"{where}: [random] {key}", table)
@@ -451,7 +430,7 @@ def _nominal_named(system, scenario, variable, where):
 
 def _declared_unit(system, variable):
     component, name = variable.split(".")
-    declared = {v.name: v for v in system.components[component].model_description.modelVariables}
+    declared = system.components[component].variables
     return declared[name].unit or ""
 
 
@@ -653,7 +632,7 @@ def sweep(spec, workers=None, client=None, out_dir=None, resume=False, overwrite
     if spec.step_size is not None:
         scenario.step_size = spec.step_size
     if workers is not None:
-        _integer(names[1], workers, 1)
+        readers.whole_number(names[1], workers, 1, SweepError)
     done_rows = []
     if out_dir is not None:
         out_dir = Path(out_dir)
@@ -696,7 +675,7 @@ def _run_all(spec, scenario, ssps, workers, client, out_dir, done_rows, progress
         writer = _RowWriter(out_dir / CSV_NAME, columns, append=bool(done_rows))
     tasks = [{"run": run, "digest": digests[run.use], "ssp": str(ssps[run.use]), "sweep": spec.text}
              for run in pending]
-    bar = _progress_bar(len(runs), len(done_rows)) if progress else None
+    report = progress_reporter("run", enabled=progress, initial=len(done_rows))
     try:
         for row in _execute(tasks, scenario, spec, workers, client, ssps):
             trace = row.pop("_trace", None)
@@ -705,14 +684,14 @@ def _run_all(spec, scenario, ssps, workers, client, out_dir, done_rows, progress
             result.rows.append(row)
             if writer:
                 writer.write(row)
-            if bar:
-                bar.update(1)
-                bar.set_postfix(failed=len(result.failed))
+            if report:
+                report.postfix["failed"] = len(result.failed)
+                report(len(result.rows), len(runs))
     except KeyboardInterrupt:
         raise SweepInterrupted(_finish(result, writer)) from None
     finally:
-        if bar:
-            bar.close()
+        if report:
+            report.close()
     return _finish(result, writer, plots=True)
 
 
@@ -741,7 +720,7 @@ def _finish(result, writer, plots=False):
         result.files["csv"] = writer.path
         result.files["manifest"] = result.out_dir / "manifest.json"
         if plots and result.rows:
-            from .sweep_plots import plot_sweep
+            from .plots import plot_sweep
             result.files.update(plot_sweep(result, result.out_dir))
     return result
 
@@ -909,10 +888,3 @@ def _write_manifest(out_dir, spec, ssps, digests, total, units):
                     for key, path in ssps.items()],
     }
     (out_dir / "manifest.json").write_text(json.dumps(manifest, indent=2) + "\n", encoding="utf-8")
-
-
-def _progress_bar(total, done):
-    import sys
-    from tqdm import tqdm
-    return tqdm(total=total, initial=done, unit="run", file=sys.stderr, dynamic_ncols=True,
-                disable=not sys.stderr.isatty())

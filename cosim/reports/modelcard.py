@@ -12,20 +12,17 @@ The card is rendered from three sources so that it cannot drift from the code:
 ``main([])`` writes the card; ``main(["--check"])`` returns 1 when the file on
 disk differs from :func:`render`.
 """
-import argparse
 import importlib
 import math
-import sys
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from cosim import derivation
-from cosim.variants import DEFAULT_VARIANTS, VARIANTS
-from fmus.common.parameters import SOURCE_TREE
+from ..catalog import DEFAULT_VARIANTS, VARIANTS
+from ..quantities import format_range
+from . import derivation
 
-CARD_PATH = (SOURCE_TREE / "docs" / "model.md") if SOURCE_TREE else None  # in a source checkout
 SETS = ("gen2", "gen1")
 SOURCE_KINDS = ("paper", "derived", "calibrated", "assumed", "chosen", "interface", "ideal")
 
@@ -92,14 +89,6 @@ def _table(header, rows):
     return "\n".join(lines)
 
 
-def _range(spec):
-    if spec.type == "Boolean":
-        return ""
-    low = "" if spec.minimum is None else f"{'>' if spec.min_exclusive else '>='} {spec.minimum:g}"
-    high = "" if spec.maximum is None else f"{'<' if spec.max_exclusive else '<='} {spec.maximum:g}"
-    return ", ".join(part for part in (low, high) if part)
-
-
 def _source(spec):
     first, second = (spec.sources.get(s, "") for s in SETS)
     if first == second:
@@ -114,7 +103,7 @@ def parameter_table(block):
         label = f"`{name}`" + (" (tunable)" if spec.variability == "tunable" else "")
         rows.append([label, _unit(spec.unit),
                      format_value(spec.values["gen2"], spec.type), format_value(spec.values["gen1"], spec.type),
-                     _range(spec), _cell(spec.description), _source(spec)])
+                     format_range(spec, "bounds"), _cell(spec.description), _source(spec)])
     return _table(["parameter", "unit", "Gen2", "Gen1", "range", "description", "source"], rows)
 
 
@@ -442,7 +431,7 @@ BLOCK_INTRO = {
 # --------------------------------------------------------------------------
 def _sway_yaw_growth(vehicle, speed):
     """The largest real part of the sway-yaw roots at ``speed``, 1/s."""
-    from cosim import stability
+    from . import stability
     return stability.largest_real_part(stability.modes(stability.jacobian(vehicle, speed)), "sway-yaw")
 
 
@@ -460,9 +449,10 @@ def _bisect(function, low, high, steps=40):
 
 def full_vehicle_numbers():
     """Every number the 6dof_full and stability sections quote, formatted."""
-    from cosim import stability
     from fmus.vehicle.full import FullVehicle, low_aspect_ratio_lift_slope
     from fmus.vehicle.model import Vehicle
+
+    from . import stability
 
     default, full = Vehicle(), FullVehicle()
     d, f = default.params, full.params
@@ -603,49 +593,3 @@ def render():
                      "(`--use block=variant`); see `cosim/variants.py`.\n")
         parts += [_variant_section(name, b, by_name[b.name]) + "\n" for name, b in variants]
     return "\n".join(part.rstrip("\n") + "\n" for part in parts)
-
-
-def _checkout_card():
-    """docs/model.md of the repository this runs from or in: the source tree of an
-    editable install, else the current folder when it is a clone of the project
-    (the README's `pip install .` leaves an installed copy beside the clone)."""
-    if CARD_PATH is not None:
-        return CARD_PATH
-    here = Path.cwd()
-    project = here / "pyproject.toml"
-    if project.is_file() and 'name = "uuv-cosim"' in project.read_text(encoding="utf-8"):
-        return here / "docs" / "model.md"
-    return None
-
-
-def main(argv=None):
-    """Write the card (default) or check it (``--check``: 1 when out of date)."""
-    parser = argparse.ArgumentParser(prog="uuv-cosim modelcard",
-                                     description="Write (or check) the model card docs/model.md.")
-    parser.add_argument("--check", action="store_true",
-                        help="exit 1 if the card on disk differs from the rendered one")
-    parser.add_argument("--output", type=Path, default=CARD_PATH,
-                        help="card path (default: docs/model.md of the source checkout)")
-    args = parser.parse_args(argv)
-    if args.output is None:
-        args.output = _checkout_card()
-    if args.output is None:
-        print("uuv-cosim modelcard: no docs/model.md to check or write here: run it in the repository's "
-              "folder (a clone), or give --output PATH", file=sys.stderr)
-        return 2
-    text = render()
-    if args.check:
-        current = args.output.read_text(encoding="utf-8") if args.output.exists() else None
-        if current != text:
-            print(f"{args.output} is out of date: run `python -m cosim.modelcard`", file=sys.stderr)
-            return 1
-        print(f"{args.output} is up to date")
-        return 0
-    args.output.parent.mkdir(parents=True, exist_ok=True)
-    args.output.write_text(text, encoding="utf-8")
-    print(f"wrote {args.output}")
-    return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main(sys.argv[1:]))

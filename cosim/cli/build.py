@@ -1,0 +1,22 @@
+"""``uuv-cosim build``: the FMUs and the .ssp."""
+from pathlib import Path
+
+from ..runner.outputs import check_output_folder
+from ..system.packaging import build
+from .console import FMI_HELP
+
+HELP = "build the FMUs and the .ssp"
+
+
+def add_arguments(parser):
+    parser.add_argument("--out", default="out/build", help="output folder (default: out/build)")
+    parser.add_argument("--use", action="append", metavar="BLOCK=VARIANT",
+                        help="block variant or path to your own .fmu (repeatable); the .ssp gets that combination")
+    parser.add_argument("--fmi", action="append", metavar="VERSION|BLOCK=VERSION", help=FMI_HELP)
+
+
+def run(args):
+    check_output_folder(args.out, "--out")
+    path = build(Path(args.out), use=args.use, fmi=args.fmi)
+    print(f"built {path} and the FMUs in {Path(args.out) / 'fmus'}")
+    return 0

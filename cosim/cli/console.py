@@ -1,0 +1,31 @@
+"""What every command prints the same way: exit statuses, warnings, a run's summary and files."""
+import sys
+
+from ..runner.outputs import summary
+
+EXIT_OK, EXIT_RUN_FAILED, EXIT_BAD_INPUT, EXIT_INTERRUPTED = 0, 1, 2, 130
+FMI_HELP = ("FMI version of the FMUs built: 2 (default) or 3 for all blocks, or BLOCK=VERSION "
+            "for one (repeatable, e.g. --fmi 3 --fmi sensors=2)")
+USE_HELP = "block variant or path to your own .fmu, e.g. fins=flapping (repeatable)"
+
+_shown_warnings = []
+
+
+def show_warning(message, category, filename, lineno, file=None, line=None):
+    """warnings.showwarning for the console: one line on stderr, remembered so that a
+    run's summary does not print it a second time."""
+    _shown_warnings.append(str(message))
+    print(f"warning: {message}", file=sys.stderr)
+
+
+def print_summary(result):
+    """The summary on stdout; its warnings once, on stderr, with those shown as they came."""
+    print(summary(result, with_error=False, with_warnings=False))
+    for warning in result.warnings:
+        if warning not in _shown_warnings:
+            print(f"warning: {warning}", file=sys.stderr)
+
+
+def print_files(result):
+    for kind, path in result.files.items():
+        print(f"  {kind}: {path}")

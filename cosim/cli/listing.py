@@ -1,0 +1,21 @@
+"""``uuv-cosim list``: the built-in scenarios, the parameter sets, the blocks and their variants."""
+from .. import catalog
+from ..scenario import definition as scenarios
+
+HELP = "list built-in scenarios and parameter sets"
+
+
+def add_arguments(parser):
+    pass
+
+
+def run(args):
+    print("scenarios:")
+    for name in scenarios.builtin_names():
+        print(f"  {name:16s} {scenarios.load(name).description}")
+    default, *others = catalog.PARAMETER_SETS
+    print(f"parameter sets: {default} (default), {', '.join(others)}")
+    print("FMI versions of the built FMUs (--fmi): 2 (default), 3, or BLOCK=VERSION for a mixed system")
+    print("blocks and their variants (--use block=variant):")
+    print(catalog.describe())
+    return 0

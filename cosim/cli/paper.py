@@ -1,0 +1,48 @@
+"""``uuv-cosim paper``: every paper run, the report and its figures."""
+import sys
+import tempfile
+from pathlib import Path
+
+from ..errors import Interrupted, RunError
+from ..progress import progress_reporter
+from ..reports.paper import report, run_report, table
+from ..runner.outputs import check_output_folder
+from ..system.packaging import build
+from .console import EXIT_RUN_FAILED
+
+HELP = "run every paper run and write report.md (--out DIR, --check, --use)"
+
+
+def add_arguments(parser):
+    parser.add_argument("--out", default="out/paper", help="report folder (default: out/paper)")
+    parser.add_argument("--check", action="store_true", help="exit 1 if a number is outside its tolerance")
+    parser.add_argument("--workers", type=int, help="local worker processes (default: one per core)")
+    parser.add_argument("--use", action="append", metavar="BLOCK=VARIANT",
+                        help="run the paper's runs with a block variant, e.g. vehicle=6dof_full (repeatable); "
+                             "the tolerances stay the paper's")
+
+
+def run(args):
+    check_output_folder(args.out, "--out")  # before the runs, not after them
+    with tempfile.TemporaryDirectory() as tmp:
+        ssp = build(Path(tmp), use=args.use)
+        try:
+            results, spread = run_report(ssp, progress_reporter("run"), workers=args.workers)
+        except RunError as error:
+            if isinstance(error, Interrupted):
+                raise
+            print(f"error: {error}", file=sys.stderr)
+            return EXIT_RUN_FAILED
+    try:
+        path, ok = report(results, Path(args.out), spread, args.use)
+    except OSError as error:  # the runs are done: keep their report
+        fallback = Path(tempfile.mkdtemp(prefix="uuv_cosim_paper_"))
+        print(f"warning: could not write the report to {args.out} ({error.strerror or error}); "
+              f"writing it to {fallback}", file=sys.stderr)
+        path, ok = report(results, fallback, spread, args.use)
+    print(table(results)[0])
+    print(f"report: {path}")
+    if args.check and not ok:
+        print("error: some numbers are outside their tolerance", file=sys.stderr)
+        return EXIT_RUN_FAILED
+    return 0

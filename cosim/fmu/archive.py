@@ -1,0 +1,31 @@
+"""Reproducible zip archives, for FMUs and the .ssp alike."""
+import zipfile
+
+from fmpy import read_model_description
+
+ZIP_DATE = (1980, 1, 1, 0, 0, 0)
+
+
+def write_archive(path, entries):
+    """A zip archive of ``{name: bytes}`` that depends only on them: sorted
+    entries, a fixed timestamp and fixed permissions (FMUs and .ssp alike)."""
+    with zipfile.ZipFile(path, "w", compression=zipfile.ZIP_DEFLATED) as archive:
+        for name in sorted(entries):
+            info = zipfile.ZipInfo(name, date_time=ZIP_DATE)
+            info.compress_type = zipfile.ZIP_DEFLATED
+            info.external_attr = 0o644 << 16
+            archive.writestr(info, entries[name])
+
+
+def fmu_archive_problem(path):
+    """Why ``path`` is not a readable FMU, or None."""
+    if not zipfile.is_zipfile(path):
+        return f"{path} is not an FMU (not a zip archive)"
+    try:
+        with zipfile.ZipFile(path) as archive:
+            if "modelDescription.xml" not in archive.namelist():
+                return f"{path} is not an FMU (no modelDescription.xml in the archive)"
+        read_model_description(str(path), validate=False)
+    except Exception as error:  # fmpy raises bare exceptions for a broken model description
+        return f"{path}: cannot read its modelDescription.xml: {error}"
+    return None

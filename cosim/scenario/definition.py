@@ -1,0 +1,180 @@
+"""Scenario files: what a run is, in TOML (read with the standard ``tomllib``).
+
+Keys (all optional except ``stop_time``)::
+
+    description = "text"
+    parameter_set = "gen2"            # which .ssv set of the .ssp (gen2, gen1)
+    stop_time = 60.0                  # s
+    step_size = 0.01                  # s, communication step
+    algorithm = "gauss-seidel"        # or "jacobi"
+    use = { fins = "flapping" }       # block variants (cosim.variants), or paths to .fmu files
+    [parameters]                      # start values before initialization
+    "controller.K_r" = 1.0            #   component.variable = value
+    [[schedule]]                      # changes during the run
+    time = 30.0                       #   s
+    set = "controller.z_com"          #   component.variable (input or tunable parameter)
+    value = 0.0
+    ramp = 0.0                        #   s; > 0 moves linearly over that time
+    [record]
+    interval = 1                      # record every n-th communication point
+    variables = ["vehicle.depth"]     # default: every output of every component and every scheduled variable
+    [[metric]]                        # numbers printed in the summary (cosim.metrics)
+    name = "dive completion time"
+    kind = "completion_time"          # completion_time, overshoot, steady_rate, steady_value, settling_error
+    signal = "vehicle.depth"
+    ...                               # the metric's arguments: t_command, target, window,
+                                      #   fraction, t_end, either_way (see cosim.metrics); start
+                                      #   documents the nominal start (the value at t_command counts)
+    unit = "s"
+    scale = 1.0                       # factor applied to the value for display (e.g. 100 for cm)
+"""
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Dict, List, Optional
+
+from .. import readers
+from ..errors import ScenarioError, did_you_mean
+from ..master.execution import Change
+
+BUILTIN_DIR = Path(__file__).resolve().parent / "builtins"
+
+
+def builtin_names():
+    """The built-in scenarios' names."""
+    return readers.builtin_names(BUILTIN_DIR)
+
+
+def resolve_path(name_or_path):
+    """A built-in scenario name or a path to a .toml file."""
+    return readers.resolve(name_or_path, BUILTIN_DIR, "scenario")
+TOP_KEYS = {"description", "parameter_set", "stop_time", "step_size", "algorithm", "use", "parameters",
+            "schedule", "record", "metric"}
+SCHEDULE_KEYS = {"time", "set", "value", "ramp"}
+RECORD_KEYS = {"interval", "variables"}
+ALGORITHMS = ("gauss-seidel", "jacobi")
+# every metric kind: its required arguments, its optional ones (besides name, kind, signal, unit, scale)
+METRIC_ARGUMENTS = {
+    "completion_time": ({"t_command", "target"}, {"start", "fraction", "either_way"}),
+    "overshoot": ({"t_command", "target"}, {"start", "t_end", "either_way"}),
+    "steady_rate": ({"window"}, set()),
+    "steady_value": ({"window"}, set()),
+    "settling_error": ({"target", "window"}, set()),
+}
+METRIC_KINDS = set(METRIC_ARGUMENTS)
+METRIC_COMMON = {"name", "kind", "signal", "unit", "scale"}
+METRIC_KEYS = METRIC_COMMON.union(*(r | o for r, o in METRIC_ARGUMENTS.values()))
+
+
+@dataclass
+class Scenario:
+    name: str
+    path: Optional[Path]
+    stop_time: float
+    description: str = ""
+    parameter_set: str = "gen2"
+    step_size: float = 0.01
+    algorithm: str = "gauss-seidel"
+    use: Dict[str, str] = field(default_factory=dict)
+    parameters: Dict[str, float] = field(default_factory=dict)
+    schedule: List[Change] = field(default_factory=list)
+    record_interval: int = 1
+    record_variables: Optional[List[str]] = None
+    metrics: List[dict] = field(default_factory=list)
+    sources: Dict[str, str] = field(default_factory=dict)  # "component.variable" -> where its value was set
+
+
+def _metric(where, metric):
+    readers.refuse_unknown_keys(where, metric, METRIC_KEYS)
+    kind = metric.get("kind")
+    if kind not in METRIC_KINDS:
+        raise ScenarioError(f"{where}: kind {kind!r} is not one of {', '.join(sorted(METRIC_KINDS))}"
+                            f"{did_you_mean(kind, METRIC_KINDS)}")
+    required, optional = METRIC_ARGUMENTS[kind]
+    missing = sorted(required - set(metric))
+    if missing:
+        raise ScenarioError(f"{where}: a {kind} metric needs {', '.join(missing)}")
+    not_for_kind = sorted(set(metric) - METRIC_COMMON - required - optional)
+    if not_for_kind:
+        raise ScenarioError(f"{where}: {', '.join(not_for_kind)} do(es) not apply to a {kind} metric "
+                            f"(its arguments: {', '.join(sorted(required | optional))})")
+    checked = {"name": readers.text(f"{where}: name", metric.get("name", kind)), "kind": kind}
+    readers.variable_name(f"{where}: signal", metric.get("signal"))
+    checked["signal"] = metric["signal"]
+    for key in ("t_command", "target", "start", "t_end", "fraction", "scale"):
+        if key in metric:
+            checked[key] = readers.number(f"{where}: {key}", metric[key])
+    if "fraction" in checked and not 0 < checked["fraction"] <= 1:
+        raise ScenarioError(f"{where}: fraction = {checked['fraction']!r} must lie in (0, 1]")
+    if "either_way" in metric:
+        if not isinstance(metric["either_way"], bool):
+            raise ScenarioError(f"{where}: either_way = {metric['either_way']!r} must be true or false")
+        checked["either_way"] = metric["either_way"]
+    if "window" in metric:
+        checked["window"] = readers.window(f"{where}: window", metric["window"])
+    if "unit" in metric:
+        checked["unit"] = readers.text(f"{where}: unit", metric["unit"])
+    return checked
+
+
+def load(name_or_path):
+    """Read and check a whole scenario file; raises ScenarioError naming file and key."""
+    path = resolve_path(name_or_path)
+    data, _ = readers.read_toml(path)
+    readers.refuse_unknown_keys(str(path), data, TOP_KEYS)
+    if "stop_time" not in data:
+        raise ScenarioError(f"{path}: stop_time is required")
+    scenario = Scenario(name=path.stem, path=path, stop_time=readers.number(f"{path}: stop_time", data["stop_time"]),
+                        description=readers.text(f"{path}: description", data.get("description", "")),
+                        parameter_set=readers.text(f"{path}: parameter_set", data.get("parameter_set", "gen2")),
+                        step_size=readers.number(f"{path}: step_size", data.get("step_size", 0.01)),
+                        algorithm=readers.text(f"{path}: algorithm", data.get("algorithm", "gauss-seidel")))
+    if scenario.algorithm not in ALGORITHMS:
+        raise ScenarioError(f"{path}: algorithm {scenario.algorithm!r} is not gauss-seidel or jacobi"
+                            f"{did_you_mean(scenario.algorithm, ALGORITHMS)}")
+    use = readers.table(f"{path}: use", data.get("use", {}))
+    for block, name in use.items():
+        readers.text(f"{path}: use.{block}", name)
+        if not name.endswith(".fmu"):
+            scenario.use[block] = name
+        else:  # a user's FMU, relative to the scenario file
+            scenario.use[block] = str((path.parent / name).resolve())
+    for key, value in readers.table(f"{path}: [parameters]", data.get("parameters", {})).items():
+        readers.variable_name(f"{path}: [parameters]", key)
+        scenario.parameters[key] = readers.start_value(f"{path}: [parameters] {key}", value)
+        scenario.sources[key] = f"{path} [parameters]"
+    for i, entry in enumerate(readers.list_of_tables(f"{path}: schedule", data.get("schedule", []))):
+        where = f"{path}: [[schedule]] #{i + 1}"
+        readers.refuse_unknown_keys(where, entry, SCHEDULE_KEYS)
+        for required in ("time", "set", "value"):
+            if required not in entry:
+                raise ScenarioError(f"{where}: {required} is required")
+        component, variable = readers.variable_name(f"{where}: set", entry["set"])
+        time, ramp = readers.number(f"{where}: time", entry["time"]), readers.number(f"{where}: ramp", entry.get("ramp", 0.0))
+        if time < 0 or ramp < 0:
+            raise ScenarioError(f"{where}: time and ramp must be >= 0 s (time = {time:g}, ramp = {ramp:g})")
+        # a value with a unit ("30 cm") stays text until the system says the variable's unit
+        value = entry["value"] if isinstance(entry["value"], str) else readers.number(f"{where}: value", entry["value"])
+        scenario.schedule.append(Change(time, component, variable, value, ramp))
+    record = readers.table(f"{path}: [record]", data.get("record", {}))
+    readers.refuse_unknown_keys(f"{path}: [record]", record, RECORD_KEYS)
+    scenario.record_interval = record.get("interval", 1)
+    if "variables" in record:
+        if not isinstance(record["variables"], list):
+            raise ScenarioError(f"{path}: [record] variables must be a list of 'component.variable'")
+        for target in record["variables"]:
+            readers.variable_name(f"{path}: [record] variables", target)
+        scenario.record_variables = list(record["variables"])
+    for i, metric in enumerate(readers.list_of_tables(f"{path}: metric", data.get("metric", []))):
+        scenario.metrics.append(_metric(f"{path}: [[metric]] #{i + 1}", metric))
+    readers.check_times(scenario.stop_time, scenario.step_size, scenario.record_interval,
+                names=("stop_time", "step_size", "[record] interval"), where=str(path))
+    return scenario
+
+
+def apply_overrides(scenario, assignments, flag="--set"):
+    """``--set comp.var=value`` strings onto the scenario's parameters."""
+    for text in assignments or ():
+        key, value = readers.assignment(text, flag)
+        scenario.parameters[key] = value
+        scenario.sources[key] = f"{flag} {text}"
+    return scenario

@@ -20,7 +20,6 @@ import stat
 import sys
 import zipfile
 from pathlib import Path
-from types import SimpleNamespace
 
 import fmpy
 import numpy as np
@@ -35,7 +34,7 @@ import cosim.fmu.portable
 from cosim.cli import main as cli
 from cosim.fmu.build import build_fmu
 from cosim.master.execution import make_slave
-from cosim.system.ssd import load_system
+from cosim.system.ssd import Component, load_system
 from cosim.system.interface import read_description
 from cosim.catalog import DEFAULT_VARIANTS, VARIANTS
 
@@ -139,7 +138,8 @@ class Driven:
 
     def __init__(self, fmu, name):
         md = read_description(fmu)
-        self.slave = make_slave(SimpleNamespace(name=name, model_description=md), extract(str(fmu)))
+        component = Component(name, str(fmu), connectors={}, binding_sources=[], model_description=md)
+        self.slave = make_slave(component, extract(str(fmu)))
         self.slave.instantiate()
         variables = md.modelVariables
         self.inputs = [v for v in variables if v.causality == "input"]

@@ -17,8 +17,9 @@ from pathlib import Path
 
 import cosim
 import cosim.runner.api as api
-from cosim.study import sweep as sweeps
 from cosim.scenario.definition import load as load_scenario
+from cosim.study import sweep as sweeps
+from cosim.system import packaging
 from cosim.system.ssd import load_system
 
 STOP_TIME = 30.0
@@ -50,7 +51,7 @@ def bare_execution(ssp, runs):
 
 def timed_sweep(runs, **where):
     """(seconds for the whole sweep without its build, the wall time of its runs summed)."""
-    original = api.build
+    original = packaging.build
     built = {}
 
     def cached_build(out_dir, use=None):  # build once, outside the timing
@@ -59,14 +60,14 @@ def timed_sweep(runs, **where):
             built[key] = original(Path(tempfile.mkdtemp(prefix="uuv_cosim_bench_")), use=use)
         return built[key]
 
-    api.build = cached_build
+    packaging.build = cached_build
     try:
         sweeps.sweep(spec(1), workers=1)  # warm the cache
         started = time.perf_counter()
         result = sweeps.sweep(spec(runs), **where)
         elapsed = time.perf_counter() - started
     finally:
-        api.build = original
+        packaging.build = original
     assert not result.failed, result.failed
     return elapsed, sum(row["wall_time_s"] for row in result.rows)
 

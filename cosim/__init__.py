@@ -14,7 +14,8 @@ from .errors import (
                      VariantError,
 )
 from .runner.api import RunResult, build, run
-from .study.sweep import SweepResult, sweep
+from .study.results import SweepResult
+from .study.sweep import sweep
 
 __all__ = ["run", "build", "sweep", "RunResult", "SweepResult", "Interrupted", "OutputError", "RunError",
            "ScenarioError", "ScenarioWarning", "SweepError", "SystemDescriptionError", "VariantError"]

@@ -15,10 +15,14 @@ import cosim
 import cosim.runner.api as api
 from cosim.cli import main as cli
 from cosim.study import sweep as sweeps
+from cosim.study import workers
 from cosim.scenario.definition import load as load_scenario
 from cosim.system.ssd import load_system
 from cosim.errors import SweepError
-from cosim.study.sweep import expand, load_spec
+from cosim.study.expansion import expand
+from cosim.study.spec import load_spec
+from cosim.study.validation import check_values
+from cosim.system import packaging
 
 from pathlib import Path
 
@@ -222,8 +226,8 @@ def test_resume_runs_only_what_is_missing(tmp_path, monkeypatch):
     lines = (tmp_path / "sweep.csv").read_text().splitlines()
     (tmp_path / "sweep.csv").write_text("\n".join(lines[:3]) + "\n")  # as if stopped after two runs
     ran = []
-    original = sweeps.Runner.run
-    monkeypatch.setattr(sweeps.Runner, "run", lambda self, task, ssp: ran.append(task["run"].run_id)
+    original = workers.Runner.run
+    monkeypatch.setattr(workers.Runner, "run", lambda self, task, ssp: ran.append(task["run"].run_id)
                         or original(self, task, ssp))
     with pytest.raises(SweepError, match="exists .* use --resume"):
         sweeps.sweep(spec, workers=1, out_dir=tmp_path)
@@ -236,14 +240,14 @@ def test_resume_runs_only_what_is_missing(tmp_path, monkeypatch):
 
 def test_ctrl_c_keeps_every_finished_row(tmp_path, monkeypatch):
     spec = spec_dict(stop_time=60.0, grid={"controller.K_z": [150.0, 300.0, 450.0]})
-    original = sweeps.Runner.run
+    original = workers.Runner.run
 
     def interrupted_in_the_second(self, task, ssp):
         if task["run"].run_id == 1:
             threading.Timer(0.3, os.kill, (os.getpid(), signal.SIGINT)).start()
         return original(self, task, ssp)
 
-    monkeypatch.setattr(sweeps.Runner, "run", interrupted_in_the_second)
+    monkeypatch.setattr(workers.Runner, "run", interrupted_in_the_second)
     with pytest.raises(sweeps.SweepInterrupted) as stopped:
         sweeps.sweep(spec, workers=1, out_dir=tmp_path)
     assert [r["run_id"] for r in stopped.value.result.rows] == [0]
@@ -275,9 +279,9 @@ def nothing_runs(monkeypatch, built_ssp):
     def never(*args, **kwargs):
         raise AssertionError("a run started")
 
-    monkeypatch.setattr(sweeps.Runner, "run", never)
-    monkeypatch.setattr(sweeps, "_execute", never)
-    monkeypatch.setattr(sweeps.api, "build", lambda out_dir, use=None: built_ssp)
+    monkeypatch.setattr(workers.Runner, "run", never)
+    monkeypatch.setattr(sweeps, "run_tasks", never)
+    monkeypatch.setattr(packaging, "build", lambda out_dir, use=None: built_ssp)
 
 
 @pytest.mark.parametrize("change, message", [
@@ -314,7 +318,7 @@ def test_a_bad_name_or_value_is_refused_before_any_run_and_any_file(nothing_runs
 
 def test_values_with_units_in_a_choice_are_converted(realistic_ssp):
     spec = load_spec(spec_dict(random={"n": 4, "controller.K_z": {"choice": ["1 deg/cm", 300.0]}}))
-    checked = sweeps.check_values(spec, load_scenario(SHORT_DIVE), [load_system(realistic_ssp)])
+    checked = check_values(spec, load_scenario(SHORT_DIVE), [load_system(realistic_ssp)])
     assert checked.random["controller.K_z"].arguments == [pytest.approx(100.0), 300.0]
     assert checked.units == {"controller.K_z": "deg/m"}
     assert {round(v, 9) for run in expand(checked) for _, v, _ in run.values} <= {100.0, 300.0}
@@ -329,7 +333,7 @@ def test_values_with_units_in_a_choice_are_converted(realistic_ssp):
 def test_bad_flags_are_refused_before_anything_is_written(nothing_runs, monkeypatch, tmp_path, capsys, flags,
                                                           message):
     pytest.importorskip("distributed", reason="installed with the test extra")
-    monkeypatch.setattr(sweeps, "DASK_TIMEOUT", 1.0)
+    monkeypatch.setattr(workers, "DASK_TIMEOUT", 1.0)
     spec = tmp_path / "small.toml"
     spec.write_text(f'scenario = "{SHORT_DIVE}"\n[grid]\n"controller.K_z" = [150.0, 300.0]\n')
     status, _, err = run_cli(["sweep", spec, *flags, "--out", tmp_path / "o"], capsys)

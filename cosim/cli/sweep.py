@@ -3,14 +3,16 @@ import sys
 from pathlib import Path
 
 from ..errors import SweepInterrupted
-from ..study import sweep as study
+from ..study.results import CSV_NAME
+from ..study.spec import builtin_specs, load_spec
+from ..study.sweep import sweep
 from .console import EXIT_INTERRUPTED
 
 HELP = "run a sweep or Monte Carlo study (built-in name or .toml spec)"
 
 
 def add_arguments(parser):
-    parser.add_argument("spec", help="a sweep spec file, or a built-in: " + ", ".join(study.builtin_specs()))
+    parser.add_argument("spec", help="a sweep spec file, or a built-in: " + ", ".join(builtin_specs()))
     parser.add_argument("--workers", type=int, help="local worker processes (default: one per core)")
     parser.add_argument("--dask", metavar="ADDRESS", help="run on this dask.distributed scheduler instead")
     parser.add_argument("--out", help="output folder (default: out/<spec name>)")
@@ -19,13 +21,13 @@ def add_arguments(parser):
 
 
 def run(args):
-    spec = study.load_spec(args.spec)
+    spec = load_spec(args.spec)
     out = Path(args.out) if args.out else Path("out") / (spec.path.stem if spec.path else "sweep")
     try:
-        result = study.sweep(spec, workers=args.workers, client=args.dask, out_dir=out, resume=args.resume,
-                             overwrite=args.overwrite, progress=True, names=("--out", "--workers", "--dask"))
+        result = sweep(spec, workers=args.workers, client=args.dask, out_dir=out, resume=args.resume,
+                       overwrite=args.overwrite, progress=True, names=("--out", "--workers", "--dask"))
     except SweepInterrupted as stopped:
-        print(f"{stopped}; the finished rows are in {out / study.CSV_NAME}", file=sys.stderr)
+        print(f"{stopped}; the finished rows are in {out / CSV_NAME}", file=sys.stderr)
         return EXIT_INTERRUPTED
     print(f"sweep {spec.path.stem if spec.path else ''}: {len(result.rows)} runs, {len(result.failed)} failed")
     for kind, path in result.files.items():

@@ -16,6 +16,7 @@ from typing import Optional
 from ..catalog import use_table
 from ..runner.api import run
 from ..scenario.definition import load
+from ..study.workers import map_in_processes
 from . import sensitivity
 
 RAD_TO_DEG = 180.0 / math.pi
@@ -158,7 +159,6 @@ def run_report(ssp, progress=None, workers=None):
 
 def _run_in_processes(ssp, cases, progress, workers):
     """({scenario: RunResult}, {case key: sensitivity values}) of the report's runs and ``cases``."""
-    from ..study.sweep import map_in_processes
     names = scenario_names()
     tasks = [("run", name, ssp) for name in names] + [("case", case, None) for _, case in cases]
     costs = [load(name).stop_time for name in names] + [sensitivity.CASE_COST] * len(cases)

@@ -21,6 +21,7 @@ from typing import Dict, Optional, Tuple
 
 from ..runner.api import evaluate_metrics
 from ..scenario.definition import load
+from ..study.workers import map_in_processes
 from . import derivation, pure_loop
 
 L_GEN2 = derivation.PAPER["L_gen2"]
@@ -172,7 +173,6 @@ def compute(results, workers=None, progress=None):
     workers   processes for the runs; None: one per CPU (at most one per case)
     progress  callable(done, total, label) or None
     """
-    from ..study.sweep import map_in_processes
     cases = simulated_cases()
     outcomes = map_in_processes(run_case, [case for _, case in cases], workers,
                                 progress=progress and (lambda done, total: progress(done, total, "sensitivity")))

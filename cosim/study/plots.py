@@ -7,7 +7,7 @@
   median and 5-95 % band) and its scatter against each drawn variable.
 
 The swept values are numbers in their variables' declared units (the spec as
-checked by ``cosim.study.check_values``), which the axes name.
+checked by ``cosim.study.validation.check_values``), which the axes name.
 """
 import re
 

@@ -1,0 +1,49 @@
+"""The runs of a sweep: its spec expanded into grid points x use x seeds x random draws.
+
+The order is fixed (run ids 0, 1, ...) and the random draws repeat from the
+spec's seed, so a sweep can be resumed and its rows compared across machines.
+"""
+import itertools
+from dataclasses import dataclass
+from typing import Optional
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """One run of a sweep: its id, the start values it sets, the variants and the seed."""
+    run_id: int
+    values: tuple        # ((variable, value, relative), ...)
+    use: tuple           # ((block, variant), ...)
+    seed: Optional[int]
+
+    @property
+    def use_label(self):
+        return " ".join(f"{b}={v}" for b, v in self.use) or "default"
+
+
+def expand(spec):
+    """Every run of the spec, in a fixed order (run ids 0, 1, ...): grid points x
+    use x seeds x random draws."""
+    grid_points = list(itertools.product(*spec.grid.values())) if spec.grid else [()]
+    draws = _random_draws(spec)
+    runs = []
+    for point, use, seed, draw in itertools.product(grid_points, spec.use, spec.seeds or [None], draws):
+        values = tuple((v, x, False) for v, x in zip(spec.grid, point)) + draw
+        runs.append(RunSpec(len(runs), values, tuple(sorted(use.items())), seed))
+    return runs
+
+
+def _random_draws(spec):
+    """One tuple ((target, value, relative), ...) per draw; [()] without [random]."""
+    if not spec.random:
+        return [()]
+    names = list(spec.random)
+    if spec.sampling == "lhs":
+        from scipy.stats import qmc
+        unit = qmc.LatinHypercube(d=len(names), seed=spec.random_seed).random(spec.n_random)
+    else:
+        unit = np.random.default_rng(spec.random_seed).random((spec.n_random, len(names)))
+    return [tuple((target, spec.random[name].transform(float(u)), spec.random[name].relative)
+                  for name, u in zip(names, row) for target in spec.random[name].targets) for row in unit]

@@ -1,0 +1,234 @@
+"""Where a sweep's runs execute: the :class:`Runner` of each worker, and the
+process pool and Dask plumbing that feed it.
+
+``in_processes`` is the project's one process-pool helper: the sweep's pool,
+:func:`map_in_processes` (which the paper report and the sensitivity study use
+for their runs) and anything else that wants local worker processes go
+through it, so the start method and the Ctrl-C rule are decided here only.
+
+Each worker loads each built .ssp once and reuses its FMU instances from run
+to run (fmi2Reset), which gives the same rows as fresh instances; a failed run
+is a row with status ``failed`` and its message, and the sweep goes on.
+"""
+import os
+import shutil
+import signal
+import sys
+import tempfile
+import threading
+import time
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from contextlib import closing
+from multiprocessing import get_context
+from pathlib import Path
+
+from ..errors import Interrupted, RunError, ScenarioError, SweepError, SystemDescriptionError, VariantError
+from ..runner import api
+from ..system.ssd import load_system
+from .run_setup import run_scenario
+
+DASK_TIMEOUT = 10.0  # s, to connect to a scheduler
+
+
+class Runner:
+    """Runs of one sweep in one process: each .ssp is loaded (extracted, FMUs
+    instantiated) once, and its instances are reset between runs."""
+
+    def __init__(self, scenario, spec):
+        self.scenario = scenario
+        self.spec = spec
+        self.systems = {}       # digest -> System
+        self.executions = {}    # digest -> Execution (dropped after a failure: instantiated afresh)
+        self.folder = Path(tempfile.mkdtemp(prefix="uuv_cosim_sweep_worker_"))
+
+    def system(self, digest, ssp):
+        """The loaded system of a .ssp (a path, or its bytes from a Dask scheduler)."""
+        if digest not in self.systems:
+            path = Path(ssp) if isinstance(ssp, (str, Path)) else self._write(digest, ssp)
+            self.systems[digest] = load_system(path, extract_dir=self.folder / digest)
+        return self.systems[digest]
+
+    def _write(self, digest, data):
+        path = self.folder / f"{digest}.ssp"
+        path.write_bytes(data)
+        return path
+
+    def run(self, task, ssp):
+        """One run: a row of the sweep table (and its traces, if asked)."""
+        run, digest = task["run"], task["digest"]
+        started = time.perf_counter()
+        row = {"run_id": run.run_id}
+        try:
+            system = self.system(digest, ssp)
+            scenario = run_scenario(system, self.scenario, self.spec, run, row)
+            execution = self.executions.get(digest)
+            if execution is None:
+                execution = self.executions[digest] = api.new_execution(system, scenario)
+            result, failure = api.execute(execution, scenario)
+            if failure is not None:
+                self._discard(digest)
+                if isinstance(failure, Interrupted):
+                    raise KeyboardInterrupt
+            self._fill_row(row, result, failure)
+        except (ScenarioError, SystemDescriptionError, VariantError, RunError) as error:
+            self._discard(digest)
+            row.update(status="failed", error=str(error))
+        row["wall_time_s"] = time.perf_counter() - started
+        return row
+
+    def _fill_row(self, row, result, failure):
+        """The run's status, the spec's metrics and its traces into ``row``."""
+        if failure is None:
+            row.update(status="ok", error="")
+        else:
+            row.update(status="failed", error=str(failure))
+        for metric in self.scenario.metrics:
+            if self.spec.metrics is None or metric["name"] in self.spec.metrics:
+                row[metric["name"]] = result.metrics.get(metric["name"], float("nan"))
+        if self.spec.traces:
+            row["_trace"] = {name: result.results[name] for name in ["time"] + self.spec.traces
+                             if name in result.results.dtype.names}
+
+    def _discard(self, digest):
+        execution = self.executions.pop(digest, None)
+        if execution is not None:
+            execution.terminate()
+
+    def close(self):
+        for digest in list(self.executions):
+            self._discard(digest)
+        shutil.rmtree(self.folder, ignore_errors=True)
+
+
+# -- running a sweep's tasks -------------------------------------------------------------------------
+def run_tasks(tasks, scenario, spec, workers=None, client=None, ssps=None):
+    """Rows as the runs finish, from this process (workers = 1), a process pool or a
+    Dask cluster (``client``; ``ssps`` {use key: .ssp path} are sent to it as bytes)."""
+    if not tasks:
+        return
+    if client is not None:
+        yield from _run_on_dask(tasks, scenario, spec, client, ssps)
+        return
+    workers = workers or os.cpu_count() or 1
+    if workers == 1:
+        runner = Runner(scenario, spec)
+        try:
+            for task in tasks:
+                yield runner.run(task, task["ssp"])
+        finally:
+            runner.close()
+        return
+    with closing(in_processes(_pool_task, tasks, min(workers, len(tasks)),
+                              initializer=_start_runner, initargs=(scenario, spec))) as finished:
+        for _, row in finished:
+            yield row
+
+
+_worker = threading.local()  # one Runner per worker thread (Dask workers may run several threads)
+
+
+def _start_runner(scenario, spec):
+    _worker.runner = Runner(scenario, spec)
+
+
+def _pool_task(task):
+    return _worker.runner.run(task, task["ssp"])
+
+
+def connect_dask(client, name):
+    """(a dask.distributed Client or None, whether this sweep opened it): a scheduler
+    address is connected to here, before anything is written."""
+    if not isinstance(client, str):
+        return client, False
+    try:
+        from distributed import Client
+    except ImportError:
+        raise SweepError(f"{name}: a Dask cluster needs dask.distributed: pip install \"uuv-cosim[dask]\"") from None
+    try:
+        return Client(client, timeout=DASK_TIMEOUT), True
+    except (OSError, ValueError, TypeError) as error:
+        raise SweepError(f"{name} {client}: cannot reach the scheduler ({error})") from None
+
+
+def _run_on_dask(tasks, scenario, spec, client, ssps):
+    from distributed import as_completed
+    # the .ssp travels as bytes: the workers need not share a file system with us
+    data = {key: client.scatter(Path(path).read_bytes(), broadcast=True) for key, path in ssps.items()}
+    futures = [client.submit(_dask_task, task, scenario, spec, data[task["run"].use], pure=False)
+               for task in tasks]
+    try:
+        for future in as_completed(futures):
+            yield future.result()
+    finally:
+        client.cancel(futures)
+
+
+def _dask_task(task, scenario, spec, ssp_bytes):
+    """One run on a Dask worker, by that worker thread's Runner of this sweep (keyed by the spec's text)."""
+    if not hasattr(_worker, "runners"):
+        _worker.runners = {}
+    runner = _worker.runners.get(task["sweep"])
+    if runner is None:
+        runner = _worker.runners[task["sweep"]] = Runner(scenario, spec)
+    return runner.run(task, ssp_bytes)
+
+
+# -- the process pool --------------------------------------------------------------------------------
+def pool_context():
+    """forkserver: workers start from a clean process, not a copy of one that may
+    hold FMUs. It re-imports the main script in each worker, which a script read
+    from stdin (``python - < study.py``) cannot give: fork then."""
+    main_file = getattr(sys.modules.get("__main__"), "__file__", None)
+    if main_file is not None and not Path(main_file).is_file():
+        return get_context("fork")
+    return get_context("forkserver")
+
+
+def _start_worker(initializer, initargs):
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's: it keeps what has finished
+    if initializer is not None:
+        initializer(*initargs)
+
+
+def in_processes(function, items, workers, initializer=None, initargs=()):
+    """(index, function(items[index])) as each item finishes, on ``workers`` local
+    worker processes (:func:`pool_context`; each runs ``initializer(*initargs)``
+    once and leaves Ctrl-C to this process). The items start in the order given.
+    Closing the generator (an error, Ctrl-C) cancels what has not started and
+    does not wait for what runs."""
+    pool = ProcessPoolExecutor(max_workers=workers, mp_context=pool_context(), initializer=_start_worker,
+                               initargs=(initializer, initargs))
+    futures = {pool.submit(function, item): i for i, item in enumerate(items)}
+    pending = set(futures)
+    try:
+        while pending:
+            finished, pending = wait(pending, return_when=FIRST_COMPLETED)
+            for future in finished:
+                yield futures[future], future.result()
+    finally:
+        for future in pending:
+            future.cancel()
+        pool.shutdown(wait=not pending, cancel_futures=True)
+
+
+def map_in_processes(function, items, workers=None, costs=None, progress=None):
+    """``[function(item) for item in items]`` on local worker processes
+    (:func:`in_processes`); in this process when workers is 1.
+
+    costs     an estimate of each item's cost (any unit), or None: the items start
+              costliest first, so that the last to finish is a short one
+    progress  callable(done, total) after each item, or None
+    """
+    items = list(items)
+    workers = min(workers or os.cpu_count() or 1, len(items) or 1)
+    order = sorted(range(len(items)), key=lambda i: -costs[i]) if costs else list(range(len(items)))
+    ordered = [items[i] for i in order]
+    finished = (((k, function(item)) for k, item in enumerate(ordered)) if workers == 1
+                else in_processes(function, ordered, workers))
+    results = [None] * len(items)
+    with closing(finished):
+        for done, (k, result) in enumerate(finished, 1):
+            results[order[k]] = result
+            if progress:
+                progress(done, len(items))
+    return results

@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 from scipy.integrate import quad
 
-from cosim.reports import derivation, modelcard
+from cosim.reports import derivation
 from cosim.reports.derivation import ASSUMED, PAPER, derive_all, differences
 from fmus.fins.model import SPECS as FIN_SPECS
 from fmus.vehicle.model import SPECS as VEHICLE_SPECS, Vehicle
@@ -124,7 +124,7 @@ def test_surge_added_mass_is_lambs_k1(set_name):
         assert LAMB_TABLE[6.01][0] < k1 < LAMB_TABLE[4.99][0]
         assert LAMB_TABLE[4.99][1] < k2 < LAMB_TABLE[6.01][1]
     # the model card's k2, quoted to compare strip theory with Lamb
-    assert modelcard._lamb_k2(L, D) == pytest.approx(k2, rel=1e-9)
+    assert derivation.Hull(L=L, D=D, rho=rho).lamb_coefficients()[1] == pytest.approx(k2, rel=1e-9)
     assert derivation.Hull(L=L, D=D, rho=rho).lamb_k1() == pytest.approx(k1, rel=1e-9)
 
 

@@ -7,7 +7,7 @@ from pathlib import Path
 import pytest
 
 from cosim.cli import main as cli
-from cosim.reports import derivation, modelcard
+from cosim.reports import card_numbers, derivation, modelcard
 
 ROOT = Path(__file__).resolve().parent.parent
 CARD = ROOT / "docs" / "model.md"
@@ -106,14 +106,14 @@ def test_every_source_is_of_a_known_kind(block, name, set_name, source):
 def test_calibration_table_covers_exactly_the_calibrated_parameters():
     calibrated = {(block, name, set_name) for block, name, entry in PARAMETERS
                   for set_name in SETS if entry["sources"][set_name].startswith("calibrated")}
-    tabled = {(c.block, name, c.set_name) for c in modelcard.CALIBRATIONS for name in c.names}
+    tabled = {(c.block, name, c.set_name) for c in card_numbers.CALIBRATIONS for name in c.names}
     assert tabled == calibrated
 
 
 @pytest.mark.parametrize("set_name", SETS)
 def test_parameter_files_reproduce_the_open_loop_targets(set_name):
     """The closed-form steady states of the parameter files are the calibration targets."""
-    steady = modelcard.open_loop_steady_states(set_name)
+    steady = card_numbers.open_loop_steady_states(set_name)
     for key in ("heave", "yaw", "surge"):
         target = derivation.PAPER[f"{key}_{set_name}"]
         assert math.isclose(steady[key], target, rel_tol=1e-9), f"{set_name} {key}: {steady[key]} != {target}"

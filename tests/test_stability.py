@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from cosim.reports import stability
+from cosim.reports import stability, stability_report
 from fmus.vehicle.full import FullVehicle
 from fmus.vehicle.model import Vehicle
 
@@ -105,8 +105,9 @@ def test_wider_strokes_stabilise_sway_yaw():
 
 def test_report_files_and_findings(tmp_path):
     results = stability.analyse(speeds=np.array([0.0, 0.6, 1.2]))
-    runs = [stability.SurgeRun("6dof", 1e-3, math.nan, 1.2, 0.0), stability.SurgeRun("6dof_full", 1e-3, 8.2, 0.9, -29.2)]
-    path = stability.report(results, tmp_path, runs)
+    runs = [stability_report.SurgeRun("6dof", 1e-3, math.nan, 1.2, 0.0),
+            stability_report.SurgeRun("6dof_full", 1e-3, 8.2, 0.9, -29.2)]
+    path = stability_report.report(results, tmp_path, runs)
     text = path.read_text(encoding="utf-8")
     assert (tmp_path / "stability.png").stat().st_size > 10_000
     rows = (tmp_path / "stability.csv").read_text(encoding="utf-8").splitlines()

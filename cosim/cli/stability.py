@@ -1,6 +1,7 @@
 """``uuv-cosim stability``: eigenvalues of the vehicle variants in steady surge."""
 from .. import catalog
-from ..reports.stability import analyse, findings, perturbed_surge, report, surge_lines
+from ..reports.stability import analyse
+from ..reports.stability_report import findings, perturbed_surge, report, surge_lines
 from ..runner.outputs import check_output_folder
 
 HELP = "eigenvalues of the vehicle variants in steady surge (--out DIR)"

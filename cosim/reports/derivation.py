@@ -25,8 +25,11 @@ from pathlib import Path
 import fmus
 from fmus.fins.model import thrust_law_coefficients, zero_thrust_curvature
 
+from ..catalog import PARAMETER_SETS
 from .checkout import require_source_tree
 
+# the parameter sets by the vehicle each holds: the paper's Gen2 (the default set) and Gen1
+GEN2, GEN1 = PARAMETER_SETS
 BLOCKS_DIR = Path(fmus.__file__).resolve().parent
 
 PAPER = {
@@ -86,10 +89,7 @@ class Hull:
 
     def lamb_k1(self):
         """Lamb's axial added-mass coefficient of a prolate spheroid."""
-        e = math.sqrt(1 - (self.b / self.a) ** 2)
-        log_term = math.log((1 + e) / (1 - e))
-        alpha0 = 2 * (1 - e ** 2) / e ** 3 * (0.5 * log_term - e)
-        return alpha0 / (2 - alpha0)
+        return self.lamb_coefficients()[0]
 
     def lamb_coefficients(self):
         """Lamb's added-mass coefficients (k1, k2, k') of the prolate spheroid: axial,
@@ -110,6 +110,87 @@ class Hull:
         return math.pi / 4 * self.L * self.D, self.D * self.L ** 4 / 60
 
 
+def _calibrate_gen2(hull, heave, yaw, y_fin):
+    """Gen2 on its own open-loop tests with the paper's fins: the cross-flow drag coefficient
+    from the yaw test, then the fins' linear heave damping from the heave test."""
+    rho = hull.rho
+    plan_area, yaw_integral = hull.cross_flow_integrals()
+    # yaw test (III.B): four fins of +-T_balance at y = +-y_fin balance N_rr r^2
+    yaw_moment = 4 * PAPER["thrust_balance"] * y_fin
+    Nrr = -yaw_moment / yaw ** 2
+    Cd_cross = -Nrr / (0.5 * rho * yaw_integral)
+    Zww = -0.5 * rho * Cd_cross * plan_area
+    # heave test (III.A): 4 |k_lift| Phi = -Zw w - Zww w^2, Zw the fins' linear damping
+    lift = 4 * abs(PAPER["k_lift"]) * PAPER["Phi_heave"]
+    Zw = -(lift + Zww * heave ** 2) / heave
+    return {"thrust_scale": 1.0, "k_lift": PAPER["k_lift"], "Nrr": Nrr, "Cd_cross": Cd_cross, "Zww": Zww, "Zw": Zw}
+
+
+def _calibrate_similar(hull, heave, yaw, y_fin, s, reference):
+    """A vehicle geometrically similar to Gen2 (Gen1): Gen2's cross-flow drag coefficient and
+    fin damping per fin area (``reference``), then its own fins' thrust scale from the yaw test
+    and lift from the heave test."""
+    rho = hull.rho
+    plan_area, yaw_integral = hull.cross_flow_integrals()
+    Cd_cross = reference["Cd_cross"]
+    Nrr = -0.5 * rho * Cd_cross * yaw_integral
+    Zww = -0.5 * rho * Cd_cross * plan_area
+    Zw = reference["Zw"] * s ** 2
+    yaw_moment = -Nrr * yaw ** 2
+    thrust_scale = yaw_moment / (4 * PAPER["thrust_balance"] * y_fin)
+    lift = -(Zw * heave + Zww * heave ** 2)
+    k_lift = -lift / (4 * PAPER["Phi_heave"])
+    return {"thrust_scale": thrust_scale, "k_lift": k_lift, "Nrr": Nrr, "Cd_cross": Cd_cross, "Zww": Zww, "Zw": Zw}
+
+
+def _vehicle_values(hull, calibrated, Xuu, x_fin, y_fin, assumed):
+    """The vehicle block's values: the spheroid's mass properties, strip-theory added mass
+    (Lamb's k1 in surge), the calibrated damping and the fins' damping at their arms."""
+    m = hull.rho * hull.volume
+    cross_mass, cross_inertia = hull.strip_cross_added_mass()
+    Zw, Zww, Nrr = calibrated["Zw"], calibrated["Zww"], calibrated["Nrr"]
+    per_fin_damping = Zw / 4
+    return {
+        "m": m, "volume": hull.volume, "rho": hull.rho, "g": assumed["g"],
+        "Ix": 0.4 * m * hull.b ** 2, "Iy": 0.2 * m * (hull.a ** 2 + hull.b ** 2),
+        "Iz": 0.2 * m * (hull.a ** 2 + hull.b ** 2),
+        "xg": 0.0, "yg": 0.0, "zg": 0.0,
+        "xb": 0.0, "yb": 0.0, "zb": -assumed["BG_fraction"] * hull.L,
+        "Xudot": -hull.lamb_k1() * m, "Yvdot": -cross_mass, "Zwdot": -cross_mass,
+        "Kpdot": 0.0, "Mqdot": -cross_inertia, "Nrdot": -cross_inertia,
+        "Xu": 0.0, "Yv": 0.0, "Zw": Zw,
+        "Kp": per_fin_damping * (4 * y_fin ** 2), "Mq": per_fin_damping * (4 * x_fin ** 2), "Nr": 0.0,
+        "Xuu": Xuu, "Yvv": Zww, "Zww": Zww, "Kpp": 0.0, "Mqq": Nrr, "Nrr": Nrr,
+        "h_max": assumed["h_max"],
+    }
+
+
+def _fin_values(fins, calibrated, Xuu, surge):
+    """The fins block's values: positions, the calibrated lift and thrust-law anchors, and the
+    thrust-flow slope calibrated to the maximum forward speed ``surge``."""
+    thrust_scale = calibrated["thrust_scale"]
+    thrust_forward = PAPER["thrust_forward"] * thrust_scale
+    # surge (Fig. 13): 4 (T_fwd + slope U) = -Xuu U^2 at kappa = 1
+    thrust_flow_slope = (-Xuu * surge ** 2 / 4 - thrust_forward) / surge
+    return dict(fins, k_lift=calibrated["k_lift"], thrust_forward=thrust_forward, Phi_max=PAPER["Phi_heave"],
+                thrust_reverse=-PAPER["thrust_balance"] * thrust_scale,
+                thrust_balance=PAPER["thrust_balance"] * thrust_scale,
+                kappa_balance=PAPER["kappa_balance"],
+                thrust_flow_slope=thrust_flow_slope)
+
+
+def _controller_values(fin_params, surge):
+    """The controller's derived values: the hover curvature (the thrust law's zero), the turn
+    saturation, the speed feed-forward's full speed and K_z in deg/m."""
+    coefficients = thrust_law_coefficients(fin_params["thrust_reverse"], fin_params["thrust_balance"],
+                                           fin_params["kappa_balance"], fin_params["thrust_forward"])
+    kappa_hover = zero_thrust_curvature(*coefficients)
+    return {"kappa_hover": kappa_hover, "Phi_max": PAPER["Phi_heave"],
+            "kappa_turn": PAPER["kappa_balance"] - kappa_hover,
+            "u_max": surge,
+            "K_z": PAPER["K_z"] * 100.0}
+
+
 def _generation(L, heave, yaw, surge, reference=None, assumed=ASSUMED):
     """Every block's parameter values for one vehicle of length L, calibrated to
     its open-loop heave, yaw and surge steady states (m/s, rad/s, m/s).
@@ -121,70 +202,19 @@ def _generation(L, heave, yaw, surge, reference=None, assumed=ASSUMED):
     each assumption does to the predictions).
     """
     s = L / PAPER["L_gen2"]
-    rho, g = assumed["rho"], assumed["g"]
-    hull = Hull(L=L, D=assumed["D_gen2"] * s, rho=rho)
-    m = rho * hull.volume
+    hull = Hull(L=L, D=assumed["D_gen2"] * s, rho=assumed["rho"])
     x_fin, y_fin = assumed["x_fin_fraction"] * L, assumed["y_fin_fraction"] * L
     fins = {"x_F": x_fin, "x_B": -x_fin, "y_L": -y_fin, "y_R": y_fin, "z_P": 0.0}
-    plan_area, yaw_integral = hull.cross_flow_integrals()
-    lever_sum_y, lever_sum_x = 4 * y_fin ** 2, 4 * x_fin ** 2
-
     if reference is None:
-        thrust_scale = 1.0
-        k_lift = PAPER["k_lift"]
-        # yaw test (III.B): four fins of +-T_balance at y = +-y_fin balance N_rr r^2
-        yaw_moment = 4 * PAPER["thrust_balance"] * y_fin
-        Nrr = -yaw_moment / yaw ** 2
-        Cd_cross = -Nrr / (0.5 * rho * yaw_integral)
-        Zww = -0.5 * rho * Cd_cross * plan_area
-        # heave test (III.A): 4 |k_lift| Phi = -Zw w - Zww w^2, Zw the fins' linear damping
-        lift = 4 * abs(k_lift) * PAPER["Phi_heave"]
-        Zw = -(lift + Zww * heave ** 2) / heave
+        calibrated = _calibrate_gen2(hull, heave, yaw, y_fin)
     else:
-        Cd_cross = reference["Cd_cross"]
-        Nrr = -0.5 * rho * Cd_cross * yaw_integral
-        Zww = -0.5 * rho * Cd_cross * plan_area
-        Zw = reference["Zw"] * s ** 2
-        yaw_moment = -Nrr * yaw ** 2
-        thrust_scale = yaw_moment / (4 * PAPER["thrust_balance"] * y_fin)
-        lift = -(Zw * heave + Zww * heave ** 2)
-        k_lift = -lift / (4 * PAPER["Phi_heave"])
-
-    Xuu = -0.5 * rho * assumed["Cd_axial"] * math.pi / 4 * hull.D ** 2
-    thrust_forward = PAPER["thrust_forward"] * thrust_scale
-    # surge (Fig. 13): 4 (T_fwd + slope U) = -Xuu U^2 at kappa = 1
-    thrust_flow_slope = (-Xuu * surge ** 2 / 4 - thrust_forward) / surge
-    cross_mass, cross_inertia = hull.strip_cross_added_mass()
-    per_fin_damping = Zw / 4
-
-    vehicle = {
-        "m": m, "volume": hull.volume, "rho": rho, "g": g,
-        "Ix": 0.4 * m * hull.b ** 2, "Iy": 0.2 * m * (hull.a ** 2 + hull.b ** 2),
-        "Iz": 0.2 * m * (hull.a ** 2 + hull.b ** 2),
-        "xg": 0.0, "yg": 0.0, "zg": 0.0,
-        "xb": 0.0, "yb": 0.0, "zb": -assumed["BG_fraction"] * L,
-        "Xudot": -hull.lamb_k1() * m, "Yvdot": -cross_mass, "Zwdot": -cross_mass,
-        "Kpdot": 0.0, "Mqdot": -cross_inertia, "Nrdot": -cross_inertia,
-        "Xu": 0.0, "Yv": 0.0, "Zw": Zw,
-        "Kp": per_fin_damping * lever_sum_y, "Mq": per_fin_damping * lever_sum_x, "Nr": 0.0,
-        "Xuu": Xuu, "Yvv": Zww, "Zww": Zww, "Kpp": 0.0, "Mqq": Nrr, "Nrr": Nrr,
-        "h_max": assumed["h_max"],
-    }
-    fin_params = dict(fins, k_lift=k_lift, thrust_forward=thrust_forward, Phi_max=PAPER["Phi_heave"],
-                      thrust_reverse=-PAPER["thrust_balance"] * thrust_scale,
-                      thrust_balance=PAPER["thrust_balance"] * thrust_scale,
-                      kappa_balance=PAPER["kappa_balance"],
-                      thrust_flow_slope=thrust_flow_slope)
-    coefficients = thrust_law_coefficients(fin_params["thrust_reverse"], fin_params["thrust_balance"],
-                                           fin_params["kappa_balance"], fin_params["thrust_forward"])
-    kappa_hover = zero_thrust_curvature(*coefficients)
-    controller = {"kappa_hover": kappa_hover, "Phi_max": PAPER["Phi_heave"],
-                  "kappa_turn": PAPER["kappa_balance"] - kappa_hover,
-                  "u_max": surge,
-                  "K_z": PAPER["K_z"] * 100.0}
-    return {"vehicle": vehicle, "fins": fin_params, "controller": controller,
-            "vehicle_full": full_vehicle(hull, s, Cd_cross, fins),
-            "calibration": {"Cd_cross": Cd_cross, "Zw": Zw, "thrust_scale": thrust_scale}}
+        calibrated = _calibrate_similar(hull, heave, yaw, y_fin, s, reference)
+    Xuu = -0.5 * hull.rho * assumed["Cd_axial"] * math.pi / 4 * hull.D ** 2
+    fin_params = _fin_values(fins, calibrated, Xuu, surge)
+    return {"vehicle": _vehicle_values(hull, calibrated, Xuu, x_fin, y_fin, assumed), "fins": fin_params,
+            "controller": _controller_values(fin_params, surge),
+            "vehicle_full": full_vehicle(hull, s, calibrated["Cd_cross"], fins),
+            "calibration": {name: calibrated[name] for name in ("Cd_cross", "Zw", "thrust_scale")}}
 
 
 def full_vehicle(hull, s, Cd_cross, fins):
@@ -213,7 +243,7 @@ def full_vehicle(hull, s, Cd_cross, fins):
 
 
 def derive_all(assumed=None):
-    """{set: {block: {parameter: value}}} for gen2 and gen1.
+    """{set: {block: {parameter: value}}} for both parameter sets, ``GEN2`` and ``GEN1``.
 
     assumed  {name: value} replacing some of ``ASSUMED`` (e.g. {"D_gen2": 0.12});
              None: the parameter files' assumptions
@@ -226,7 +256,7 @@ def derive_all(assumed=None):
                        assumed=choice)
     gen1 = _generation(PAPER["L_gen1"], PAPER["heave_gen1"], PAPER["yaw_gen1"], PAPER["surge_gen1"],
                        reference=gen2["calibration"], assumed=choice)
-    return {"gen2": gen2, "gen1": gen1}
+    return {GEN2: gen2, GEN1: gen1}
 
 
 # which derived values go to which file: the blocks' parameter files and the full vehicle's

@@ -6,7 +6,8 @@ import numpy as np
 from fmus.fins.flapping import FlappingFins
 
 from .checkout import require_source_tree
-from .stability import analyse, plot
+from .stability import analyse
+from .stability_report import plot
 
 
 def flapping_thrust(path, kappa=1.0, U=0.0, cycles=2):

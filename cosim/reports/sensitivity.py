@@ -97,7 +97,7 @@ RUNS = {"dive": (30.0, "6dof"), "turn": (20.0, "planar"), "turn_damped": (20.0, 
 
 def case_parameters(case):
     """{component.variable: value}: the re-derived Gen2 set for the case's assumptions, plus its parameters."""
-    derived = derivation.derive_all(case.assumed)["gen2"]
+    derived = derivation.derive_all(case.assumed)[derivation.GEN2]
     values = {f"{block}.{name}": value for block in ("vehicle", "fins", "controller")
               for name, value in derived[block].items()}
     values.update(case.parameters)
@@ -191,7 +191,8 @@ def table(spread):
     lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     for p in PREDICTIONS:
         key = (p.scenario, p.metric)
-        cells = [p.label, "-" if p.paper is None else f"{p.paper:g} {p.unit}", f"{_number(spread.nominal[key])} {p.unit}"]
+        cells = [p.label, "-" if p.paper is None else f"{p.paper:g} {p.unit}",
+                 f"{_number(spread.nominal[key])} {p.unit}"]
         for a in ASSUMPTIONS:
             cells.append(" / ".join(_number(spread.by_case[a.name, c.label][key]) for c in a.cases))
         finite = [v for v in spread.values(p) if math.isfinite(v)]
@@ -214,7 +215,7 @@ def saturated_bounds():
     dive = load("dive").metrics[0]
     turn = load("turn").metrics[0]
     P = derivation.PAPER
-    controller = derivation.derive_all()["gen2"]["controller"]
+    controller = derivation.derive_all()[derivation.GEN2]["controller"]
     return (0.9 * dive["target"] / P["heave_gen2"], 0.9 * turn["target"] / P["yaw_gen2"],
             controller["Phi_max"] / controller["K_z"])
 
@@ -239,8 +240,8 @@ def section(spread):
     lines += ["", f"What the predictions can tell: at the calibrated, saturated open-loop rates the dive "
               f"covers 90 % of its 40 cm in {dive_bound:.1f} s and the turn 90 % of 180 deg in "
               f"{turn_bound:.2f} s, for any mass and inertia. The dive's bias saturates until the last "
-              f"{100 * unsaturated:.0f} cm, so its time barely depends on the hull (it is nearly the saturated bound plus the "
-              f"unsaturated tail) and cannot test the mass model; the turn's time and both overshoots "
+              f"{100 * unsaturated:.0f} cm, so its time barely depends on the hull (it is nearly the saturated "
+              f"bound plus the unsaturated tail) and cannot test the mass model; the turn's time and both overshoots "
               f"depend on the yaw inertia and added inertia through the hull diameter and on the fins' "
               f"lateral arm, so they do.", ""]
     return lines

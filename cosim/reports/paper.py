@@ -2,11 +2,11 @@
 side by side with the paper's own numbers, as ``report.md`` and one PNG per figure.
 
 The runs are the built-in scenarios, run by the ordinary master; the numbers
-are the scenarios' metrics (:mod:`cosim.metrics`). Open-loop steady states
-are calibration targets (``cosim/derivation.py``), so matching them checks the
+are the scenarios' metrics (:mod:`cosim.scenario.metrics`). Open-loop steady states
+are calibration targets (:mod:`cosim.reports.derivation`), so matching them checks the
 build end to end; the closed-loop numbers are predictions of the model with
 the paper's gains. ``--check`` exits 1 when a number is outside its tolerance.
-A sensitivity section (:mod:`cosim.sensitivity`) gives each prediction's range
+A sensitivity section (:mod:`cosim.reports.sensitivity`) gives each prediction's range
 over the inputs the paper leaves open; it does not enter the check.
 """
 import math
@@ -132,7 +132,7 @@ def scenario_names():
     return names
 
 
-def _work(task):
+def _run_task(task):
     """One piece of the report's work, in a worker process: a run of the FMUs
     ("run", scenario, ssp) or a sensitivity case ("case", Case, None)."""
     kind, item, ssp = task
@@ -149,7 +149,7 @@ def run_all(ssp, progress=None, workers=None):
 
 
 def run_report(ssp, progress=None, workers=None):
-    """(the runs of :func:`run_all`, their :class:`cosim.sensitivity.Spread`): the
+    """(the runs of :func:`run_all`, their :class:`cosim.reports.sensitivity.Spread`): the
     sensitivity cases run in the same worker processes as the runs."""
     cases = sensitivity.simulated_cases()
     results, found = _run_in_processes(ssp, cases, progress, workers)
@@ -162,12 +162,12 @@ def _run_in_processes(ssp, cases, progress, workers):
     names = scenario_names()
     tasks = [("run", name, ssp) for name in names] + [("case", case, None) for _, case in cases]
     costs = [load(name).stop_time for name in names] + [sensitivity.CASE_COST] * len(cases)
-    outcomes = map_in_processes(_work, tasks, workers, costs,
+    outcomes = map_in_processes(_run_task, tasks, workers, costs,
                                 progress and (lambda done, total: progress(done, total, "runs")))
     return dict(zip(names, outcomes)), {key: value for (key, _), value in zip(cases, outcomes[len(names):])}
 
 
-def _error(ours, paper):
+def _error_text(ours, paper):
     if paper is None or not math.isfinite(ours):
         return "-"
     if paper == 0:
@@ -186,8 +186,8 @@ def table(results):
         ok_all &= ok
         fmt = lambda v: "-" if v is None else f"{v:g} {row.unit}"
         lines.append(f"| {row.quantity} | {fmt(row.paper_simulated)} | {fmt(row.paper_measured)} | "
-                     f"{ours:.3f} {row.unit} | {_error(ours, row.paper_simulated)} | "
-                     f"{_error(ours, row.paper_measured)} | {row.tolerance} | {row.kind} | "
+                     f"{ours:.3f} {row.unit} | {_error_text(ours, row.paper_simulated)} | "
+                     f"{_error_text(ours, row.paper_measured)} | {row.tolerance} | {row.kind} | "
                      f"{'yes' if ok else 'NO'} |")
     damped = results["turn_damped"].metrics["turn: overshoot"]
     plain = results["turn"].metrics["turn: overshoot"]
@@ -231,7 +231,7 @@ def plot_figures(results, out_dir):
 def report(results, out_dir, spread=None, use=None):
     """Write report.md and the figures; returns (path, all within tolerance?).
 
-    spread  the predictions' :class:`cosim.sensitivity.Spread`; None: compute it (seconds)
+    spread  the predictions' :class:`cosim.reports.sensitivity.Spread`; None: compute it (seconds)
     use     the variants the runs were built with (None: the defaults)
     """
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -244,9 +244,9 @@ def report(results, out_dir, spread=None, use=None):
     lines = [title, "",
              "Every number from a run of the built FMUs through the master (`uuv-cosim paper`). "
              "*Calibrated* rows are the open-loop steady states the parameters were solved for "
-             "(cosim/derivation.py); *prediction* rows come out of the model with the paper's gains "
+             "(cosim/reports/derivation.py); *prediction* rows come out of the model with the paper's gains "
              "(K_z = 3 deg/cm, K_psi = 5) and gains chosen once (docs/model.md), never tuned to them.",
-             "", "Metrics (cosim/metrics.py): steady rate = least-squares slope over the scenario's window "
+             "", "Metrics (cosim/scenario/metrics.py): steady rate = least-squares slope over the scenario's window "
              "after the transient; completion time = first time the response covers 90 % of the commanded "
              "change; overshoot = largest excursion beyond the command as a fraction of the change; "
              "depth error = largest |depth - command| over the window.", "", text, "",

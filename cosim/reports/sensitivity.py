@@ -4,11 +4,11 @@ The paper leaves the hull diameter, the fins' centres of pressure, what "done"
 means for a manoeuvre and the sample rates open; ``docs/model.md`` argues one
 value for each. Here each is moved over the range of values that are also
 plausible, one at a time, with everything that depends on it re-derived and
-re-calibrated (``cosim.derivation.derive_all(assumed)``: a thinner hull gets its
+re-calibrated (``cosim.reports.derivation.derive_all(assumed)``: a thinner hull gets its
 own mass, added mass and cross-flow drag coefficient, still calibrated to the
 paper's open-loop heave, yaw and surge), and the dive and the turns are run again.
 
-The runs use the pure models in the master's exchange (:mod:`cosim.pure_loop`,
+The runs use the pure models in the master's exchange (:mod:`cosim.reports.pure_loop`,
 equal to the master's runs to the last bit) and the planar vehicle for the turns
 in hover (exact in the horizontal plane: its turn metrics equal the 6-DOF
 vehicle's to 1e-9), in parallel processes; the dive stops at 30 s, where its
@@ -229,7 +229,7 @@ def section(spread):
              "open-loop heave, yaw and surge), and the closed-loop runs repeated. The tolerances of the "
              "table above stay the paper's; this says how far our number could move under choices the "
              "paper does not fix. How the runs are made: the pure block models in the master's exchange "
-             "(`cosim/pure_loop.py`, equal to the FMU runs to the last bit), the planar vehicle for the "
+             "(`cosim/reports/pure_loop.py`, equal to the FMU runs to the last bit), the planar vehicle for the "
              "turns in hover (exact in the horizontal plane), the dive to 30 s; the threshold column "
              "recomputes the metrics of the runs above.", "", table(spread), "",
              "The plausible ranges:", ""]

@@ -4,11 +4,11 @@ The paper leaves the hull diameter, the fins' centres of pressure, what "done"
 means for a manoeuvre and the sample rates open; ``docs/model.md`` argues one
 value for each. Here each is moved over the range of values that are also
 plausible, one at a time, with everything that depends on it re-derived and
-re-calibrated (``cosim.derivation.derive_all(assumed)``: a thinner hull gets its
+re-calibrated (``cosim.reports.derivation.derive_all(assumed)``: a thinner hull gets its
 own mass, added mass and cross-flow drag coefficient, still calibrated to the
 paper's open-loop heave, yaw and surge), and the dive and the turns are run again.
 
-The runs use the pure models in the master's exchange (:mod:`cosim.pure_loop`,
+The runs use the pure models in the master's exchange (:mod:`cosim.reports.pure_loop`,
 equal to the master's runs to the last bit) and the planar vehicle for the turns
 in hover (exact in the horizontal plane: its turn metrics equal the 6-DOF
 vehicle's to 1e-9), in parallel processes; the dive stops at 30 s, where its
@@ -98,7 +98,7 @@ RUNS = {"dive": (30.0, "6dof"), "turn": (20.0, "planar"), "turn_damped": (20.0, 
 
 def case_parameters(case):
     """{component.variable: value}: the re-derived Gen2 set for the case's assumptions, plus its parameters."""
-    derived = derivation.derive_all(case.assumed)["gen2"]
+    derived = derivation.derive_all(case.assumed)[derivation.GEN2]
     values = {f"{block}.{name}": value for block in ("vehicle", "fins", "controller")
               for name, value in derived[block].items()}
     values.update(case.parameters)
@@ -191,7 +191,8 @@ def table(spread):
     lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     for p in PREDICTIONS:
         key = (p.scenario, p.metric)
-        cells = [p.label, "-" if p.paper is None else f"{p.paper:g} {p.unit}", f"{_number(spread.nominal[key])} {p.unit}"]
+        cells = [p.label, "-" if p.paper is None else f"{p.paper:g} {p.unit}",
+                 f"{_number(spread.nominal[key])} {p.unit}"]
         for a in ASSUMPTIONS:
             cells.append(" / ".join(_number(spread.by_case[a.name, c.label][key]) for c in a.cases))
         finite = [v for v in spread.values(p) if math.isfinite(v)]
@@ -214,7 +215,7 @@ def saturated_bounds():
     dive = load("dive").metrics[0]
     turn = load("turn").metrics[0]
     P = derivation.PAPER
-    controller = derivation.derive_all()["gen2"]["controller"]
+    controller = derivation.derive_all()[derivation.GEN2]["controller"]
     return (0.9 * dive["target"] / P["heave_gen2"], 0.9 * turn["target"] / P["yaw_gen2"],
             controller["Phi_max"] / controller["K_z"])
 
@@ -228,7 +229,7 @@ def section(spread):
              "open-loop heave, yaw and surge), and the closed-loop runs repeated. The tolerances of the "
              "table above stay the paper's; this says how far our number could move under choices the "
              "paper does not fix. How the runs are made: the pure block models in the master's exchange "
-             "(`cosim/pure_loop.py`, equal to the FMU runs to the last bit), the planar vehicle for the "
+             "(`cosim/reports/pure_loop.py`, equal to the FMU runs to the last bit), the planar vehicle for the "
              "turns in hover (exact in the horizontal plane), the dive to 30 s; the threshold column "
              "recomputes the metrics of the runs above.", "", table(spread), "",
              "The plausible ranges:", ""]
@@ -239,8 +240,8 @@ def section(spread):
     lines += ["", f"What the predictions can tell: at the calibrated, saturated open-loop rates the dive "
               f"covers 90 % of its 40 cm in {dive_bound:.1f} s and the turn 90 % of 180 deg in "
               f"{turn_bound:.2f} s, for any mass and inertia. The dive's bias saturates until the last "
-              f"{100 * unsaturated:.0f} cm, so its time barely depends on the hull (it is nearly the saturated bound plus the "
-              f"unsaturated tail) and cannot test the mass model; the turn's time and both overshoots "
+              f"{100 * unsaturated:.0f} cm, so its time barely depends on the hull (it is nearly the saturated "
+              f"bound plus the unsaturated tail) and cannot test the mass model; the turn's time and both overshoots "
               f"depend on the yaw inertia and added inertia through the hull diameter and on the fins' "
               f"lateral arm, so they do.", ""]
     return lines

@@ -2,22 +2,17 @@
 FMUs, the Gauss-Seidel order of the real system, algebraic loops, scheduled
 changes and ramps, and a run stopped by an FMU error.
 
-The toy FMUs are built here with pythonfmu. Every pythonfmu FMU in a process
-shares one interpreter and one ``sys.modules``, so each toy has a module and
-class name of its own (``uuvtest_*`` / ``UuvTest*``), defined directly as
-``class Name(Fmi2Slave):`` with methods in the class body (pythonfmu 0.7.0's
-loader needs both; see cosim/build.py ENTRY_TEMPLATE). pythonfmu writes no
-output dependencies (FMI default: every output depends on every input), so the
-toys write them explicitly in ``to_xml``.
+The toy FMUs are the pythonfmu sources in tests/toys/ (built by tests/toy_builder.py),
+wired by the SSDs in tests/data/ssd/. pythonfmu writes no output dependencies (FMI default:
+every output depends on every input), so the toys write them explicitly in ``to_xml``.
 """
 import csv
 import shutil
-import sys
-import textwrap
 from pathlib import Path
 
 import numpy as np
 import pytest
+from toy_builder import build_toy
 
 import cosim
 import cosim.runner.api
@@ -27,148 +22,29 @@ from cosim.scenario.definition import Scenario
 from cosim.system.ssd import load_system
 
 # -- toy FMUs ---------------------------------------------------------------------------
-TOY_HEADER = '''
-from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Real
-'''
-
-TOYS = {
-    # y = t at the end of every step (t_{n+1} = t_n + h); no inputs
-    "uuvtest_ramp_source": '''
-class UuvTestRampSource(Fmi2Slave):
-    """Toy source: output y = time at the end of the step."""
-
-    def __init__(self, **kwargs):
-        super().__init__(**kwargs)
-        self.y = 0.0
-        self.register_variable(Real("y", causality=Fmi2Causality.output))
-
-    def do_step(self, current_time, step_size):
-        self.y = current_time + step_size
-        return True
-
-    def to_xml(self, model_options=dict()):
-        root = super().to_xml(model_options)
-        for unknown in root.iter("Unknown"):
-            unknown.set("dependencies", "")  # y is a function of time only
-        return root
-''',
-    # x += u h with the input u held over the step: x is a state, no direct feedthrough
-    "uuvtest_accumulator": '''
-class UuvTestAccumulator(Fmi2Slave):
-    """Toy integrator (forward Euler): x += u h; x does not depend directly on u."""
-
-    def __init__(self, **kwargs):
-        super().__init__(**kwargs)
-        self.u = 0.0
-        self.x = 0.0
-        self.register_variable(Real("u", causality=Fmi2Causality.input))
-        self.register_variable(Real("x", causality=Fmi2Causality.output))
-
-    def do_step(self, current_time, step_size):
-        self.x += self.u * step_size
-        return True
-
-    def to_xml(self, model_options=dict()):
-        root = super().to_xml(model_options)
-        for unknown in root.iter("Unknown"):
-            unknown.set("dependencies", "")
-        return root
-''',
-    # y = k u, with direct feedthrough declared (y depends on u, variable index 2)
-    "uuvtest_gain": '''
-class UuvTestGain(Fmi2Slave):
-    """Toy static gain y = k u (direct feedthrough)."""
-
-    def __init__(self, **kwargs):
-        super().__init__(**kwargs)
-        self.k = 0.5
-        self.u = 0.0
-        self.register_variable(Real("k", causality=Fmi2Causality.parameter,
-                                    variability=Fmi2Variability.tunable))
-        self.register_variable(Real("u", causality=Fmi2Causality.input))
-        self.register_variable(Real("y", causality=Fmi2Causality.output, getter=self.output))
-
-    def output(self):
-        return self.k * self.u
-
-    def do_step(self, current_time, step_size):
-        return True
-
-    def to_xml(self, model_options=dict()):
-        root = super().to_xml(model_options)
-        names = [v.get("name") for v in root.find("ModelVariables")]
-        for unknown in root.iter("Unknown"):
-            unknown.set("dependencies", str(names.index("u") + 1))
-        return root
-''',
-}
-
-SSD_HEADER = '''<?xml version="1.0" encoding="UTF-8"?>
-<ssd:SystemStructureDescription version="1.0" name="{name}"
-    xmlns:ssd="http://ssp-standard.org/SSP1/SystemStructureDescription"
-    xmlns:ssc="http://ssp-standard.org/SSP1/SystemStructureCommon"
-    xmlns:ssv="http://ssp-standard.org/SSP1/SystemStructureParameterValues">
-  <ssd:System name="{name}">
-    <ssd:Elements>
-'''
+TOY_SYSTEMS = Path(__file__).resolve().parent / "data" / "ssd"
 
 
 @pytest.fixture(scope="module")
 def toy_fmus(tmp_path_factory):
-    """{module name: path of the built toy FMU}."""
-    from pythonfmu.builder import FmuBuilder
-
-    sources = tmp_path_factory.mktemp("toy_sources")
+    """[path of each toy FMU of tests/toys/, built once for this module]."""
     out = tmp_path_factory.mktemp("toy_fmus")
-    built = {}
-    for module, body in TOYS.items():
-        script = sources / f"{module}.py"
-        script.write_text(TOY_HEADER + textwrap.dedent(body), encoding="utf-8")
-        try:
-            built[module] = Path(FmuBuilder.build_FMU(script, dest=out))
-        finally:  # the builder imported the script; forget it so the FMUs load their own copy
-            sys.modules.pop(module, None)
-            while str(sources) in sys.path:
-                sys.path.remove(str(sources))
-    return built
+    return [build_toy(module, out) for module in ("uuvtest_ramp_source", "uuvtest_accumulator", "uuvtest_gain")]
 
 
-def write_system(folder, name, components, connections):
-    """An SSD in ``folder`` with resources/*.fmu; returns the SSD path.
-
-    components: [(component name, fmu path, [(connector, kind)])] in SSD order;
-    connections: [("a.y", "b.u")].
-    """
-    resources = folder / "resources"
-    resources.mkdir(parents=True, exist_ok=True)
-    text = SSD_HEADER.format(name=name)
-    for component, fmu, connectors in components:
-        shutil.copy2(fmu, resources / fmu.name)
-        text += (f'      <ssd:Component name="{component}" type="application/x-fmu-sharedlibrary" '
-                 f'source="resources/{fmu.name}">\n        <ssd:Connectors>\n')
-        for connector, kind in connectors:
-            text += f'          <ssd:Connector name="{connector}" kind="{kind}"><ssc:Real/></ssd:Connector>\n'
-        text += "        </ssd:Connectors>\n      </ssd:Component>\n"
-    text += "    </ssd:Elements>\n    <ssd:Connections>\n"
-    for start, end in connections:
-        (a, y), (b, u) = start.split("."), end.split(".")
-        text += (f'      <ssd:Connection startElement="{a}" startConnector="{y}" '
-                 f'endElement="{b}" endConnector="{u}"/>\n')
-    text += "    </ssd:Connections>\n  </ssd:System>\n</ssd:SystemStructureDescription>\n"
-    path = folder / "SystemStructure.ssd"
-    path.write_text(text, encoding="utf-8")
-    return path
+def load_toy_system(name, toy_fmus, folder):
+    """The System of tests/data/ssd/<name>.ssd, copied into ``folder`` with the toy FMUs it names."""
+    (folder / "resources").mkdir(parents=True, exist_ok=True)
+    for fmu in toy_fmus:
+        shutil.copy2(fmu, folder / "resources" / fmu.name)
+    return load_system(shutil.copy(TOY_SYSTEMS / f"{name}.ssd", folder / "SystemStructure.ssd"))
 
 
 @pytest.fixture(scope="module")
 def ramp_system(toy_fmus, tmp_path_factory):
     """src.y -> acc.u; the accumulator comes first in the SSD, so the
     Gauss-Seidel order has to be derived, not copied from the file."""
-    path = write_system(tmp_path_factory.mktemp("ramp_system"), "Ramp", [
-        ("acc", toy_fmus["uuvtest_accumulator"], [("u", "input"), ("x", "output")]),
-        ("src", toy_fmus["uuvtest_ramp_source"], [("y", "output")]),
-    ], [("src.y", "acc.u")])
-    return load_system(path)
+    return load_toy_system("ramp", toy_fmus, tmp_path_factory.mktemp("ramp_system"))
 
 
 def run_toy(system, algorithm, h, steps):
@@ -241,10 +117,7 @@ def test_gauss_seidel_order_of_real_system(built):
 
 # -- (c) algebraic loops --------------------------------------------------------------------
 def test_algebraic_loop_is_reported_by_name(toy_fmus, tmp_path):
-    gain = toy_fmus["uuvtest_gain"]
-    ports = [("k", "parameter"), ("u", "input"), ("y", "output")]
-    system = load_system(write_system(tmp_path, "Loop", [("a", gain, ports), ("b", gain, ports)],
-                                      [("a.y", "b.u"), ("b.y", "a.u")]))
+    system = load_toy_system("algebraic_loop", toy_fmus, tmp_path)
     execution = Execution(system, GaussSeidel())
     try:
         with pytest.raises(AlgebraicLoopError) as caught:
@@ -263,10 +136,7 @@ def test_loop_through_a_state_is_no_algebraic_loop(toy_fmus, tmp_path):
     # gain (feedthrough) -> accumulator (a state, no feedthrough) -> gain: the state breaks
     # the loop, so it is accepted; Gauss-Seidel steps the accumulator first (the gain reads
     # its new state) and the connection gain.y -> acc.u carries the loop's one-step delay.
-    system = load_system(write_system(tmp_path, "StateLoop", [
-        ("gain", toy_fmus["uuvtest_gain"], [("k", "parameter"), ("u", "input"), ("y", "output")]),
-        ("acc", toy_fmus["uuvtest_accumulator"], [("u", "input"), ("x", "output")]),
-    ], [("acc.x", "gain.u"), ("gain.y", "acc.u")]))
+    system = load_toy_system("state_loop", toy_fmus, tmp_path)
     execution = Execution(system, GaussSeidel())
     try:
         execution.instantiate()

@@ -2,11 +2,11 @@
 import itertools
 import math
 import shutil
-import textwrap
 import zipfile
 
 import numpy as np
 import pytest
+from toy_builder import build_toy
 
 import cosim
 from cosim.runner.api import build
@@ -119,32 +119,10 @@ def test_every_combination_builds_and_runs_the_dive_and_the_turn(tmp_path, use):
 
 
 # -- a user's FMU -----------------------------------------------------------------------
-MISMATCHED_FINS = textwrap.dedent('''
-    from pythonfmu import Fmi2Causality, Fmi2Slave, Real
-
-
-    class UserBadFins(Fmi2Slave):
-        """Fins with the wrong interface: a unit, a causality and a variable wrong."""
-
-        def __init__(self, **kwargs):
-            super().__init__(**kwargs)
-            self.X = 0.0
-            self.U = 0.0
-            self.register_variable(Real("X", causality=Fmi2Causality.output))
-            self.register_variable(Real("U", causality=Fmi2Causality.output))
-
-        def do_step(self, current_time, step_size):
-            return True
-''')
-
-
 @pytest.fixture(scope="module")
 def mismatched_fmu(tmp_path_factory):
-    from pythonfmu.builder import FmuBuilder
-    folder = tmp_path_factory.mktemp("userfmu")
-    script = folder / "user_bad_fins.py"
-    script.write_text(MISMATCHED_FINS)
-    return FmuBuilder.build_FMU(script, dest=folder)
+    """The FMU of tests/toys/user_bad_fins.py: fins with a unit, a causality and a variable wrong."""
+    return build_toy("user_bad_fins", tmp_path_factory.mktemp("userfmu"))
 
 
 def test_mismatched_user_fmu_is_refused_with_the_list_of_mismatches(tmp_path, mismatched_fmu):

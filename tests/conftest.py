@@ -1,7 +1,9 @@
-"""Shared fixtures: the FMUs are built once per test session."""
+"""Shared fixtures: the FMUs, the .ssp and the paper report's runs, each made once per test session."""
 import pytest
 
+import cosim
 from cosim.fmu.build import build_fmus
+from cosim.reports import paper, sensitivity
 
 
 @pytest.fixture(scope="session")
@@ -13,19 +15,17 @@ def built_fmus(tmp_path_factory):
 @pytest.fixture(scope="session")
 def built_ssp(tmp_path_factory):
     """Path of a freshly built .ssp of the default variants."""
-    from cosim.runner.api import build
-    return build(tmp_path_factory.mktemp("ssp"))
+    return cosim.build(tmp_path_factory.mktemp("ssp"))
 
 
 @pytest.fixture(scope="session")
 def paper_results(built_ssp):
-    """{scenario: RunResult} of every run of the paper report, run once as `uuv-cosim paper` does."""
-    from cosim.reports import paper
+    """{scenario: RunResult} of every run of the paper report, run once as `uuv-cosim paper` does (about
+    15 s); tests that need only the report's numbers take tests/data/paper_metrics.toml instead."""
     return paper.run_all(built_ssp)
 
 
 @pytest.fixture(scope="session")
 def paper_spread(paper_results):
-    """The report's sensitivity runs (cosim.sensitivity.compute), once."""
-    from cosim.reports import sensitivity
+    """The report's sensitivity runs (cosim.reports.sensitivity.compute), once (about 30 s)."""
     return sensitivity.compute(paper_results)

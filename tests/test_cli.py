@@ -1,6 +1,6 @@
 """The uuv-cosim command line: success paths and exit codes, through the installed console
 script (a subprocess) where a run is cheap, in process (cosim.cli.main) for `paper --check`,
-whose runs the session has made once already.
+whose report is written from recorded metrics (tests/data/paper_metrics.toml) instead of its runs.
 
 Bad input (exit 2) and failed runs (exit 1) are the CLI's error handling, tested with it."""
 import csv
@@ -9,14 +9,19 @@ import os
 import shutil
 import subprocess
 import sys
+from dataclasses import replace
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 import cosim
 from cosim.cli import main as cli
 from cosim.cli import paper
-from cosim.runner.api import RunResult
+from cosim.readers import read_toml
+from cosim.reports import paper as paper_report
+from cosim.reports import sensitivity
+from cosim.scenario.definition import load
 
 ROOT = Path(__file__).resolve().parent.parent
 SCRIPT = Path(sys.executable).with_name("uuv-cosim")
@@ -93,22 +98,43 @@ def test_derive_exits_1_on_a_stale_value_and_write_repairs_it(tmp_path):
     assert uuv_cosim("derive", cwd=tmp_path, source=source).returncode == 0
 
 
-def _doctored(results, scenario, metric, value):
-    """A copy of the report's results with one metric replaced."""
-    copy = dict(results)
-    original = results[scenario]
-    copy[scenario] = RunResult(original.scenario, original.results, dict(original.metrics, **{metric: value}))
-    return copy
+PAPER_METRICS = ROOT / "tests" / "data" / "paper_metrics.toml"
+
+
+def _flat_trace(scenario):
+    """Two rows of zeros in every column the report's figures plot for ``scenario``."""
+    columns = {column for _, runs, column, *_ in paper_report.FIGURES.values() if scenario in dict(runs)}
+    if scenario in paper_report.COMMANDS:
+        columns.add(paper_report.COMMANDS[scenario][0])
+    trace = np.zeros(2, dtype=[("time", float)] + [(column, float) for column in sorted(columns)])
+    trace["time"] = [0.0, 1.0]
+    return trace
+
+
+@pytest.fixture(scope="module")
+def recorded_report():
+    """(results, spread) as cosim.reports.paper.run_report returns them, without its runs: each
+    scenario's metrics from tests/data/paper_metrics.toml with flat traces for the figures, and a
+    spread in which no assumption moves a prediction."""
+    metrics, _ = read_toml(PAPER_METRICS, what="metrics")
+    results = {name: cosim.RunResult(load(name), _flat_trace(name), metrics[name])
+               for name in paper_report.scenario_names()}
+    nominal = {(p.scenario, p.metric): metrics[p.scenario][p.metric] for p in sensitivity.PREDICTIONS}
+    by_case = {(a.name, c.label): nominal for a in sensitivity.ASSUMPTIONS for c in a.cases}
+    return results, sensitivity.Spread(nominal, by_case)
 
 
 @pytest.mark.parametrize("dive_time, exit_code", [(None, 0), (16.5, 1)])
-def test_paper_check_exit_code(monkeypatch, tmp_path, capsys, paper_results, paper_spread, dive_time, exit_code):
+def test_paper_check_exit_code(monkeypatch, tmp_path, capsys, recorded_report, dive_time, exit_code):
     """`paper --check` exits 0 with every number within the paper's tolerance, 1 when one leaves it
-    (the Fig. 10 dive outside 14 +- 2 s). The runs are the session's: `paper` would repeat them."""
-    results = paper_results
+    (the Fig. 10 dive outside 14 +- 2 s). The report is written from recorded metrics: its runs are
+    tests/test_paper_runs.py's."""
+    results, spread = recorded_report
     if dive_time is not None:
-        results = _doctored(paper_results, "dive", "dive: time to 90 % of 40 cm", dive_time)
-    monkeypatch.setattr(paper, "run_report", lambda ssp, progress=None, workers=None: (results, paper_spread))
+        dive = results["dive"]
+        results = dict(results, dive=replace(dive, metrics=dict(dive.metrics, **{
+            "dive: time to 90 % of 40 cm": dive_time})))
+    monkeypatch.setattr(paper, "run_report", lambda ssp, progress=None, workers=None: (results, spread))
     assert cli.main(["paper", "--check", "--out", str(tmp_path / "report")]) == exit_code
     out, err = capsys.readouterr()
     report = (tmp_path / "report" / "report.md").read_text(encoding="utf-8")
@@ -119,6 +145,7 @@ def test_paper_check_exit_code(monkeypatch, tmp_path, capsys, paper_results, pap
         assert "| 16.500 s |" in out
     else:
         assert err.count("outside") == 0
+        assert "| 14.070 s |" in out
 
 
 @pytest.mark.parametrize("args, message", [

@@ -22,7 +22,6 @@ import os
 import shutil
 import subprocess
 import sys
-import textwrap
 import zipfile
 from ctypes import byref
 from pathlib import Path
@@ -45,6 +44,7 @@ from fmus.sensors.model import Sensors
 from fmus.vehicle.model import FORCE_NAMES, Vehicle
 
 REPO = Path(__file__).resolve().parents[1]
+HOSTS = Path(__file__).with_name("hosts")  # the child-process hosts
 BLOCKS = ("vehicle", "fins", "sensors", "controller", "environment")
 FILE_NAMES = {"vehicle": "UuvVehicle.fmu", "fins": "UuvFins.fmu",
               "sensors": "UuvSensors.fmu", "controller": "UuvController.fmu",
@@ -157,51 +157,14 @@ def _restore_sys_path():
     sys.path[:] = saved
 
 
-# Run first in a child process: several instances of the FMUs, two of each and
-# one from a second extraction. Should that crash (pythonfmu 0.7.0 did without
-# the entry template's fix), every in-process test below errors with this
-# report instead of the crash taking the whole pytest session down.
-SMOKE = textwrap.dedent('''
-    import shutil, sys, tempfile
-    from fmpy import extract, read_model_description
-    from fmpy.fmi2 import FMU2Slave
-
-    def run(unzipdir, name):
-        md = read_model_description(unzipdir)
-        fmu = FMU2Slave(guid=md.guid, unzipDirectory=unzipdir,
-                        modelIdentifier=md.coSimulation.modelIdentifier, instanceName=name)
-        fmu.instantiate()
-        fmu.setupExperiment(startTime=0.0)
-        fmu.enterInitializationMode()
-        fmu.exitInitializationMode()
-        fmu.doStep(currentCommunicationPoint=0.0, communicationStepSize=0.01)
-        return fmu
-
-    root = tempfile.mkdtemp()
-    paths = sys.argv[1:]
-    live = []
-    for i, path in enumerate(paths):
-        unzipdir = extract(path, unzipdir=f"{root}/{i}")
-        live += [run(unzipdir, f"first{i}"), run(unzipdir, f"second{i}")]
-    for fmu in live:
-        fmu.doStep(currentCommunicationPoint=0.01, communicationStepSize=0.01)
-    for fmu in live:
-        fmu.terminate()
-        fmu.freeInstance()
-    for i, path in enumerate(paths):
-        unzipdir = extract(path, unzipdir=f"{root}/again{i}")
-        fmu = run(unzipdir, f"again{i}")
-        fmu.terminate()
-        fmu.freeInstance()
-    shutil.rmtree(root, ignore_errors=True)
-    print("SMOKE OK")
-''')
-
-
 @pytest.fixture(scope="module")
 def process_safe(built_fmus):
-    """None when several instances run in one child process, else what went wrong."""
-    completed = subprocess.run([sys.executable, "-c", SMOKE] + [str(built_fmus[b]) for b in BLOCKS],
+    """None when several instances run in one child process (tests/hosts/several_instances.py), else
+    what went wrong. Run before any instance in this process: should several instances crash (pythonfmu
+    0.7.0 did without the entry template's fix), every in-process test below errors with this report
+    instead of the crash taking the whole pytest session down."""
+    completed = subprocess.run([sys.executable, str(HOSTS / "several_instances.py")] +
+                               [str(built_fmus[b]) for b in BLOCKS],
                                capture_output=True, text=True, timeout=120)
     if completed.returncode == 0 and "SMOKE OK" in completed.stdout:
         return None
@@ -638,47 +601,12 @@ def test_all_fmus_in_one_process(built_fmus, tmp_path, instances):
 
 # -- 5. standalone ------------------------------------------------------------------
 
-STANDALONE = textwrap.dedent('''
-    import importlib.abc, os, sys
-
-    BLOCKED = {"fmus", "cosim"}
-
-    class Blocker(importlib.abc.MetaPathFinder):
-        def find_spec(self, name, path=None, target=None):
-            if name.partition(".")[0] in BLOCKED:
-                raise ImportError(f"{name} is not available in this test")
-            return None
-
-    sys.meta_path.insert(0, Blocker())
-    repo = os.path.realpath(sys.argv[1])
-    # drop the source tree from the path, but keep site-packages (CI's venv lives inside the
-    # repository); the blocker above refuses the project's packages wherever they are installed
-    sys.path[:] = [p for p in sys.path if p not in ("", ".") and
-                   ("site-packages" in p or not os.path.realpath(p).startswith(repo))]
-    for name in BLOCKED:
-        try:
-            __import__(name)
-        except ImportError:
-            pass
-        else:
-            raise SystemExit(f"{name} is importable")
-
-    from fmpy import simulate_fmu
-    result = simulate_fmu(sys.argv[2], stop_time=1.0, output_interval=0.01,
-                          start_values={"fin_Z": 0.684, "fin_N": 0.1}, output=["z", "psi"])
-    leaked = sorted(m for m in sys.modules if m.partition(".")[0] in BLOCKED)
-    assert not leaked, leaked
-    print("RESULT", repr(float(result["time"][-1])), repr(float(result["z"][-1])),
-          repr(float(result["psi"][-1])))
-''')
-
-
 def test_standalone_fmu_without_project(built_fmus, tmp_path):
     copy = tmp_path / "copy" / "UuvVehicle.fmu"
     copy.parent.mkdir()
     shutil.copy2(built_fmus["vehicle"], copy)
     env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
-    completed = subprocess.run([sys.executable, "-c", STANDALONE, str(REPO), str(copy)],
+    completed = subprocess.run([sys.executable, str(HOSTS / "standalone_vehicle.py"), str(REPO), str(copy)],
                                cwd=tmp_path, env=env, capture_output=True, text=True, timeout=120)
     assert completed.returncode == 0, completed.stderr
     lines = [line for line in completed.stdout.splitlines() if line.startswith("RESULT ")]

@@ -254,16 +254,9 @@ def test_a_statically_linked_python_host_uses_its_own_interpreter(built, tmp_pat
     if "libpython" in subprocess.run(["ldd", str(host)], capture_output=True, text=True).stdout:
         pytest.skip(f"{host} links a shared libpython")
     _, fmus = built
-    script = (
-        "import fmpy\n"
-        f"r = fmpy.simulate_fmu({str(fmus['vehicle'])!r}, stop_time=1.0, step_size=0.01,\n"
-        "                       start_values={'fin_Z': 0.684}, output=['depth'])\n"
-        "maps = open('/proc/self/maps').read()\n"
-        "print('depth =', float(r['depth'][-1]))\n"
-        "print('libpython mapped:', 'libpython3' in maps)\n"
-    )
     # fmpy and numpy come from this venv's site-packages (Debian's python3 has neither)
-    done = subprocess.run([str(host), "-c", script], cwd=tmp_path, capture_output=True, text=True,
+    done = subprocess.run([str(host), str(HOSTS / "static_python_dive.py"), str(fmus["vehicle"])],
+                          cwd=tmp_path, capture_output=True, text=True,
                           env=clean_environment(PYTHONPATH=str(site_packages("fmpy").parent)))
     assert done.returncode == 0, done.stderr
     assert "libpython mapped: False" in done.stdout

@@ -5,9 +5,12 @@ them in closed form); these runs check that the built system reproduces them
 end to end. The closed-loop numbers (dive, turn, damping) are predictions:
 nothing was tuned to them. All runs happen once, as `uuv-cosim paper` does.
 """
+from pathlib import Path
+
 import numpy as np
 import pytest
 
+from cosim.readers import read_toml
 from cosim.reports import derivation, paper, sensitivity
 from cosim.runner.api import build, evaluate_metrics
 from cosim.scenario.definition import load
@@ -152,3 +155,14 @@ def test_the_full_vehicle_keeps_every_paper_number_within_tolerance(results_full
     assert results_full["surge_gen2"].variants["vehicle"] == "6dof_full"
     # the turn is faster than the default vehicle's (6.05 s): less added inertia in yaw
     assert results_full["turn"].metrics["turn: time to 90 % of 180 deg"] < 6.0
+
+
+def test_the_recorded_metrics_test_cli_reports_from_are_the_runs_metrics(results):
+    """tests/data/paper_metrics.toml stands in for these runs in test_cli.py: it must say what they give
+    (to its 4 recorded digits), or the CLI's report test would check a report of numbers we no longer get."""
+    recorded, _ = read_toml(Path(__file__).with_name("data") / "paper_metrics.toml", what="metrics")
+    assert set(recorded) == set(paper.scenario_names())
+    for scenario, metrics in recorded.items():
+        for metric, value in metrics.items():
+            assert results[scenario].metrics[metric] == pytest.approx(value, rel=5e-4, abs=5e-4), \
+                f"{scenario}: {metric}"

@@ -8,15 +8,15 @@ from fmpy import read_model_description
 from fmpy.validation import validate_fmu
 
 import cosim
-from cosim.scenario import definition as scenarios
+from cosim.catalog import VARIANTS
+from cosim.errors import RunError
 from cosim.fmu.build import build_fmu
 from cosim.master.execution import Execution
-from cosim.errors import RunError
-from cosim.system.ssd import SSD_TEMPLATE, load_system, parse_ssd, read_ssv, write_ssv
-from cosim.catalog import VARIANTS
+from cosim.scenario import definition as scenarios
 from cosim.system.interface import interface_mismatches
-from fmus.controller.gait import SPECS, GaitController
+from cosim.system.ssd import SSD_TEMPLATE, load_system, parse_ssd, read_ssv, write_ssv
 from fmus.controller.model import FIN_NAMES
+from fmus.controller.model_gait import SPECS, GaitController
 from fmus.controller.slave import ControllerSlave
 
 KAPPA_HOVER = SPECS["kappa_hover"].default

@@ -11,11 +11,11 @@ import numpy as np
 import pytest
 
 import cosim
-from cosim.system.ssd import SSD_TEMPLATE, parse_ssd
 from cosim.catalog import DEFAULT_VARIANTS, VARIANTS
-from fmus.environment.constant import ConstantCurrent
-from fmus.environment.gauss_markov import GaussMarkovCurrent
+from cosim.system.ssd import SSD_TEMPLATE, parse_ssd
 from fmus.environment.model import Current
+from fmus.environment.model_constant import ConstantCurrent
+from fmus.environment.model_gauss_markov import GaussMarkovCurrent
 from fmus.fins.model import QuasiSteadyFins
 from fmus.vehicle.model import Vehicle
 

@@ -13,8 +13,8 @@ Instances are driven through the master's own slaves (cosim.master.Slave and
 Slave3), so these tests exercise the calls the master makes.
 """
 import csv
-import json
 import ctypes
+import json
 import shutil
 import stat
 import sys
@@ -28,17 +28,16 @@ from fmpy import extract, read_model_description
 from fmpy.fmi2 import fmi2Real, fmi2ValueReference
 from fmpy.fmi3 import FMU3Slave, fmi3LogMessageCallback
 from fmpy.validation import validate_fmu
+from test_portable import compile_host, run_clean, site_packages, values_printed
 
 import cosim
 import cosim.fmu.portable
+from cosim.catalog import DEFAULT_VARIANTS, VARIANTS
 from cosim.cli import main as cli
 from cosim.fmu.build import build_fmu
 from cosim.master.execution import make_slave
-from cosim.system.ssd import Component, load_system
 from cosim.system.interface import read_description
-from cosim.catalog import DEFAULT_VARIANTS, VARIANTS
-
-from test_portable import compile_host, run_clean, site_packages, values_printed
+from cosim.system.ssd import Component, load_system
 
 RECIPES = [(block, variant) for block, variants in VARIANTS.items() for variant in variants]
 FMI3_TYPES = {"Real": "Float64", "Integer": "Int32", "Boolean": "Boolean", "String": "String"}
@@ -184,7 +183,8 @@ def test_fmi2_and_fmi3_give_identical_outputs_on_one_random_input_history(twins,
     old, new = (Driven(twins[block, variant][fmi], f"{block}_{variant}_fmi{fmi}") for fmi in (2, 3))
     try:
         assert [v.name for v in new.inputs] == [v.name for v in old.inputs]
-        low, high = np.array([INPUT_RANGES[v.unit] for v in old.inputs] or np.zeros((0, 2))).T  # the environment has none
+        # the environment has no inputs
+        low, high = np.array([INPUT_RANGES[v.unit] for v in old.inputs] or np.zeros((0, 2))).T
 
         def random_inputs():
             return list(rng.uniform(low, high))
@@ -436,8 +436,8 @@ def test_ecos_c_api_runs_the_fmi3_system_as_the_fmi2_system(systems, tmp_path):
 @pytest.mark.parametrize("fmi", [3, "mixed"])
 def test_libcosim_refuses_fmi3_fmus_naming_the_fmi_version(systems, fmi):
     """libcosim (libcosimpy 0.0.6) runs FMI 2.0 only: the README sends its users to the FMI 2.0 build."""
-    from libcosimpy.CosimExecution import CosimExecution
     from libcosimpy._internal import get_last_error_message
+    from libcosimpy.CosimExecution import CosimExecution
 
     with pytest.raises(AssertionError):
         CosimExecution.from_ssp_file(str(systems[fmi]), step_size=10_000_000)

@@ -139,7 +139,7 @@ def test_check_mode_reports_a_stale_card(tmp_path):
 
 def test_card_quotes_the_realistic_sensors_data_sheet_values(card):
     """The sample-period prose names the realistic variant with its values from realistic.json."""
-    from fmus.sensors.realistic import SPECS as REALISTIC
+    from fmus.sensors.model_realistic import SPECS as REALISTIC
     prose = " ".join(card.split())          # the prose wraps wherever the numbers end
     assert "do not contain yet" not in prose
     assert "`--use sensors=realistic`" in prose

@@ -28,13 +28,13 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from fmpy import read_model_description
 
 import cosim
 import cosim.runner.api
+from cosim.catalog import DEFAULT_VARIANTS, VARIANTS
 from cosim.fmu import portable
 from cosim.fmu.build import build_fmu
-from cosim.catalog import DEFAULT_VARIANTS, VARIANTS
-from fmpy import read_model_description
 
 HOSTS = Path(__file__).with_name("hosts")
 STEP = 0.01

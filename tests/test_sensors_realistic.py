@@ -8,10 +8,10 @@ from fmpy import read_model_description
 from fmpy.validation import validate_fmu
 
 import cosim
-from cosim.fmu.build import build_fmu
 from cosim.catalog import VARIANTS
+from cosim.fmu.build import build_fmu
 from fmus.sensors.model import SPECS as IDEAL_SPECS
-from fmus.sensors.realistic import SPECS, RealisticSensors, load_overlay
+from fmus.sensors.model_realistic import SPECS, RealisticSensors, load_overlay
 
 RECIPE = VARIANTS["sensors"]["realistic"]
 TRUTH = dict(p=0.3, q=-0.05, r=0.02, fx=0.1, fy=-0.2, fz=-9.81, psi=1.0, depth=0.2)

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from cosim.reports import stability
-from fmus.vehicle.full import FullVehicle
 from fmus.vehicle.model import Vehicle
+from fmus.vehicle.model_6dof_full import FullVehicle
 
 DEFAULT = Vehicle().params
 

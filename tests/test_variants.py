@@ -14,7 +14,7 @@ from cosim.system.ssd import SSD_TEMPLATE, load_system, parse_ssd
 from cosim.catalog import DEFAULT_VARIANTS, VARIANTS, parse_use
 from cosim.errors import VariantError
 from cosim.system.interface import interface_mismatches
-from fmus.fins.flapping import FlappingFins
+from fmus.fins.model_flapping import FlappingFins
 from fmus.fins.model import QuasiSteadyFins
 
 

@@ -1,4 +1,4 @@
-"""Physics of the complete hydrodynamic vehicle (variant 6dof_full, fmus/vehicle/full.py).
+"""Physics of the complete hydrodynamic vehicle (variant 6dof_full, fmus/vehicle/model_6dof_full.py).
 
 Every expected value is worked out here from the textbook formula (Lamb's
 spheroid coefficients, the Munk moment, Whicker & Fehlner's lift slope, the
@@ -13,10 +13,10 @@ from scipy import integrate
 from cosim.reports.derivation import Hull
 from fmus.common import marine
 from fmus.fins.model import QuasiSteadyFins
-from fmus.vehicle.full import SPECS, FullVehicle, bessel_j0, low_aspect_ratio_lift_slope, stroke_projections
 from fmus.vehicle.model import Vehicle
+from fmus.vehicle.model_6dof_full import SPECS, FullVehicle, bessel_j0, low_aspect_ratio_lift_slope, stroke_projections
 from fmus.vehicle.slave import VehicleSlave
-from fmus.vehicle.full_slave import FullVehicleSlave
+from fmus.vehicle.slave_6dof_full import FullVehicleSlave
 
 FULL = FullVehicle().params
 DEFAULT = Vehicle().params
@@ -226,7 +226,8 @@ def test_interface_is_the_default_vehicles():
 
 
 @pytest.mark.parametrize("name, value, message", [
-    ("fin_stroke_amplitude", 100.0, r"parameter fin_stroke_amplitude = 100\.0 deg is out of range: it must be <= 90 deg"),
+    ("fin_stroke_amplitude", 100.0,
+     r"parameter fin_stroke_amplitude = 100\.0 deg is out of range: it must be <= 90 deg"),
     ("fin_chord", 0.0, r"parameter fin_chord = 0\.0 m is out of range: it must be > 0 m"),
     ("Cd_cross", -0.1, r"parameter Cd_cross = -0\.1 is out of range: it must be >= 0"),
 ])

@@ -4,7 +4,7 @@ import pytest
 
 import cosim
 from fmus.vehicle.model import Vehicle
-from fmus.vehicle.planar import PlanarVehicle
+from fmus.vehicle.model_planar import PlanarVehicle
 
 
 @pytest.mark.parametrize("munk_factor", [0.0, 0.4, 1.0])

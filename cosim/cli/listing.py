@@ -9,6 +9,13 @@ def add_arguments(parser):
     pass
 
 
+def variant_lines():
+    """One line per block: its variants, the default first and marked."""
+    return [f"  {block:11s} " + ", ".join(
+        f"{name}{' (default)' if name == catalog.DEFAULT_VARIANTS[block] else ''}" for name in variants)
+        + ", or a path to your own .fmu" for block, variants in catalog.VARIANTS.items()]
+
+
 def run(args):
     print("scenarios:")
     for name in scenarios.builtin_names():
@@ -17,5 +24,5 @@ def run(args):
     print(f"parameter sets: {default} (default), {', '.join(others)}")
     print("FMI versions of the built FMUs (--fmi): 2 (default), 3, or BLOCK=VERSION for a mixed system")
     print("blocks and their variants (--use block=variant):")
-    print(catalog.describe())
+    print("\n".join(variant_lines()))
     return 0

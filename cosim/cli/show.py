@@ -3,8 +3,11 @@ what a scenario does: every parameter, input and output with unit, range,
 Gen2 and Gen1 defaults and source."""
 from pathlib import Path
 
-from ..catalog import DEFAULT_VARIANTS, VARIANTS
+from fmpy import read_model_description
+
+from ..catalog import DEFAULT_VARIANTS, PARAMETER_SETS, VARIANTS
 from ..errors import ScenarioError, did_you_mean
+from ..fmu.archive import fmu_archive_problem
 from ..quantities import format_range
 from ..scenario.definition import builtin_names, load, resolve_path
 
@@ -16,15 +19,17 @@ def _value(value):
 def describe_block(block, variant=None):
     """The text for one block variant (the default when ``variant`` is None)."""
     variant = variant or DEFAULT_VARIANTS[block]
-    slave = VARIANTS[block][variant].slave_class()
-    lines = [f"{block} = {variant} ({VARIANTS[block][variant].identifier}.fmu): {slave.description}",
+    recipe = VARIANTS[block][variant]
+    slave = recipe.slave_class()
+    lines = [f"{block} = {variant} ({recipe.identifier}.fmu): {slave.description}",
              "", "parameters (set with --set " + block + ".NAME=VALUE, a unit allowed: \"3 deg/cm\"):",
-             f"  {'name':16s} {'unit':12s} {'range':18s} {'gen2':>12s} {'gen1':>12s}  description; source"]
+             f"  {'name':16s} {'unit':12s} {'range':18s} " + " ".join(f"{s:>12s}" for s in PARAMETER_SETS)
+             + "  description; source"]
     for name, spec in slave.specs.items():
-        gen1 = spec.values.get("gen1", spec.default)
-        source = spec.sources.get("gen2", "")
-        lines.append(f"  {name:16s} {spec.unit or '1':12s} {format_range(spec):18s} {_value(spec.default):>12s} "
-                     f"{_value(gen1):>12s}  {spec.description}; {source}")
+        values = " ".join(f"{_value(spec.values.get(s, spec.default)):>12s}" for s in PARAMETER_SETS)
+        source = spec.sources.get(PARAMETER_SETS[0], "")
+        lines.append(f"  {name:16s} {spec.unit or '1':12s} {format_range(spec):18s} {values}  "
+                     f"{spec.description}; {source}")
     for kind, ports in (("inputs", slave.inputs), ("outputs", slave.outputs)):
         lines += ["", f"{kind}:"]
         for port in ports:
@@ -42,7 +47,8 @@ def describe_scenario(name):
     lines += [f"  start value {key} = {_value(value)}" for key, value in scenario.parameters.items()]
     for change in scenario.schedule:
         ramp = f" over {change.ramp_duration:g} s" if change.ramp_duration else ""
-        lines.append(f"  at t = {change.time:g} s set {change.component}.{change.variable} = {_value(change.value)}{ramp}")
+        lines.append(f"  at t = {change.time:g} s set {change.component}.{change.variable} = "
+                     f"{_value(change.value)}{ramp}")
     for metric in scenario.metrics:
         arguments = ", ".join(f"{k} = {_value(v) if not isinstance(v, list) else v}" for k, v in metric.items()
                               if k not in ("name", "kind", "signal", "unit"))
@@ -52,11 +58,9 @@ def describe_scenario(name):
 
 def describe_fmu(path):
     """The text for an FMU file (ours or anyone's): what its model description declares."""
-    from ..fmu.archive import fmu_archive_problem
     problem = fmu_archive_problem(path)
     if problem:
         raise ScenarioError(f"show {path}: {problem}")
-    from fmpy import read_model_description
     md = read_model_description(str(path), validate=False)
     lines = [f"{Path(path).name}: {md.modelName}, FMI {md.fmiVersion} co-simulation"
              + (f": {md.description}" if md.description else "")]

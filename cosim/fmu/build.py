@@ -8,7 +8,7 @@ called ``model`` or ``common`` would get each other's code. The blocks import
 their siblings relatively, so the same files work in the source tree and
 inside the FMU.
 
-Each block is one slave description (``fmus/<block>/*slave.py``, on
+Each block variant is one slave description (``fmus/<block>/slave*.py``, on
 :class:`fmus.common.slave.BlockSlave`) and two exporters: pythonfmu writes it
 as an FMI 2.0 FMU, pythonfmu3 as an FMI 3.0 FMU (``fmi=3``), the entry point
 mixing the exporter's class (``fmus/common/fmi<N>_export.py``) into the block's.
@@ -28,7 +28,7 @@ from pathlib import Path
 
 import fmus
 
-from ..catalog import DEFAULT_VARIANTS, FMI_VERSIONS, VARIANTS
+from ..catalog import DEFAULT_VARIANTS, VARIANTS, fmi_version
 from .archive import write_archive
 from .portable import compile_loader, make_portable
 
@@ -77,13 +77,6 @@ def _copy_tree(source, destination, *also_ignored):
     shutil.copytree(source, destination, ignore=shutil.ignore_patterns("__pycache__", "*.pyc", *also_ignored))
 
 
-def check_fmi_version(fmi):
-    """``fmi`` as 2 or 3; ValueError naming the value otherwise."""
-    if fmi not in FMI_VERSIONS or isinstance(fmi, bool):
-        raise ValueError(f"FMI version {fmi!r} is not one of " + ", ".join(map(str, FMI_VERSIONS)))
-    return int(fmi)
-
-
 def _stage(recipe, staging, fmi):
     """Lay out the FMU's Python sources under ``staging``; returns the entry script."""
     package = recipe.package_for(fmi)
@@ -93,10 +86,11 @@ def _stage(recipe, staging, fmi):
     other_exports = [name for version, name in EXPORT_MODULES.items() if version != fmi]
     _copy_tree(SOURCE_ROOT / "common", package_dir / "common", *other_exports)
     _copy_tree(SOURCE_ROOT / recipe.block, package_dir / recipe.block)
-    description = recipe.slave_class().description
+    slave = recipe.slave_class()
     entry = staging / f"{package}_entry.py"
-    entry.write_text(ENTRY_TEMPLATES[fmi].format(description=description, **recipe.__dict__, package=package),
-                     encoding="utf-8")
+    entry.write_text(ENTRY_TEMPLATES[fmi].format(
+        package=package, block=recipe.block, slave_module=recipe.slave_module, slave_class_name=slave.__name__,
+        identifier=recipe.identifier, description=slave.description), encoding="utf-8")
     return entry, package_dir
 
 
@@ -115,7 +109,7 @@ def build_fmu(recipe, out_dir, fmi=2):
     """Build one FMU of FMI version ``fmi`` (2 or 3) into ``out_dir``; returns its path
     (``<identifier>.fmu``). Its Linux binary is the portable loader (:mod:`cosim.portable`,
     compiled once per process and FMI version) where a C compiler exists."""
-    fmi = check_fmi_version(fmi)
+    fmi = fmi_version(fmi)
     if fmi == 3:
         from pythonfmu3.builder import FmuBuilder
     else:

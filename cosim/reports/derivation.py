@@ -231,7 +231,7 @@ def derive_all(assumed=None):
 
 # which derived values go to which file: the blocks' parameter files and the full vehicle's
 DERIVED_FILES = (("vehicle", "vehicle/parameters.json"), ("fins", "fins/parameters.json"),
-                 ("controller", "controller/parameters.json"), ("vehicle_full", "vehicle/full.json"))
+                 ("controller", "controller/parameters.json"), ("vehicle_full", "vehicle/parameters_6dof_full.json"))
 
 
 def differences(derived=None, rel_tol=1e-9):

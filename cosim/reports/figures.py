@@ -3,7 +3,7 @@ import sys
 
 import numpy as np
 
-from fmus.fins.flapping import FlappingFins
+from fmus.fins.model_flapping import FlappingFins
 
 from .checkout import require_source_tree
 from .stability import analyse, plot

@@ -226,7 +226,7 @@ def numbers():
     flow_loop2 = 4 * abs(f2["thrust_flow_slope"]) / (v2["m"] - v2["Xudot"])
     h_max = VEHICLE["h_max"].default
     munk_stiffness = abs(v2["Zwdot"] - v2["Xudot"]) * P["surge_gen2"] ** 2
-    from fmus.sensors.realistic import SPECS as REALISTIC
+    from fmus.sensors.model_realistic import SPECS as REALISTIC
     real = {name: spec.default for name, spec in REALISTIC.items()}
     g_n = 9.80665  # standard gravity: the data sheets' "g" (mg/LSB)
     compass_rms = real["compass_noise_density"] * math.sqrt(1 / (2 * real["T_compass"]))
@@ -449,8 +449,8 @@ def _bisect(function, low, high, steps=40):
 
 def full_vehicle_numbers():
     """Every number the 6dof_full and stability sections quote, formatted."""
-    from fmus.vehicle.full import FullVehicle, low_aspect_ratio_lift_slope
     from fmus.vehicle.model import Vehicle
+    from fmus.vehicle.model_6dof_full import FullVehicle, low_aspect_ratio_lift_slope
 
     from . import stability
 
@@ -541,7 +541,7 @@ def variant_blocks():
         for name, recipe in variants.items():
             if name == DEFAULT_VARIANTS[block]:
                 continue
-            model_module = importlib.import_module(f"fmus.{block}.{recipe.variant}")
+            model_module = importlib.import_module(f"fmus.{block}.{recipe.model_module}")
             found.append((name, Block(block, recipe.identifier, recipe.slave_class(), model_module)))
     return found
 

@@ -20,7 +20,7 @@ from fmus.controller.model import Controller
 from fmus.fins.model import FIN_NAMES, QuasiSteadyFins
 from fmus.sensors.model import Sensors
 from fmus.vehicle.model import FORCE_NAMES, Vehicle
-from fmus.vehicle.planar import PlanarVehicle
+from fmus.vehicle.model_planar import PlanarVehicle
 
 VEHICLES = {"6dof": Vehicle, "planar": PlanarVehicle}
 # the vehicle inputs a schedule may set besides the fins' (the SSD leaves them undriven)

@@ -29,8 +29,8 @@ from pathlib import Path
 import numpy as np
 import scipy.linalg
 
-from fmus.vehicle.full import FullVehicle
 from fmus.vehicle.model import STATE_NAMES, Vehicle
+from fmus.vehicle.model_6dof_full import FullVehicle
 
 VEHICLES = {"6dof": Vehicle, "6dof_full": FullVehicle}
 MODES = {"surge": ("u",), "heave-pitch": ("w", "q", "theta"), "sway-yaw": ("v", "r"), "roll": ("p", "phi")}

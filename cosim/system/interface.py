@@ -37,7 +37,8 @@ def connector_mismatches(connectors, model_description):
                                           f"{connector.type}{unit})"))
             continue
         if variable.causality != connector.kind:
-            found.append((connector.name, f"the FMU's variable is {variable.causality}, the SSD needs {connector.kind}"))
+            found.append((connector.name,
+                          f"the FMU's variable is {variable.causality}, the SSD needs {connector.kind}"))
         if variable.type != connector.type:
             found.append((connector.name, f"the FMU's variable is {variable.type}, the SSD needs {connector.type}"))
         if (variable.unit or None) != (connector.unit or None):

@@ -33,7 +33,7 @@ def build(out_dir, use=None, fmi=None):
     for block, choice in choices.items():
         fmu_path = built[block] if choice.recipe is not None else choice.fmu
         check_choice(template.components[block], choice, Path(fmu_path))
-        specs = choice.recipe.slave_class().specs if choice.recipe is not None else None
+        specs = choice.recipe.specs() if choice.recipe is not None else None
         components[block] = (fmu_path, specs)
     return package(out_dir, components)
 

@@ -19,8 +19,17 @@ and the first step warns if it starts elsewhere.
 """
 from xml.etree.ElementTree import SubElement
 
-from pythonfmu3 import Boolean, Fmi3Causality, Fmi3Initial, Fmi3Slave, Fmi3Status, Fmi3Variability, Float64, \
-    Int32, String
+from pythonfmu3 import (
+    Boolean,
+    Float64,
+    Fmi3Causality,
+    Fmi3Initial,
+    Fmi3Slave,
+    Fmi3Status,
+    Fmi3Variability,
+    Int32,
+    String,
+)
 
 from .slave import GENERATION_DATE, BlockSlave, interface_token, real_getter, real_setter, stale_marking_setter
 

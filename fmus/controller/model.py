@@ -28,7 +28,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..common.parameters import load_specs, resolve
+from ..common.parameters import DEFAULT_SET, load_specs, resolve
 from ..common.sampling import SampleClock
 
 PARAMETER_FILE = Path(__file__).with_name("parameters.json")
@@ -48,7 +48,7 @@ class Controller:
 
     specs = SPECS
 
-    def __init__(self, parameter_set="gen2", **overrides):
+    def __init__(self, parameter_set=DEFAULT_SET, **overrides):
         self.params = resolve(self.specs, overrides, parameter_set)
         self.clock = SampleClock()
         self.stroke_bias = np.zeros(4)

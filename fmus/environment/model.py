@@ -28,7 +28,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..common.parameters import load_specs, resolve
+from ..common.parameters import DEFAULT_SET, load_specs, resolve
 
 PARAMETER_FILE = Path(__file__).with_name("parameters.json")
 SPECS = load_specs(PARAMETER_FILE)
@@ -45,7 +45,7 @@ class Current:
 
     specs = SPECS
 
-    def __init__(self, parameter_set="gen2", **overrides):
+    def __init__(self, parameter_set=DEFAULT_SET, **overrides):
         self.params = p = resolve(self.specs, overrides, parameter_set)
         self.sigma = [p[f"sigma_{axis}"] for axis in AXES]
         # the correlation of successive samples and the innovation's standard deviation

@@ -23,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..common.parameters import load_specs, resolve
+from ..common.parameters import DEFAULT_SET, load_specs, resolve
 
 PARAMETER_FILE = Path(__file__).with_name("parameters.json")
 SPECS = load_specs(PARAMETER_FILE)
@@ -54,7 +54,7 @@ class QuasiSteadyFins:
 
     specs = SPECS
 
-    def __init__(self, parameter_set="gen2", **overrides):
+    def __init__(self, parameter_set=DEFAULT_SET, **overrides):
         self.params = p = resolve(self.specs, overrides, parameter_set)
         self.coefficients = thrust_law_coefficients(
             p["thrust_reverse"], p["thrust_balance"], p["kappa_balance"], p["thrust_forward"])

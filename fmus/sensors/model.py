@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..common.parameters import load_specs, resolve
+from ..common.parameters import DEFAULT_SET, load_specs, resolve
 from ..common.sampling import SampleClock
 
 PARAMETER_FILE = Path(__file__).with_name("parameters.json")
@@ -51,7 +51,7 @@ class Sensors:
 
     specs = SPECS
 
-    def __init__(self, parameter_set="gen2", **overrides):
+    def __init__(self, parameter_set=DEFAULT_SET, **overrides):
         self.params = p = resolve(self.specs, overrides, parameter_set)
         streams = np.random.SeedSequence(int(p["seed"])).spawn(len(CHANNELS))
         self.rng = {name: np.random.Generator(np.random.PCG64(s)) for name, s in zip(CHANNELS, streams)}

@@ -27,7 +27,8 @@ OUTPUTS = (
 class SensorsSlave(BlockSlave):
     """Gyro, accelerometer, compass and depth sensor, each sampled at its own period."""
 
-    description = "Gen2 sensors: gyro, accelerometer, compass, pressure depth; sampled, with optional noise, bias, quantization"
+    description = ("Gen2 sensors: gyro, accelerometer, compass, pressure depth; sampled, with optional noise, "
+                   "bias, quantization")
     specs = SPECS
     inputs = TRUTH_INPUTS
     outputs = OUTPUTS

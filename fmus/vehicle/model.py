@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from ..common import marine
-from ..common.parameters import load_specs, resolve
+from ..common.parameters import DEFAULT_SET, load_specs, resolve
 
 PARAMETER_FILE = Path(__file__).with_name("parameters.json")
 SPECS = load_specs(PARAMETER_FILE)
@@ -47,7 +47,7 @@ class Vehicle:
 
     specs = SPECS
 
-    def __init__(self, parameter_set="gen2", **overrides):
+    def __init__(self, parameter_set=DEFAULT_SET, **overrides):
         self.params = resolve(self.specs, overrides, parameter_set)
         p = self.params
         self.r_g = np.array([p["xg"], p["yg"], p["zg"]])

@@ -24,10 +24,11 @@ from pathlib import Path
 
 import numpy as np
 
-from ..common.parameters import load_overlay
-from .model import SPECS as FULL_SPECS, Vehicle
+from ..common.parameters import DEFAULT_SET, load_overlay
+from .model import SPECS as FULL_SPECS
+from .model import Vehicle
 
-OVERLAY_FILE = Path(__file__).with_name("planar.json")
+OVERLAY_FILE = Path(__file__).with_name("parameters_planar.json")
 SPECS = load_overlay(FULL_SPECS, OVERLAY_FILE)
 
 
@@ -36,7 +37,7 @@ class PlanarVehicle(Vehicle):
 
     specs = SPECS
 
-    def __init__(self, parameter_set="gen2", **overrides):
+    def __init__(self, parameter_set=DEFAULT_SET, **overrides):
         super().__init__(parameter_set, **overrides)
         p = self.params
         faults = [f"{name} = {p[name]!r} (must be 0)" for name in ("xg", "yg", "zg", "xb", "yb")

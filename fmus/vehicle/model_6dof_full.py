@@ -42,10 +42,11 @@ from pathlib import Path
 
 import numpy as np
 
-from ..common.parameters import load_extension
-from .model import SPECS as DEFAULT_SPECS, Vehicle
+from ..common.parameters import DEFAULT_SET, load_extension
+from .model import SPECS as DEFAULT_SPECS
+from .model import Vehicle
 
-EXTENSION_FILE = Path(__file__).with_name("full.json")
+EXTENSION_FILE = Path(__file__).with_name("parameters_6dof_full.json")
 SPECS = load_extension(DEFAULT_SPECS, EXTENSION_FILE)
 STRIPS_PER_HALF = 10  # Gauss-Legendre points per half: pure-mode integrals to 2e-13
 
@@ -77,7 +78,7 @@ class FullVehicle(Vehicle):
 
     specs = SPECS
 
-    def __init__(self, parameter_set="gen2", **overrides):
+    def __init__(self, parameter_set=DEFAULT_SET, **overrides):
         super().__init__(parameter_set, **overrides)
         p = self.params
         rho = p["rho"]

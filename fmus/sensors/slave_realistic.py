@@ -1,9 +1,9 @@
-"""Slave of the realistic sensors (model in ``realistic.py``).
+"""Slave of the realistic sensors (model in ``model_realistic.py``).
 
 Same connectors as the ideal sensors; only the parameter defaults (the
-data-sheet values of ``realistic.json``) differ.
+data-sheet values of ``parameters_realistic.json``) differ.
 """
-from .realistic import SPECS, RealisticSensors
+from .model_realistic import SPECS, RealisticSensors
 from .slave import SensorsSlave
 
 

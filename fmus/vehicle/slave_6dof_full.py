@@ -1,6 +1,6 @@
-"""pythonfmu slave of the complete hydrodynamic vehicle (model in ``full.py``): the 6-DOF
+"""pythonfmu slave of the complete hydrodynamic vehicle (model in ``model_6dof_full.py``): the 6-DOF
 vehicle's connectors, the same interface."""
-from .full import SPECS, FullVehicle
+from .model_6dof_full import SPECS, FullVehicle
 from .slave import VehicleSlave
 
 

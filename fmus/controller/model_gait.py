@@ -33,10 +33,11 @@ from pathlib import Path
 
 import numpy as np
 
-from ..common.parameters import load_specs
-from .model import FIN_NAMES, SPECS as PAPER_SPECS, Controller
+from ..common.parameters import DEFAULT_SET, load_specs
+from .model import FIN_NAMES, Controller
+from .model import SPECS as PAPER_SPECS
 
-GAIT_FILE = Path(__file__).with_name("gait.json")
+GAIT_FILE = Path(__file__).with_name("parameters_gait.json")
 GAIT_SPECS = load_specs(GAIT_FILE)
 SPECS = {**PAPER_SPECS, **GAIT_SPECS}
 QUANTITIES = ("Phi", "kappa")
@@ -156,11 +157,11 @@ class GaitSchedule:
 
 
 class GaitController(Controller):
-    """Open-loop fin commands from the ``gait`` schedule; parameters in parameters.json and gait.json."""
+    """Open-loop fin commands from the ``gait`` schedule; parameters in parameters.json and parameters_gait.json."""
 
     specs = SPECS
 
-    def __init__(self, parameter_set="gen2", **overrides):
+    def __init__(self, parameter_set=DEFAULT_SET, **overrides):
         super().__init__(parameter_set, **overrides)
         p = self.params
         # a sample instant a rounding error before an entry's time still sees the entry

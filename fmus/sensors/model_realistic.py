@@ -2,7 +2,7 @@
 
 The same measurement models as ``model.py`` (bias, white noise from a seeded
 PCG64 stream per channel, quantization, range, hard iron, sample and hold);
-only the parameter values differ. ``realistic.json`` is an overlay of the
+only the parameter values differ. ``parameters_realistic.json`` is an overlay of the
 block's ``parameters.json``: for each parameter it names, its values and
 sources replace the ideal ones, while unit, description, type and valid range
 stay the block's (a unit in the overlay must equal the block's, as a check
@@ -14,15 +14,16 @@ each sensor sampled at its own period.
 from pathlib import Path
 
 from ..common.parameters import load_overlay
-from .model import SPECS as IDEAL_SPECS, Sensors
+from .model import SPECS as IDEAL_SPECS
+from .model import Sensors
 
-OVERLAY_FILE = Path(__file__).with_name("realistic.json")
+OVERLAY_FILE = Path(__file__).with_name("parameters_realistic.json")
 
 
 SPECS = load_overlay(IDEAL_SPECS, OVERLAY_FILE)
 
 
 class RealisticSensors(Sensors):
-    """Sensors with the data-sheet parameters of ``realistic.json`` as defaults."""
+    """Sensors with the data-sheet parameters of ``parameters_realistic.json`` as defaults."""
 
     specs = SPECS

@@ -1,4 +1,4 @@
-"""Slave of the flapping (time-resolved) fins (model in ``flapping.py``).
+"""Slave of the flapping (time-resolved) fins (model in ``model_flapping.py``).
 
 Same connectors as the quasi-steady fins; the outputs are the forces averaged
 over each communication step, so they change only in a step (fmi2DoStep, fmi3DoStep) (no direct
@@ -7,9 +7,9 @@ feedthrough) and the impulse given to the vehicle is exact for any step.
 from dataclasses import replace
 
 from ..common.slave import BlockSlave
-from .flapping import SPECS, FlappingFins
 from .model import FIN_NAMES
-from .slave import COMMAND_INPUTS, FIN_OUTPUTS, BODY_OUTPUTS, SPEED_INPUT
+from .model_flapping import SPECS, FlappingFins
+from .slave import BODY_OUTPUTS, COMMAND_INPUTS, FIN_OUTPUTS, SPEED_INPUT
 
 
 class FlappingFinsSlave(BlockSlave):

@@ -1,5 +1,5 @@
-"""pythonfmu slave of the Gauss-Markov current (model in ``gauss_markov.py``): the environment's connectors."""
-from .gauss_markov import SPECS, GaussMarkovCurrent
+"""pythonfmu slave of the Gauss-Markov current (model in ``model_gauss_markov.py``): the environment's connectors."""
+from .model_gauss_markov import SPECS, GaussMarkovCurrent
 from .slave import EnvironmentSlave
 
 

@@ -25,20 +25,21 @@ from pathlib import Path
 
 import numpy as np
 
-from ..common.parameters import load_specs
-from .model import FIN_NAMES, SPECS as QUASI_STEADY_SPECS, QuasiSteadyFins
+from ..common.parameters import DEFAULT_SET, load_specs
+from .model import FIN_NAMES, QuasiSteadyFins
+from .model import SPECS as QUASI_STEADY_SPECS
 
-FLAPPING_FILE = Path(__file__).with_name("flapping.json")
+FLAPPING_FILE = Path(__file__).with_name("parameters_flapping.json")
 SPECS = {**QUASI_STEADY_SPECS, **load_specs(FLAPPING_FILE)}
 HARMONICS = ((1, "c1"), (2, "c2"), (4, "c4"))
 
 
 class FlappingFins(QuasiSteadyFins):
-    """Quasi-steady fins plus stroke-resolved ripples; parameters in parameters.json and flapping.json."""
+    """Quasi-steady fins plus stroke-resolved ripples; parameters in parameters.json and parameters_flapping.json."""
 
     specs = SPECS
 
-    def __init__(self, parameter_set="gen2", **overrides):
+    def __init__(self, parameter_set=DEFAULT_SET, **overrides):
         super().__init__(parameter_set, **overrides)
         p = self.params
         self.omega = 2.0 * math.pi * p["f_gait"]

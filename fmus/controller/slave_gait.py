@@ -1,10 +1,10 @@
-"""Slave of the open-loop gait controller (model in ``gait.py``).
+"""Slave of the open-loop gait controller (model in ``model_gait.py``).
 
 Same connectors as the paper controller (``slave.py``), plus the String
 parameter ``gait``; the sensor inputs, *_cmd inputs and set points are
 accepted and ignored.
 """
-from .gait import SPECS, GaitController
+from .model_gait import SPECS, GaitController
 from .slave import ControllerSlave
 
 

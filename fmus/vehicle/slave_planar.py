@@ -1,5 +1,5 @@
-"""Slave of the planar vehicle (model in ``planar.py``): the same connectors as the 6-DOF one."""
-from .planar import SPECS, PlanarVehicle
+"""Slave of the planar vehicle (model in ``model_planar.py``): the same connectors as the 6-DOF one."""
+from .model_planar import SPECS, PlanarVehicle
 from .slave import VehicleSlave
 
 OUT_OF_PLANE = ("fin_Z", "fin_K", "fin_M", "ext_Z", "ext_K", "ext_M", "current_D")

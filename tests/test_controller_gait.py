@@ -14,7 +14,8 @@ from cosim.fmu.build import build_fmu
 from cosim.master.execution import Execution
 from cosim.scenario import definition as scenarios
 from cosim.system.interface import interface_mismatches
-from cosim.system.ssd import SSD_TEMPLATE, load_system, parse_ssd, read_ssv, write_ssv
+from cosim.system.ssd import SSD_TEMPLATE, load_system, parse_ssd
+from cosim.system.ssv import read_ssv, write_ssv
 from fmus.controller.model import FIN_NAMES
 from fmus.controller.model_gait import SPECS, GaitController
 from fmus.controller.slave import ControllerSlave

@@ -16,7 +16,7 @@ import cosim
 import cosim.runner.api
 from cosim.master.execution import Execution
 from cosim.scenario.definition import Scenario
-from cosim.system.ssd import read_ssv
+from cosim.system.ssv import read_ssv
 from ssp_edit import edit_parameter_set
 
 NS = 10 ** 9

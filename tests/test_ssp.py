@@ -16,7 +16,8 @@ import cosim
 import cosim.runner.api
 from cosim.scenario.definition import Scenario
 from cosim.errors import ScenarioError
-from cosim.system.ssd import SCHEMA_DIR, SSD_TEMPLATE, load_system, parse_ssd, read_ssv
+from cosim.system.ssd import SCHEMA_DIR, SSD_TEMPLATE, load_system, parse_ssd
+from cosim.system.ssv import read_ssv
 from cosim.errors import SystemDescriptionError
 
 SSD = "SystemStructure.ssd"

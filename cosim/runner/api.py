@@ -36,7 +36,8 @@ from ..readers import check_times, variable_name
 from ..scenario import metrics as metric_functions
 from ..scenario.definition import ALGORITHMS, Scenario, load
 from ..system.packaging import build
-from ..system.ssd import bound_parameter_file, describe_source, load_system, read_ssv
+from ..system.ssd import describe_source, load_system
+from ..system.ssv import bound_parameter_file, read_ssv
 from .outputs import check_format, check_output_folder, now, write_outputs
 
 

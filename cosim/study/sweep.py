@@ -76,7 +76,8 @@ from ..readers import check_times
 from ..runner import api
 from ..runner.outputs import now, package_version
 from ..scenario.definition import load as load_scenario
-from ..system.ssd import bound_parameter_file, load_system, read_ssv
+from ..system.ssd import load_system
+from ..system.ssv import bound_parameter_file, read_ssv
 
 SPEC_KEYS = {"scenario", "stop_time", "step_size", "parameters", "seeds", "use", "metrics", "traces", "grid",
              "random"}

@@ -1,8 +1,12 @@
-"""A component's interface: an FMU's variables against the SSD's connectors.
+"""A component's interface: every check of an FMU against the SSD's connectors.
 
 A block variant, or a user's own FMU, fits a component when every connector
-the SSD gives it has a variable of the same name, causality, type and unit.
+the SSD gives it has a variable of the same name, causality, type and unit. The
+checks of a loaded system (:func:`component_fmu_problems`) and of a variant chosen
+for a build (:func:`check_choice`) both come down to :func:`connector_mismatches`.
 """
+from pathlib import Path
+
 from fmpy import read_model_description
 
 from ..errors import VariantError
@@ -22,6 +26,21 @@ def read_description(fmu):
             variable.type = SSP_TYPES.get(variable.type, variable.type)
     return md
 
+
+def component_fmu_problems(component, root, where):
+    """Open the FMU of an SSD ``component`` (its source relative to ``root``) and check it
+    against the component's connectors; records its path and model description on the
+    component. The problems found, each prefixed by ``where``."""
+    fmu = (Path(root) / component.source).resolve()
+    if not fmu.is_file():
+        return [f"{where}: FMU {component.source} not found ({fmu})"]
+    component.fmu_path = fmu
+    try:
+        md = read_description(fmu)
+    except Exception as error:  # fmpy raises bare exceptions for broken archives
+        return [f"{where}: cannot read {component.source}: {error}"]
+    component.model_description = md
+    return [f"{where}: connector {name}: {what}" for name, what in connector_mismatches(component.connectors, md)]
 
 
 def connector_mismatches(connectors, model_description):
@@ -47,12 +66,10 @@ def connector_mismatches(connectors, model_description):
     return found
 
 
-
 def interface_mismatches(component, fmu_path):
     """Every way an FMU's variables differ from a component's SSD connectors."""
     md = read_description(fmu_path)
     return [f"{name}: {what}" for name, what in connector_mismatches(component.connectors, md)]
-
 
 
 def check_choice(component, choice, fmu_path):

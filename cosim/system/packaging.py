@@ -11,7 +11,8 @@ from ..catalog import PARAMETER_SETS, parse_fmi, parse_use
 from ..fmu.archive import write_archive
 from ..fmu.build import build_fmus
 from .interface import check_choice
-from .ssd import NS, SSD_TEMPLATE, SSP_NAME, parse_ssd, write_ssv
+from .ssd import NS, SSD_TEMPLATE, SSP_NAME, parse_ssd
+from .ssv import ssv_file_name, write_ssv
 
 
 def build(out_dir, use=None, fmi=None):
@@ -65,7 +66,8 @@ def _package(out_dir, components, tree, staging):
             continue
         for set_name in PARAMETER_SETS:
             values = {parameter: spec.values[set_name] for parameter, spec in specs.items()}
-            write_ssv(staging / "resources" / f"{set_name}_{name}.ssv", f"{set_name}_{name}", values, specs)
+            file_name = ssv_file_name(set_name, name)
+            write_ssv(staging / "resources" / file_name, Path(file_name).stem, values, specs)
     tree.write(str(staging / "SystemStructure.ssd"), xml_declaration=True, encoding="UTF-8")
     archive_path = out_dir / SSP_NAME
     write_archive(archive_path, {str(file.relative_to(staging)): file.read_bytes()

@@ -1,9 +1,12 @@
-"""SSP 1.0: read and check the system structure, write parameter sets, package the .ssp.
+"""SSP 1.0 system structure: parse the SSD (or a .ssp), check it, load it.
 
 The SSD (``ssp/SystemStructure.ssd``) is the only description of the
 topology; nothing here or in the master repeats a connection. Every check
 returns all problems, each naming the file, the element and the name at
 fault, and :func:`load_system` raises :class:`SystemDescriptionError` listing them.
+Each component's FMU is checked against its connectors by :mod:`cosim.system.interface`;
+the parameter sets are :mod:`cosim.system.ssv`, the .ssp is written by
+:mod:`cosim.system.packaging`.
 """
 import functools
 import shutil
@@ -20,7 +23,7 @@ from lxml import etree
 import ssp as ssp_data
 
 from ..errors import SystemDescriptionError
-from .interface import connector_mismatches, read_description
+from .interface import component_fmu_problems
 
 SSD_TEMPLATE = Path(ssp_data.__file__).resolve().parent / "SystemStructure.ssd"
 NS = {"ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
@@ -28,7 +31,6 @@ NS = {"ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
       "ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues"}
 SCHEMA_DIR = Path(fmpy_ssd.__file__).parent / "schema"
 SSP_NAME = "gen2_uuv.ssp"
-
 
 
 @dataclass
@@ -85,7 +87,7 @@ def _validate_schema(tree, path, schema):
     return [f"{path}: line {e.line}: schema: {e.message}" for e in xsd.error_log]
 
 
-def _parse_valid(path, schema, what):
+def parse_valid(path, schema, what):
     """The XML tree of ``path``, refused with SystemDescriptionError unless readable and schema-valid."""
     try:
         tree = etree.parse(str(path))
@@ -100,7 +102,7 @@ def _parse_valid(path, schema, what):
 def parse_ssd(path):
     """Parse (and schema-validate) an SSD file into a :class:`System` (FMUs not opened)."""
     path = Path(path)
-    root = _parse_valid(path, "SystemStructureDescription.xsd", "XML file").getroot()
+    root = parse_valid(path, "SystemStructureDescription.xsd", "XML file").getroot()
     system_node = root.find("ssd:System", NS)
     components = {}
     for node in system_node.findall("ssd:Elements/ssd:Component", NS):
@@ -125,37 +127,27 @@ def parse_ssd(path):
 
 def check_system(system):
     """Open every component's FMU and check connectors and connections; list of problems."""
-    problems = []
     where = describe_source(system, system.path)
+    problems = []
     for component in system.components.values():
-        fmu = (system.root / component.source).resolve()
-        if not fmu.is_file():
-            problems.append(f"{where}: component {component.name}: FMU {component.source} not found ({fmu})")
-            continue
-        component.fmu_path = fmu
-        try:
-            md = read_description(fmu)
-        except Exception as error:  # fmpy raises bare exceptions for broken archives
-            problems.append(f"{where}: component {component.name}: cannot read {component.source}: {error}")
-            continue
-        component.model_description = md
-        problems += [f"{where}: component {component.name}: connector {name}: {what}"
-                     for name, what in connector_mismatches(component.connectors, md)]
+        problems += component_fmu_problems(component, system.root, f"{where}: component {component.name}")
+    return problems + _connection_problems(system, where)
+
+
+def _connection_problems(system, where):
+    """Every connection's ends: existing connectors of the right kind, type and unit; one driver per input."""
+    problems = []
     for connection in system.connections:
         ends = []
         for element, name, want in ((connection.start_element, connection.start_connector, "output"),
                                     (connection.end_element, connection.end_connector, "input")):
             component = system.components.get(element)
+            connector = component.connectors.get(name) if component is not None else None
             if component is None:
                 problems.append(f"{where}: connection {connection}: no component named {element}")
-                ends.append(None)
-                continue
-            connector = component.connectors.get(name)
-            if connector is None:
+            elif connector is None:
                 problems.append(f"{where}: connection {connection}: component {element} has no connector {name}")
-                ends.append(None)
-                continue
-            if connector.kind != want:
+            elif connector.kind != want:
                 problems.append(f"{where}: connection {connection}: {element}.{name} is {connector.kind}, "
                                 f"expected {want}")
             ends.append(connector)
@@ -235,61 +227,3 @@ def describe_source(system, file):
         except ValueError:
             pass
     return str(file)
-
-
-# -- parameter sets ---------------------------------------------------------
-def _format(value, kind):
-    if kind == "Boolean":
-        return "true" if value else "false"
-    if kind == "Integer":
-        return str(int(value))
-    if kind == "String":
-        return str(value)
-    return repr(float(value))
-
-
-def write_ssv(path, name, values, specs):
-    """Write one component's parameter set; names relative to the component."""
-    root = etree.Element(f"{{{NS['ssv']}}}ParameterSet", nsmap={"ssv": NS["ssv"], "ssc": NS["ssc"]},
-                         version="1.0", name=name)
-    parameters = etree.SubElement(root, f"{{{NS['ssv']}}}Parameters")
-    for parameter, value in values.items():
-        spec = specs[parameter]
-        node = etree.SubElement(parameters, f"{{{NS['ssv']}}}Parameter", name=parameter)
-        typed = etree.SubElement(node, f"{{{NS['ssv']}}}{spec.type}", value=_format(value, spec.type))
-        if spec.type == "Real" and spec.unit:
-            typed.set("unit", spec.unit)
-    etree.ElementTree(root).write(str(path), xml_declaration=True, encoding="UTF-8", pretty_print=True)
-
-
-def read_ssv(path, units=None):
-    """{name: value} of a parameter set file (values typed: float, int, bool or str);
-    ``units``, a dict, receives {name: unit} of the Real values that declare one."""
-    tree = _parse_valid(Path(path), "SystemStructureParameterValues.xsd", "parameter set")
-    values = {}
-    for node in tree.getroot().findall("ssv:Parameters/ssv:Parameter", NS):
-        typed = node[0]
-        kind = etree.QName(typed).localname
-        text = typed.get("value")
-        values[node.get("name")] = {"Real": float, "Integer": int, "String": str,
-                                    "Boolean": lambda s: s in ("true", "1")}[kind](text)
-        if units is not None and kind == "Real" and typed.get("unit"):
-            units[node.get("name")] = typed.get("unit")
-    return values
-
-
-def bound_parameter_file(system, component_name, parameter_set):
-    """Path of a component's parameter set file inside an extracted .ssp.
-
-    The SSD binds the default set (``resources/gen2_<component>.ssv``); the
-    other sets sit beside it as ``resources/<set>_<component>.ssv``.
-    """
-    component = system.components[component_name]
-    if not component.binding_sources:
-        return None
-    bound = Path(component.binding_sources[0])
-    candidate = system.root / bound.parent / f"{parameter_set}_{component_name}.ssv"
-    if not candidate.is_file():
-        raise SystemDescriptionError([f"{system.path}: component {component_name}: no parameter set "
-                            f"{parameter_set!r} ({candidate.name} is missing)"])
-    return candidate

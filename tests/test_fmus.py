@@ -44,6 +44,7 @@ from fmpy.fmi2 import (
 from fmpy.logging import addLoggerProxy
 from fmpy.validation import validate_fmu
 
+from cosim.catalog import DEFAULT_VARIANTS, VARIANTS
 from cosim.fmu.build import build_fmus
 from fmus.controller.model import Controller
 from fmus.environment.model import Current
@@ -580,6 +581,20 @@ def test_bundled_module_names_unique_across_fmus(built_fmus):
         for name in names:
             assert name not in seen, f"module {name!r} bundled in both {seen[name]} and {block}"
             seen[name] = block
+
+
+def test_fmus_carry_only_what_they_run(built_fmus):
+    """Each FMU bundles its slave's own modules and data, nothing else of the model package:
+    no other variant of its block, no other FMI version's exporter, no readme."""
+    for block, path in built_fmus.items():
+        package = f"resources/uuv_cosim_{block}/"
+        with zipfile.ZipFile(path) as archive:
+            bundled = {name[len(package):] for name in archive.namelist() if name.startswith(package)}
+        others = [recipe for name, recipe in VARIANTS[block].items() if name != DEFAULT_VARIANTS[block]]
+        foreign = ({f"{block}/{r.slave_module}.py" for r in others} | {f"{block}/{r.model_module}.py" for r in others}
+                   | {"common/fmi3_export.py", f"{block}/readme.md"})
+        assert {f"{block}/slave.py", f"{block}/model.py", f"{block}/parameters.json"} <= bundled, block
+        assert not bundled & foreign, f"{block}: bundles files it does not run: {sorted(bundled & foreign)}"
 
 
 def test_all_fmus_in_one_process(built_fmus, tmp_path, instances):

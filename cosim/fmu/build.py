@@ -1,19 +1,19 @@
-"""``uuv-cosim build``: the block FMUs (and the system's .ssp) from the source tree.
+"""``uuv-cosim build``: the block FMUs from the model package :mod:`fmus`.
 
-Each FMU bundles its block under a package name of its own
-(``uuv_cosim_<variant>``), with its own copy of :mod:`fmus.common`, because
-every pythonfmu FMU in one process shares one interpreter and one
-``sys.modules`` (pythonfmu issue #228): two FMUs that both bundled a module
-called ``model`` or ``common`` would get each other's code. The blocks import
-their siblings relatively, so the same files work in the source tree and
-inside the FMU.
+Each FMU bundles the files of :mod:`fmus` its variant runs (:mod:`cosim.fmu.sources`)
+under a package name of its own (``FmuRecipe.package_for``: ``uuv_cosim_<block>`` for a
+block's default variant, ``uuv_cosim_<block>_<variant>`` for another), because every
+pythonfmu FMU in one process shares one interpreter and one ``sys.modules`` (pythonfmu
+issue #228): two FMUs that both bundled a module called ``model`` or ``common`` would
+get each other's code. The blocks import their siblings relatively, so the same files
+work in the source tree and inside the FMU.
 
 Each block variant is one slave description (``fmus/<block>/slave*.py``, on
 :class:`fmus.common.slave.BlockSlave`) and two exporters: pythonfmu writes it
 as an FMI 2.0 FMU, pythonfmu3 as an FMI 3.0 FMU (``fmi=3``), the entry point
 mixing the exporter's class (``fmus/common/fmi<N>_export.py``) into the block's.
-An FMI 3.0 FMU bundles its block as ``uuv_cosim_<variant>_fmi3``, so that FMI
-2.0 and 3.0 FMUs of the same block can share a process.
+An FMI 3.0 FMU's package ends in ``_fmi3``, so that FMI 2.0 and 3.0 FMUs of
+the same block can share a process.
 
 Builds are reproducible: the model description carries a GUID (FMI 3.0: an
 instantiation token) derived from the interface and a fixed generation date,
@@ -26,14 +26,10 @@ import tempfile
 import zipfile
 from pathlib import Path
 
-import fmus
-
 from ..catalog import DEFAULT_VARIANTS, VARIANTS, fmi_version
 from .archive import write_archive
 from .portable import compile_loader, make_portable
-
-SOURCE_ROOT = Path(fmus.__file__).resolve().parent
-
+from .sources import SOURCE_ROOT, bundled_files
 
 ENTRY_TEMPLATE = '''"""FMU entry point written by `uuv-cosim build`; the model is in package {package}."""
 import importlib
@@ -70,22 +66,15 @@ class {identifier}(Block, Export, Fmi3Slave):
     """{description}"""
 '''
 ENTRY_TEMPLATES = {2: ENTRY_TEMPLATE, 3: ENTRY_TEMPLATE_FMI3}
-EXPORT_MODULES = {2: "fmi2_export.py", 3: "fmi3_export.py"}
-
-
-def _copy_tree(source, destination, *also_ignored):
-    shutil.copytree(source, destination, ignore=shutil.ignore_patterns("__pycache__", "*.pyc", *also_ignored))
 
 
 def _stage(recipe, staging, fmi):
     """Lay out the FMU's Python sources under ``staging``; returns the entry script."""
     package = recipe.package_for(fmi)
     package_dir = staging / package
-    package_dir.mkdir()
-    shutil.copy2(SOURCE_ROOT / "__init__.py", package_dir / "__init__.py")
-    other_exports = [name for version, name in EXPORT_MODULES.items() if version != fmi]
-    _copy_tree(SOURCE_ROOT / "common", package_dir / "common", *other_exports)
-    _copy_tree(SOURCE_ROOT / recipe.block, package_dir / recipe.block)
+    for file in bundled_files(recipe, fmi):
+        (package_dir / file).parent.mkdir(parents=True, exist_ok=True)
+        shutil.copy2(SOURCE_ROOT / file, package_dir / file)
     slave = recipe.slave_class()
     entry = staging / f"{package}_entry.py"
     entry.write_text(ENTRY_TEMPLATES[fmi].format(
@@ -107,7 +96,7 @@ def _finish(path, recipe, loader, fmi):
 
 def build_fmu(recipe, out_dir, fmi=2):
     """Build one FMU of FMI version ``fmi`` (2 or 3) into ``out_dir``; returns its path
-    (``<identifier>.fmu``). Its Linux binary is the portable loader (:mod:`cosim.portable`,
+    (``<identifier>.fmu``). Its Linux binary is the portable loader (:mod:`cosim.fmu.portable`,
     compiled once per process and FMI version) where a C compiler exists."""
     fmi = fmi_version(fmi)
     if fmi == 3:

@@ -12,8 +12,8 @@ fixed date) and corrected where pythonfmu3 0.3.4 gets it wrong: it writes
 (false), and drops the model's description, author and license.
 
 pythonfmu3 0.3.4 does not pass the start time of fmi3EnterInitializationMode
-to Python. The uuv-cosim loader (``cosim/pythonfmu_loader.c``, the Linux
-binary) hands it over through fmi3SetTime, which pythonfmu3 forwards to
+to Python. The uuv-cosim loader (the FMU's Linux binary, put in by the
+build) hands it over through fmi3SetTime, which pythonfmu3 forwards to
 :meth:`Fmi3Export.set_time`; without the loader the start time is taken as 0,
 and the first step warns if it starts elsewhere.
 """

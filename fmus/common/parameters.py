@@ -12,8 +12,8 @@ File layout::
               "values": {"gen2": 15.7, "gen1": 1.0},
               "sources": {"gen2": "derived: ...", "gen1": "..."}}}}
 
-Values of derived parameters are written by ``uuv-cosim derive`` (see
-:mod:`cosim.derivation`), never edited by hand.
+Values of derived parameters are written by ``uuv-cosim derive``, never
+edited by hand.
 """
 import json
 import math

@@ -169,3 +169,27 @@ def test_a_fitting_user_fmu_runs_unbound(tmp_path, built_fmus):
     reference = cosim.run("dive", stop_time=5.0)
     np.testing.assert_allclose(result.results["vehicle.depth"], reference.results["vehicle.depth"],
                                rtol=0, atol=1e-12)  # the same FMU on its Gen2 start values
+
+
+# -- one name per variant ----------------------------------------------------------------
+
+def test_a_variant_s_names_derive_from_its_one_name():
+    full = VARIANTS["vehicle"]["6dof_full"]
+    assert (full.slave_module, full.model_module, full.identifier, full.package_for(2), full.package_for(3)) == (
+        "slave_6dof_full", "model_6dof_full", "UuvVehicle6dofFull", "uuv_cosim_vehicle_6dof_full",
+        "uuv_cosim_vehicle_6dof_full_fmi3")
+    assert full.slave_class().__name__ == "FullVehicleSlave"
+    # a block's default variant is the block itself: the identifiers users' .ssp files name
+    assert [VARIANTS[b][v].identifier for b, v in DEFAULT_VARIANTS.items()] == [
+        "UuvVehicle", "UuvFins", "UuvSensors", "UuvController", "UuvEnvironment"]
+    assert VARIANTS["environment"]["gauss_markov"].identifier == "UuvEnvironmentGaussMarkov"
+
+
+def test_every_parameter_file_gives_the_catalog_s_parameter_sets(monkeypatch):
+    for variants in VARIANTS.values():
+        for recipe in variants.values():
+            assert recipe.specs() is recipe.slave_class().specs
+    monkeypatch.setattr(cosim.catalog, "PARAMETER_SETS", ("gen2", "gen3"))
+    with pytest.raises(ValueError, match=r"vehicle variant 6dof: the parameter files disagree with the "
+                                         r"parameter sets gen2, gen3: m: values for gen2, gen1"):
+        VARIANTS["vehicle"]["6dof"].specs()

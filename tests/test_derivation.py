@@ -18,7 +18,8 @@ from scipy.integrate import quad
 from cosim.reports import derivation
 from cosim.reports.derivation import ASSUMED, PAPER, derive_all, differences
 from fmus.fins.model import SPECS as FIN_SPECS
-from fmus.vehicle.model import SPECS as VEHICLE_SPECS, Vehicle
+from fmus.vehicle.model import SPECS as VEHICLE_SPECS
+from fmus.vehicle.model import Vehicle
 
 SETS = ("gen2", "gen1")
 QUAD = dict(epsabs=0.0, epsrel=1e-12, limit=200)

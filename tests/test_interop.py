@@ -11,13 +11,13 @@ k + 1. Both offsets are handled explicitly below, by step number.
 
 import numpy as np
 import pytest
+from ssp_edit import edit_parameter_set
 
 import cosim
 import cosim.runner.api
 from cosim.master.execution import Execution
 from cosim.scenario.definition import Scenario
-from cosim.system.ssd import read_ssv
-from ssp_edit import edit_parameter_set
+from cosim.system.ssv import read_ssv
 
 NS = 10 ** 9
 STEP = 0.01
@@ -194,6 +194,7 @@ def test_every_variant_ssp_runs_in_libcosim(tmp_path, use):
     sets bound) loads and steps in libcosim unchanged."""
     libcosim = pytest.importorskip("libcosimpy.CosimExecution", reason="libcosimpy is not installed")
     from libcosimpy.CosimObserver import CosimObserver
+
     from cosim.runner.api import build
 
     ssp = build(tmp_path, use=use)

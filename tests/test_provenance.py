@@ -11,9 +11,9 @@ import pytest
 
 import cosim
 from cosim.cli import main as cli
+from cosim.quantities import convert
 from cosim.reports import checkout
 from cosim.runner import outputs
-from cosim.quantities import convert
 
 REPO = Path(__file__).resolve().parents[1]
 

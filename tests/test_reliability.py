@@ -11,23 +11,22 @@ import shutil
 import signal
 import subprocess
 import threading
-import tomllib
 import zipfile
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings, strategies as st
+import tomllib
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+from ssp_edit import edit_parameter_set
 
 import cosim
 import cosim.runner.api
 from cosim.cli import main as cli
 from cosim.cli import paper
-from cosim.errors import ScenarioError
+from cosim.errors import ScenarioError, SystemDescriptionError
 from cosim.scenario.definition import load
-from cosim.errors import SystemDescriptionError
 from cosim.system.ssd import load_system
-from ssp_edit import edit_parameter_set
-
 
 
 @pytest.fixture(scope="module")
@@ -224,8 +223,8 @@ def test_pitch_singularity_is_caught_in_the_substep_and_only_valid_rows_kept(ssp
 def test_the_vehicle_model_refuses_to_jump_over_the_singularity():
     """A substep long enough to carry theta from below to above 90 deg (where
     |cos theta| never falls under the lock threshold at a sample) is refused."""
-    from fmus.vehicle.model import Vehicle
     from fmus.common.marine import GimbalLockError
+    from fmus.vehicle.model import Vehicle
 
     vehicle = Vehicle(h_max=0.05)
     vehicle.nu[4] = 20.0  # rad/s of pitch rate: 1 rad per substep

@@ -14,10 +14,10 @@ from lxml import etree
 
 import cosim
 import cosim.runner.api
+from cosim.errors import ScenarioError, SystemDescriptionError
 from cosim.scenario.definition import Scenario
-from cosim.errors import ScenarioError
-from cosim.system.ssd import SCHEMA_DIR, SSD_TEMPLATE, load_system, parse_ssd, read_ssv
-from cosim.errors import SystemDescriptionError
+from cosim.system.ssd import SCHEMA_DIR, SSD_TEMPLATE, load_system, parse_ssd
+from cosim.system.ssv import read_ssv
 
 SSD = "SystemStructure.ssd"
 

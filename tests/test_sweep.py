@@ -7,26 +7,24 @@ import math
 import os
 import signal
 import threading
+from pathlib import Path
 
 import numpy as np
 import pytest
+from test_provenance import run_cli
 
 import cosim
 import cosim.runner.api as api
 from cosim.cli import main as cli
+from cosim.errors import SweepError
+from cosim.scenario.definition import load as load_scenario
 from cosim.study import sweep as sweeps
 from cosim.study import workers
-from cosim.scenario.definition import load as load_scenario
-from cosim.system.ssd import load_system
-from cosim.errors import SweepError
 from cosim.study.expansion import expand
 from cosim.study.spec import load_spec
 from cosim.study.validation import check_values
 from cosim.system import packaging
-
-from pathlib import Path
-
-from test_provenance import run_cli
+from cosim.system.ssd import load_system
 
 SHORT = 2.0
 SHORT_DIVE = str(Path(__file__).with_name("data") / "short_dive.toml")

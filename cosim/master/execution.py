@@ -117,7 +117,7 @@ class Slave:
 class Slave3(Slave):
     """One FMI 3.0 co-simulation FMU instance (fmpy's FMU3Slave), the same interface as
     :class:`Slave`. Variable types come as the SSP connector types (Real is Float64,
-    Integer is Int32: :func:`cosim.ssp.read_description`)."""
+    Integer is Int32: :func:`cosim.system.interface.read_description`)."""
     FUNCTION_NAMES = {"getReal": "fmi3GetFloat64", "setReal": "fmi3SetFloat64", "doStep": "fmi3DoStep"}
     ACCESSORS = {"Real": ("getFloat64", "setFloat64", float), "Integer": ("getInt32", "setInt32", int),
                  "Boolean": ("getBoolean", "setBoolean", bool), "String": ("getString", "setString", str)}

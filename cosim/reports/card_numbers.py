@@ -15,10 +15,10 @@ from dataclasses import dataclass
 from fmus.controller.model import SPECS as CONTROLLER
 from fmus.fins.model import QuasiSteadyFins, thrust_law_coefficients, zero_thrust_curvature
 from fmus.sensors.model import SPECS as SENSORS
-from fmus.sensors.realistic import SPECS as REALISTIC
-from fmus.vehicle.full import FullVehicle, low_aspect_ratio_lift_slope
+from fmus.sensors.model_realistic import SPECS as REALISTIC
 from fmus.vehicle.model import SPECS as VEHICLE
 from fmus.vehicle.model import Vehicle
+from fmus.vehicle.model_6dof_full import FullVehicle, low_aspect_ratio_lift_slope
 
 from . import derivation, stability
 from .derivation import GEN1, GEN2

@@ -51,7 +51,7 @@ def blocks():
     found = []
     for block, variant in DEFAULT_VARIANTS.items():
         recipe = VARIANTS[block][variant]
-        model_module = importlib.import_module(f"fmus.{recipe.block}.model")
+        model_module = importlib.import_module(f"fmus.{recipe.block}.{recipe.model_module}")
         found.append(Block(recipe.block, recipe.identifier, recipe.slave_class(), model_module))
     return tuple(found)
 
@@ -63,7 +63,7 @@ def variant_blocks():
         for name, recipe in variants.items():
             if name == DEFAULT_VARIANTS[block]:
                 continue
-            model_module = importlib.import_module(f"fmus.{block}.{recipe.variant}")
+            model_module = importlib.import_module(f"fmus.{block}.{recipe.model_module}")
             found.append((name, Block(block, recipe.identifier, recipe.slave_class(), model_module)))
     return found
 

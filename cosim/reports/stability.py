@@ -24,8 +24,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from fmus.vehicle.full import FullVehicle
 from fmus.vehicle.model import STATE_NAMES, Vehicle
+from fmus.vehicle.model_6dof_full import FullVehicle
 
 from ..catalog import PARAMETER_SETS
 

@@ -11,7 +11,7 @@ import copy
 
 from ..errors import ScenarioError, SweepError, SystemDescriptionError
 from ..runner import api
-from ..system.ssd import bound_parameter_file, read_ssv
+from ..system.ssv import bound_parameter_file, read_ssv
 
 
 def base_scenario(scenario, spec):

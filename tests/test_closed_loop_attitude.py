@@ -25,8 +25,8 @@ import pytest
 from scipy.optimize import brentq
 
 import cosim
+from cosim.master.manipulators import Change
 from cosim.reports import pure_loop
-from cosim.master.execution import Change
 from cosim.scenario.definition import Scenario
 from fmus.controller.model import SPECS as CONTROLLER_SPECS
 from fmus.fins.model import SPECS as FIN_SPECS

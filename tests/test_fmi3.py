@@ -33,7 +33,7 @@ import cosim
 import cosim.fmu.portable
 from cosim.cli import main as cli
 from cosim.fmu.build import build_fmu
-from cosim.master.execution import make_slave
+from cosim.master.slaves import make_slave
 from cosim.system.ssd import Component, load_system
 from cosim.system.interface import read_description
 from cosim.catalog import DEFAULT_VARIANTS, VARIANTS

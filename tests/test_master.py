@@ -22,7 +22,11 @@ import pytest
 import cosim
 import cosim.runner.api
 from cosim.errors import AlgebraicLoopError, RunError
-from cosim.master.execution import Change, Execution, GaussSeidel, Jacobi, Recorder, gauss_seidel_order
+from cosim.master.algorithms import GaussSeidel, Jacobi
+from cosim.master.execution import Execution
+from cosim.master.manipulators import Change
+from cosim.master.observers import Recorder
+from cosim.master.ordering import gauss_seidel_order
 from cosim.scenario.definition import Scenario
 from cosim.system.ssd import load_system
 

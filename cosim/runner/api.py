@@ -29,7 +29,10 @@ from ..errors import (
     VariantError,
     did_you_mean,
 )
-from ..master.execution import Execution, GaussSeidel, Jacobi, Recorder, Schedule
+from ..master.algorithms import GaussSeidel, Jacobi
+from ..master.execution import Execution
+from ..master.manipulators import Schedule
+from ..master.observers import Recorder
 from ..progress import progress_reporter
 from ..quantities import convert, format_range, pint_expression
 from ..readers import check_times, variable_name

@@ -34,7 +34,7 @@ from typing import Dict, List, Optional
 
 from .. import readers
 from ..errors import ScenarioError, did_you_mean
-from ..master.execution import Change
+from ..master.manipulators import Change
 
 BUILTIN_DIR = Path(__file__).resolve().parent / "builtins"
 

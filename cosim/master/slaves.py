@@ -1,0 +1,197 @@
+"""The master's hold on one FMU instance: fmpy's FMU2Slave (FMI 2.0) or FMU3Slave (FMI 3.0).
+
+A :class:`Slave` knows its variables by name, keeps the FMU's log, and is the
+only place that judges the outcome of an FMI call (:meth:`Slave.check`): the
+exchange's calls go through :meth:`Slave.checked` (straight through ctypes, the
+hot path), every other call through :meth:`Slave.call` (fmpy's wrappers). A
+failed call raises :class:`cosim.errors.RunError` naming the component, what
+was being done and the FMU's own message, and marks the instance failed so
+that :meth:`cosim.master.execution.Execution.terminate` frees it safely.
+"""
+import functools
+from ctypes import byref
+from typing import List, Tuple
+
+from fmpy import calloc, free
+from fmpy.fmi1 import FMICallException
+from fmpy.fmi2 import (
+    FMU2Slave,
+    fmi2CallbackAllocateMemoryTYPE,
+    fmi2CallbackFreeMemoryTYPE,
+    fmi2CallbackFunctions,
+    fmi2CallbackLoggerTYPE,
+    fmi2Error,
+    fmi2Fatal,
+    fmi2OK,
+    fmi2True,
+    fmi2Warning,
+)
+from fmpy.fmi3 import FMU3Slave, fmi3Boolean, fmi3Error, fmi3Float64
+
+from ..errors import RunError
+
+
+class Slave:
+    """One FMI 2.0 FMU instance: value references by name, checked calls, its log.
+
+    ``raw[kind]`` are the exchange's FMI functions straight through ctypes, bound to
+    the instance, unchecked ("getReal", "setReal": (value references, count, values);
+    "doStep": (t, h)), their C names in ``FUNCTION_NAMES``; :meth:`checked` gives them
+    checked. :class:`Slave3` is the FMI 3.0 one.
+    """
+    FUNCTION_NAMES = {"getReal": "fmi2GetReal", "setReal": "fmi2SetReal", "doStep": "fmi2DoStep"}
+    # variable type -> (fmpy getter, fmpy setter, Python type of a value)
+    ACCESSORS = {"Real": ("getReal", "setReal", float), "Integer": ("getInteger", "setInteger", int),
+                 "Boolean": ("getBoolean", "setBoolean", bool), "String": ("getString", "setString", str)}
+
+    def __init__(self, component, unzip_dir):
+        md = component.model_description
+        self.name = component.name
+        self.model_description = md
+        self.variables = component.variables
+        self.log: List[Tuple[int, str]] = []
+        self.failed = None  # "error" (only fmi2FreeInstance may follow) or "fatal" (nothing may)
+        self.fmu = self._make_fmu(md, unzip_dir, component.name)
+        self._logger_ref = None
+        self.dependencies = {}
+        for unknown in md.outputs:
+            deps = unknown.dependencies
+            names = None if deps is None else [d.name for d in deps]
+            self.dependencies[unknown.variable.name] = names
+
+    def _make_fmu(self, md, unzip_dir, instance_name):
+        return FMU2Slave(guid=md.guid, unzipDirectory=unzip_dir,
+                         modelIdentifier=md.coSimulation.modelIdentifier, instanceName=instance_name)
+
+    def instantiate(self):
+        def logger(component_environment, instance_name, status, category, message):
+            self.log.append((status, message.decode(errors="replace") if message else ""))
+
+        callbacks = fmi2CallbackFunctions()
+        callbacks.logger = fmi2CallbackLoggerTYPE(logger)
+        callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+        callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+        self._logger_ref = callbacks  # ctypes callbacks must outlive the instance
+        self.fmu.instantiate(callbacks=callbacks, loggingOn=True)
+        functions, instance = self.fmu._functions, self.fmu.component
+        self.raw = {"getReal": functools.partial(functions["fmi2GetReal"], instance),
+                    "setReal": functools.partial(functions["fmi2SetReal"], instance),
+                    "doStep": lambda t, h, step=functions["fmi2DoStep"]: step(instance, t, h, fmi2True)}
+
+    def initialization_calls(self, start_time):
+        """[(function, what)] that enter initialization mode at ``start_time``."""
+        return [(lambda: self.fmu.setupExperiment(startTime=start_time), "setupExperiment"),
+                (self.fmu.enterInitializationMode, "enterInitializationMode")]
+
+    def vr(self, name):
+        return self.variables[name].valueReference
+
+    def set_value(self, name, value):
+        variable = self.variables[name]
+        access = self.ACCESSORS.get(variable.type)
+        if access is None:
+            raise ValueError(f"{self.name}.{name}: type {variable.type} cannot be set")
+        _, setter, cast = access
+        getattr(self.fmu, setter)([variable.valueReference], [cast(value)])
+
+    def get_value(self, name):
+        variable = self.variables[name]
+        getter = self.ACCESSORS[variable.type][0]
+        value = getattr(self.fmu, getter)([variable.valueReference])[0]
+        return value.decode("utf-8") if isinstance(value, bytes) else value
+
+    def last_error(self):
+        """The most recent error or fatal message the FMU logged, or ''."""
+        for status, message in reversed(self.log):
+            if status >= fmi2Error:
+                return message
+        return ""
+
+    # -- the outcome of a call -------------------------------------------------
+    def checked(self, kind, what=None):
+        """``raw[kind]`` with every call's outcome checked (:meth:`check`); ``what`` (default
+        ``kind``) names the call in a message and is formatted with the call's arguments
+        ("doStep at t = {0:g} s"), only when it failed."""
+        function, log, check = self.raw[kind], self.log, self.check
+        what, c_name = what or kind, self.FUNCTION_NAMES[kind]
+
+        def call(*args):
+            seen = len(log)
+            status = function(*args)
+            if status > fmi2Warning or len(log) > seen:  # fmi3Warning alike; check() finds out which
+                check(seen, what.format(*args), status=status, function=c_name)
+            return status
+        return call
+
+    def call(self, function, what, *args):
+        """``function(*args)``, one of fmpy's wrappers (they raise on a status above warning),
+        its outcome checked (:meth:`check`); ``what`` names the call in a message."""
+        seen = len(self.log)
+        try:
+            result = function(*args)
+        except Exception as error:
+            self.check(seen, what, error=error)  # raises
+        if len(self.log) > seen:
+            self.check(seen, what)
+        return result
+
+    def check(self, seen, what, status=fmi2OK, function=None, error=None):
+        """The one rule for a call's outcome: raise RunError if it failed (a status above
+        warning, or the ``error`` fmpy raised for one: then with the FMU's own last error
+        message if it logged one) or if the FMU logged an error since log entry ``seen``
+        yet returned (pythonfmu cannot return fmi2Error); warnings pass."""
+        if error is None and status > fmi2Warning:
+            error = FMICallException(function=function, status=status)
+        if error is not None:
+            self.failed = "fatal" if getattr(error, "status", fmi2Fatal) >= fmi2Fatal else "error"
+            raise RunError(f"component {self.name}: {what} failed: {self.last_error() or error}") from error
+        errors = [message for level, message in self.log[seen:] if level >= fmi2Error]
+        if errors:
+            self.failed = "error"
+            raise RunError(f"component {self.name}: {what} failed: {errors[0]}")
+
+
+class Slave3(Slave):
+    """One FMI 3.0 co-simulation FMU instance (fmpy's FMU3Slave), the same interface as
+    :class:`Slave`. Variable types come as the SSP connector types (Real is Float64,
+    Integer is Int32: :func:`cosim.system.interface.read_description`)."""
+    FUNCTION_NAMES = {"getReal": "fmi3GetFloat64", "setReal": "fmi3SetFloat64", "doStep": "fmi3DoStep"}
+    ACCESSORS = {"Real": ("getFloat64", "setFloat64", float), "Integer": ("getInt32", "setInt32", int),
+                 "Boolean": ("getBoolean", "setBoolean", bool), "String": ("getString", "setString", str)}
+
+    def _make_fmu(self, md, unzip_dir, instance_name):
+        return FMU3Slave(guid=md.guid, unzipDirectory=unzip_dir,
+                         modelIdentifier=md.coSimulation.modelIdentifier, instanceName=instance_name)
+
+    def instantiate(self):
+        def log_message(instance_environment, status, category, message):
+            self.log.append((status, message.decode(errors="replace") if message else ""))
+
+        self.fmu.instantiate(loggingOn=True, logMessage=log_message)  # fmpy keeps the callback alive
+        functions, instance = self.fmu._functions, self.fmu.component
+        get, put = functions["fmi3GetFloat64"], functions["fmi3SetFloat64"]
+        flags = [fmi3Boolean() for _ in range(3)]  # eventHandlingNeeded, terminateSimulation, earlyReturn
+        references = [byref(flag) for flag in flags]
+        last_time = fmi3Float64()
+        last_time_reference = byref(last_time)
+
+        def do_step(t, h, step=functions["fmi3DoStep"]):
+            status = step(instance, t, h, True, *references, last_time_reference)
+            if flags[1].value and status <= fmi2Warning:  # the FMU ends the simulation: stop as on an error
+                self.log.append((fmi3Error, f"asked to terminate the simulation (terminateSimulation) at "
+                                            f"t = {last_time.value:g} s"))
+                return fmi3Error
+            return status
+
+        self.raw = {"getReal": lambda vrs, n, values: get(instance, vrs, n, values, n),
+                    "setReal": lambda vrs, n, values: put(instance, vrs, n, values, n),
+                    "doStep": do_step}
+
+    def initialization_calls(self, start_time):
+        return [(lambda: self.fmu.enterInitializationMode(startTime=start_time), "enterInitializationMode")]
+
+
+def make_slave(component, unzip_dir):
+    """The :class:`Slave` (FMI 2.0) or :class:`Slave3` (FMI 3.0) of a component's FMU."""
+    is_fmi3 = component.model_description.fmiVersion.startswith("3.")
+    return (Slave3 if is_fmi3 else Slave)(component, unzip_dir)

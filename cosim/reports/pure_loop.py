@@ -1,127 +1,174 @@
-"""The closed loop of Fig. 7 with the pure block models, without FMI.
+"""The closed loop of Fig. 7 on the blocks' own slaves, in this process, without FMI.
 
-The same exchange as the master's Gauss-Seidel run of the .ssp: at every
-communication point t the sensors sample the vehicle's outputs at t, the
-controller samples the sensors, the fins turn the controller's commands and the
-vehicle's relative surge speed at t into forces, and the vehicle integrates over
-the step with those forces held. The initial outputs are made consistent as the
-master's initialization does (a fixed point of the exchange at t = 0), and a
-scenario's schedule applies at the communication points it falls on. So a run
-here gives the master's results to the last bit
-(tests/test_closed_loop_attitude.py), without the FMI calls and the build, and
-the report's sensitivity runs use it. Only the default variants of the fins,
-sensors and controller; the vehicle 6-DOF or planar.
+Each component of the SSD (``cosim.system.ssd.SSD_TEMPLATE``) is the block slave
+its FMU wraps (``fmus/<block>/slave.py``: the default variant of each block, the
+vehicle 6-DOF or planar), called directly instead of through an exporter and FMI.
+The SSD's connections carry the values, and the master's own rules drive them:
+the Gauss-Seidel order derived from the outputs' declared dependencies, the
+algorithm's transfers and initialization passes
+(:class:`cosim.master.algorithms.GaussSeidel`), and the schedule
+(:class:`cosim.master.manipulators.Schedule`). So a run here gives the master's
+results to the last bit (tests/test_closed_loop_attitude.py) without the build
+and the FMI calls, a changed SSD changes both alike, and the report's
+sensitivity runs use it.
 """
+import functools
 import math
 
-import numpy as np
+from fmus.common.parameters import parameter_set as set_values
 
-from fmus.controller.model import Controller
-from fmus.fins.model import FIN_NAMES, QuasiSteadyFins
-from fmus.sensors.model import Sensors
-from fmus.vehicle.model import FORCE_NAMES, Vehicle
-from fmus.vehicle.planar import PlanarVehicle
+from ..catalog import DEFAULT_VARIANTS, VARIANTS
+from ..master.algorithms import GaussSeidel
+from ..master.manipulators import Schedule
+from ..master.observers import Recorder
+from ..master.ordering import check_algebraic_loops
+from ..system.ssd import SSD_TEMPLATE, parse_ssd
 
-VEHICLES = {"6dof": Vehicle, "planar": PlanarVehicle}
-# the vehicle inputs a schedule may set besides the fins' (the SSD leaves them undriven)
-VEHICLE_INPUTS = tuple(f"ext_{n}" for n in FORCE_NAMES) + ("current_N", "current_E", "current_D")
-
-
-def _controller_inputs(measured):
-    return dict(depth=measured["depth_m"], roll=measured["roll"], pitch=measured["pitch"],
-                heading=measured["heading"], p=measured["gyro_p"], q=measured["gyro_q"], r=measured["gyro_r"])
+CASTS = {"Real": float, "Integer": int, "Boolean": bool, "String": str}  # a value as the FMU's setter passes it
 
 
-def _truth(outputs):
-    return {name: outputs[name] for name in ("p", "q", "r", "fx", "fy", "fz", "psi", "depth")}
+@functools.lru_cache(maxsize=1)
+def _system():
+    return parse_ssd(SSD_TEMPLATE)
+
+
+class _InProcess:
+    """What an exporter gives a block slave (see fmus/common/slave.py), for a slave called
+    directly: an error it logs raises ValueError (no FMU has to be kept alive), a warning
+    is dropped."""
+
+    class Status:  # the members a block slave logs with
+        warning, error = "warning", "error"
+
+    def log(self, message, status):
+        if status == self.Status.error:
+            raise ValueError(message)
+
+
+def _block_slave(name, variant, parameter_set, overrides):
+    """The block slave of component ``name`` with the parameter set's values and
+    ``overrides``, in initialization mode."""
+    slave_class = VARIANTS[name][variant].slave_class()
+    slave = type(f"InProcess{slave_class.__name__}", (slave_class, _InProcess), {"instance_name": name})()
+    slave.dependencies = {port.name: list(port.depends_on) for port in slave.outputs}  # as the FMU declares
+    slave.parameters.update(set_values(slave.specs, parameter_set))
+    for key, value in overrides.items():
+        spec = slave.specs.get(key)
+        slave.parameters[key] = CASTS[spec.type](value) if spec else value  # an unknown name fails at the model
+    slave.enter_initialization_mode()
+    return slave
+
+
+def _read(slave, variable):
+    """A variable's value as the FMU's getter returns it (stale outputs brought up to date)."""
+    slave.before_get()
+    for values in (slave.output_values, slave.input_values, slave.parameters):
+        if variable in values:
+            return values[variable]
+    raise KeyError(variable)
+
+
+class _InProcessExecution:
+    """What the master's algorithm, schedule and recorder need of an execution (and of its
+    exchange), on block slaves called directly; the slots are each component's outputs
+    as last read (zero before the first read, as the master's), Python floats in a dict."""
+    start_time = 0.0
+
+    def __init__(self, system, slaves):
+        self.system, self.slaves, self.exchange = system, slaves, self
+        self.time = self.start_time
+        self.slots = {name: dict.fromkeys(slave.output_values, 0.0) for name, slave in slaves.items()}
+        # each component's inputs as (input, the slots of the source, output), bound once
+        self.inputs_of = {name: [] for name in system.components}
+        for c in system.connections:
+            self.inputs_of[c.end_element].append((c.end_connector, self.slots[c.start_element], c.start_connector))
+
+    def transfer_inputs(self, name):
+        sources = self.inputs_of[name]
+        if sources:
+            slave = self.slaves[name]
+            inputs = slave.input_values
+            for connector, slots, output in sources:
+                inputs[connector] = slots[output]
+            slave.after_set()
+
+    def read_outputs(self, name, t):
+        slave = self.slaves[name]
+        slave.before_get()
+        self.slots[name].update(slave.output_values)
+
+    def snapshot(self):
+        return {name: dict(slots) for name, slots in self.slots.items()}
+
+    def do_step(self, name, t, h):
+        self.slaves[name].do_step(t, h)
+
+    def reader(self, component, variables):
+        slave = self.slaves[component]
+        return lambda: [_read(slave, variable) for variable in variables]
+
+    def value(self, component, variable):
+        return _read(self.slaves[component], variable)
+
+    def set_value(self, component, variable, value):
+        slave = self.slaves[component]
+        if variable in slave.parameters:
+            slave.parameters[variable] = CASTS[slave.specs[variable].type](value)
+        else:
+            slave.input_values[variable] = float(value)
+        slave.after_set()
+
+
+def _check_schedule(system, slaves, schedule):
+    """Refuse a change of anything but a tunable parameter or an input no connection drives."""
+    driven = {(c.end_element, c.end_connector) for c in system.connections}
+    for change in schedule:
+        slave = slaves.get(change.component)
+        spec = slave.specs.get(change.variable) if slave else None
+        settable = (spec is not None and spec.variability == "tunable") or (
+            slave is not None and change.variable in slave.input_values
+            and (change.component, change.variable) not in driven)
+        if not settable:
+            raise ValueError(f"pure_loop.run: cannot schedule {change.component}.{change.variable}")
 
 
 def run(parameters=None, stop_time=20.0, step_size=0.01, schedule=(), record=("vehicle.depth",),
         parameter_set="gen2", vehicle="6dof"):
     """Run the closed loop; returns a structured array with ``time`` and one column per record.
 
-    parameters     {"component.variable": value} start values (component vehicle, fins,
-                   sensors or controller); None: the parameter set's
+    parameters     {"component.variable": value} start values; None: the parameter set's
     stop_time      s, a whole number of communication steps
     step_size      s, communication step
-    schedule       [cosim.master.Change]: steps (ramps are refused) of controller tunables
-                   and of the vehicle's ext_* and current_* inputs
-    record         ["component.variable"] of outputs (vehicle, fins, sensors, controller)
-                   or scheduled vehicle inputs
+    schedule       [cosim.master.manipulators.Change]: steps and ramps of tunable
+                   parameters and of inputs no connection drives (the vehicle's ext_*)
+    record         ["component.variable"] of outputs, inputs or parameters
     parameter_set  "gen2" or "gen1"
     vehicle        "6dof" or "planar" (exact for motion in the horizontal plane)
     """
-    values = {"vehicle": {}, "fins": {}, "sensors": {}, "controller": {}}
-    for key, value in (parameters or {}).items():
-        component, name = key.split(".")
-        values[component][name] = value
-    for change in schedule:
-        if change.ramp_duration > 0:
-            raise ValueError(f"pure_loop.run: ramps are not supported ({change.component}.{change.variable})")
-        if (change.component, change.variable) not in [("vehicle", n) for n in VEHICLE_INPUTS] \
-                and change.component != "controller":
-            raise ValueError(f"pure_loop.run: cannot schedule {change.component}.{change.variable}")
-    model = VEHICLES[vehicle](parameter_set, **values["vehicle"])
-    fins = QuasiSteadyFins(parameter_set, **values["fins"])
-    new_sensors = lambda: Sensors(parameter_set, **values["sensors"])
-    controller_values = dict(values["controller"])
-    inputs = dict.fromkeys(VEHICLE_INPUTS, 0.0)
-
-    def fin_forces(commands, u_r):
-        out = fins.outputs([commands[f"Phi_bias_{f}"] for f in FIN_NAMES],
-                           [commands[f"kappa_{f}"] for f in FIN_NAMES], u_r)
-        return out, [out[n] for n in FORCE_NAMES]
-
-    def tau_and_current(fin):
-        return ([f + inputs[f"ext_{n}"] for f, n in zip(fin, FORCE_NAMES)],
-                [inputs["current_N"], inputs["current_E"], inputs["current_D"]])
-
-    # initialization: iterate the exchange at t = 0 to its fixed point, as the master does
-    fin = [0.0] * 6
-    for _ in range(20):
-        truth = model.outputs(*tau_and_current(fin))
-        measured = new_sensors().sample(0.0, _truth(truth))
-        initial = Controller(parameter_set, **controller_values)
-        initial.stroke_bias, initial.curvature = initial.compute(_controller_inputs(measured))
-        commands = initial.outputs()
-        fin_out, new_fin = fin_forces(commands, truth["u_r"])
-        if new_fin == fin:
-            break
-        fin = new_fin
-    sensors, controller = new_sensors(), Controller(parameter_set, **controller_values)
-
-    def row(t):
-        nonlocal vehicle_out
-        vehicle_out = model.outputs(*tau_and_current(fin))
-        sources = {"vehicle": dict(vehicle_out, **inputs), "fins": fin_out, "sensors": measured,
-                   "controller": commands}
-        return [t] + [sources[c][n] for c, n in columns]
-
-    columns = [tuple(key.split(".")) for key in record]
     steps = int(round(stop_time / step_size))
     if not math.isclose(steps * step_size, stop_time, rel_tol=1e-9):
         raise ValueError(f"stop_time {stop_time:g} s is not a whole number of steps of {step_size:g} s")
-    vehicle_out = None
-    rows = [row(0.0)]
+    system = _system()
+    overrides = {name: {} for name in system.components}
+    for key, value in (parameters or {}).items():
+        component, name = key.split(".")
+        overrides[component][name] = value
+    variants = dict(DEFAULT_VARIANTS, vehicle=vehicle)
+    execution = _InProcessExecution(system, {
+        name: _block_slave(name, variants[name], parameter_set, overrides[name]) for name in system.components})
+    _check_schedule(system, execution.slaves, schedule)
+    check_algebraic_loops(system, execution.slaves)
+    algorithm, manipulator = GaussSeidel(), Schedule(schedule)
+    recorder = Recorder([tuple(key.split(".")) for key in record])
+    algorithm.setup(execution)
+    algorithm.initialize(execution)
+    for slave in execution.slaves.values():
+        slave.exit_initialization_mode()
+    algorithm.start(execution)
+    recorder.record(execution, 0, 0.0)
     for n in range(steps):
-        t = n * step_size
-        retune = {}
-        truth = vehicle_out  # the outputs row() computed, unless an input of the vehicle changes now
-        for change in schedule:
-            if change.time - 0.5 * step_size <= t < change.time + 0.5 * step_size:
-                if change.component == "vehicle":
-                    inputs[change.variable] = change.value
-                    truth = None
-                else:
-                    retune[change.variable] = change.value
-        if retune:
-            controller.retune(retune)
-        if truth is None:
-            truth = model.outputs(*tau_and_current(fin))
-        measured = sensors.sample(t, _truth(truth))
-        commands = controller.sample(t, _controller_inputs(measured))
-        fin_out, fin = fin_forces(commands, truth["u_r"])
-        model.step(step_size, *tau_and_current(fin))
-        rows.append(row((n + 1) * step_size))
-    dtype = [("time", float)] + [(key, float) for key in record]
-    return np.array([tuple(r) for r in rows], dtype=dtype)
+        t = execution.time = n * step_size
+        manipulator.apply(execution, t, step_size)
+        algorithm.step(execution, t, step_size)
+        recorder.record(execution, n + 1, (n + 1) * step_size)
+    return recorder.results()

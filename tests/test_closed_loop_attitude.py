@@ -25,7 +25,7 @@ import pytest
 from scipy.optimize import brentq
 
 import cosim
-from cosim.master.execution import Change
+from cosim.master.manipulators import Change
 from cosim.reports import pure_loop
 from cosim.scenario.definition import Scenario
 from fmus.controller.model import SPECS as CONTROLLER_SPECS

@@ -15,7 +15,7 @@ disturbance moment M_d is held where BG W sin(theta) + K_fin theta = M_d. Linear
 I theta'' + c theta' + k theta = M_d, I = Iy - Mqdot, c = -Mq + 2 |k_lift| (x_F - x_B) K_q,
 k = BG W + K_fin: the classic second-order step.
 
-Most runs use the pure models in the master's exchange (cosim.pure_loop, which gives the
+Most runs use the pure models in the master's exchange (cosim.reports.pure_loop, which gives the
 master's results to the last bit, checked below); one runs the built FMUs through the master.
 """
 import math

@@ -1,4 +1,4 @@
-"""The derivation (cosim/derivation.py) and the parameter files it writes, against
+"""The derivation (cosim/reports/derivation.py) and the parameter files it writes, against
 values obtained here another way.
 
 Every expected value is computed in this file without calling the formula it

@@ -70,7 +70,7 @@ def test_every_block_has_a_parameter_file_and_a_card_section():
 
 
 def test_card_is_up_to_date(card):
-    assert card == modelcard.render(), "docs/model.md is out of date: run `python -m cosim.modelcard`"
+    assert card == modelcard.render(), "docs/model.md is out of date: run `uuv-cosim modelcard`"
 
 
 @pytest.mark.parametrize("block", [b.name for b in modelcard.blocks()])

@@ -1,6 +1,6 @@
 """The paper's numbers from real runs of the built FMUs through the master.
 
-Open-loop steady states are calibration targets (cosim/derivation.py solves
+Open-loop steady states are calibration targets (cosim/reports/derivation.py solves
 them in closed form); these runs check that the built system reproduces them
 end to end. The closed-loop numbers (dive, turn, damping) are predictions:
 nothing was tuned to them. All runs happen once, as `uuv-cosim paper` does.

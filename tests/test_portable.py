@@ -3,7 +3,7 @@
 Every host here is a C or C++ program (ecos's CLI, and small C hosts on
 libcosim's and ecos's C APIs compiled from ``tests/hosts/`` with cc), started
 with LD_PRELOAD, PYTHONPATH and PYTHONHOME removed: the FMUs must find their
-Python themselves (``cosim/pythonfmu_loader.c``). The results are compared
+Python themselves (``cosim/fmu/pythonfmu_loader.c``). The results are compared
 with our master on the same stepping semantics.
 
 libcosim steps exactly as our Jacobi master: the dive is equal to 1e-9 m (in

@@ -1,4 +1,4 @@
-"""The linear-stability report (cosim/stability.py): its eigenvalues against hand-derived
+"""The linear-stability report (cosim/reports/stability.py): its eigenvalues against hand-derived
 linear models of the two vehicle variants in steady surge."""
 import math
 

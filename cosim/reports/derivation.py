@@ -12,7 +12,7 @@ inputs, kept apart below:
 The hull is a prolate spheroid of length L and diameter D; added mass by
 strip theory (Fossen 2011, sec. 6.4) except surge (Lamb's k1); cross-flow drag
 by strip theory with one cross-flow drag coefficient. The full hydrodynamic
-vehicle (variant ``6dof_full``, ``fmus/vehicle/full.json``) takes the same hull
+vehicle (variant ``6dof_full``, ``fmus/vehicle/parameters_6dof_full.json``) takes the same hull
 with Lamb's three k-factors for its added mass, the same cross-flow coefficient
 on the local cross flow, Hoerner's body lift and the fins' lift slope
 (:func:`full_vehicle`).
@@ -218,7 +218,7 @@ def _generation(L, heave, yaw, surge, reference=None, assumed=ASSUMED):
 
 
 def full_vehicle(hull, s, Cd_cross, fins):
-    """The values of ``fmus/vehicle/full.json`` (variant 6dof_full) for one generation:
+    """The values of ``fmus/vehicle/parameters_6dof_full.json`` (variant 6dof_full) for one generation:
     the hull's added mass by Lamb's k-factors (no strip theory), the full added-mass
     Coriolis matrix, the cross-flow drag by strips of the local cross flow with the
     default vehicle's calibrated coefficient (so the diagonal quadratic terms go to 0,

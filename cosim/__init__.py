@@ -13,8 +13,10 @@ from .errors import (
                      SystemDescriptionError,
                      VariantError,
 )
-from .runner.api import RunResult, build, run
+from .runner.results import RunResult
+from .runner.runner import run
 from .study.sweep import SweepResult, sweep
+from .system.packaging import build
 
 __all__ = ["run", "build", "sweep", "RunResult", "SweepResult", "Interrupted", "OutputError", "RunError",
            "ScenarioError", "ScenarioWarning", "SweepError", "SystemDescriptionError", "VariantError"]

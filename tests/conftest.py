@@ -13,7 +13,7 @@ def built_fmus(tmp_path_factory):
 @pytest.fixture(scope="session")
 def built_ssp(tmp_path_factory):
     """Path of a freshly built .ssp of the default variants."""
-    from cosim.runner.api import build
+    from cosim import build
     return build(tmp_path_factory.mktemp("ssp"))
 
 

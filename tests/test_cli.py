@@ -16,7 +16,7 @@ import pytest
 import cosim
 from cosim.cli import main as cli
 from cosim.cli import paper
-from cosim.runner.api import RunResult
+from cosim.runner.results import RunResult
 
 ROOT = Path(__file__).resolve().parent.parent
 SCRIPT = Path(sys.executable).with_name("uuv-cosim")

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 import cosim
-import cosim.runner.api
+import cosim.runner.runner
 from cosim.master.execution import Execution
 from cosim.scenario.definition import Scenario
 from cosim.system.ssd import read_ssv
@@ -28,7 +28,7 @@ STEPS = int(round(STOP / STEP))
 
 @pytest.fixture(scope="module")
 def built(tmp_path_factory):
-    return cosim.runner.api.build(tmp_path_factory.mktemp("interop_build"))
+    return cosim.build(tmp_path_factory.mktemp("interop_build"))
 
 
 @pytest.fixture(scope="module")
@@ -130,7 +130,7 @@ def test_libcosim_agrees_with_our_jacobi_master(libcosim_run, ours_jacobi):
 
 
 def test_with_libcosim_times_our_master_is_bit_identical(libcosim_run, built, monkeypatch):
-    monkeypatch.setattr(cosim.runner.api, "Execution", LibcosimTime)
+    monkeypatch.setattr(cosim.runner.runner, "Execution", LibcosimTime)
     ours = run_ours(built, "jacobi")
     numbers, _, depth, _ = libcosim_run
     np.testing.assert_array_equal(ours["vehicle.depth"][numbers], depth)
@@ -194,7 +194,7 @@ def test_every_variant_ssp_runs_in_libcosim(tmp_path, use):
     sets bound) loads and steps in libcosim unchanged."""
     libcosim = pytest.importorskip("libcosimpy.CosimExecution", reason="libcosimpy is not installed")
     from libcosimpy.CosimObserver import CosimObserver
-    from cosim.runner.api import build
+    from cosim import build
 
     ssp = build(tmp_path, use=use)
     execution = libcosim.CosimExecution.from_ssp_file(str(ssp), step_size=int(0.01 * 1e9))

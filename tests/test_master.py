@@ -20,7 +20,6 @@ import numpy as np
 import pytest
 
 import cosim
-import cosim.runner.api
 from cosim.errors import AlgebraicLoopError, RunError
 from cosim.master.execution import Change, Execution, GaussSeidel, Jacobi, Recorder, gauss_seidel_order
 from cosim.scenario.definition import Scenario
@@ -221,7 +220,7 @@ def test_toy_trajectory_matches_hand_formula(ramp_system, algorithm, formula):
 # -- (b) the real system's order -----------------------------------------------------------
 @pytest.fixture(scope="module")
 def built(tmp_path_factory):
-    return cosim.runner.api.build(tmp_path_factory.mktemp("master_build"))
+    return cosim.build(tmp_path_factory.mktemp("master_build"))
 
 
 def test_gauss_seidel_order_of_real_system(built):

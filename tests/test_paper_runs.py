@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 
 from cosim.reports import derivation, paper, sensitivity
-from cosim.runner.api import build, evaluate_metrics
+from cosim import build
+from cosim.scenario.metrics import evaluate_metrics
 from cosim.scenario.definition import load
 
 

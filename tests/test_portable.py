@@ -30,7 +30,6 @@ import numpy as np
 import pytest
 
 import cosim
-import cosim.runner.api
 from cosim.fmu import portable
 from cosim.fmu.build import build_fmu
 from cosim.catalog import DEFAULT_VARIANTS, VARIANTS
@@ -83,7 +82,7 @@ def values_printed(stdout):
 def built(tmp_path_factory):
     """(the .ssp, {block: .fmu}) of a fresh build."""
     out = tmp_path_factory.mktemp("portable_build")
-    ssp = cosim.runner.api.build(out)
+    ssp = cosim.build(out)
     return ssp, {block: out / "fmus" / f"{VARIANTS[block][variant].identifier}.fmu"
                  for block, variant in DEFAULT_VARIANTS.items()}
 

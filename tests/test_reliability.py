@@ -19,7 +19,8 @@ import pytest
 from hypothesis import HealthCheck, given, settings, strategies as st
 
 import cosim
-import cosim.runner.api
+import cosim.master.execution
+import cosim.runner.runner
 from cosim.cli import main as cli
 from cosim.cli import paper
 from cosim.errors import ScenarioError
@@ -32,7 +33,7 @@ from ssp_edit import edit_parameter_set
 
 @pytest.fixture(scope="module")
 def ssp(tmp_path_factory):
-    return cosim.runner.api.build(tmp_path_factory.mktemp("reliability_build"))
+    return cosim.build(tmp_path_factory.mktemp("reliability_build"))
 
 
 def run_cli(argv, capsys):
@@ -129,8 +130,8 @@ def refuse_to_run(*args, **kwargs):
     (lambda tmp: (tmp / "afile").write_text("x") and tmp / "afile" / "sub", "is a file, so the folder"),
 ])
 def test_an_unusable_out_folder_is_refused_before_the_run(make, message, tmp_path, capsys, monkeypatch):
-    monkeypatch.setattr(cosim.runner.api, "build", refuse_to_run)
-    monkeypatch.setattr(cosim.runner.api, "load_system", refuse_to_run)
+    monkeypatch.setattr(cosim.runner.runner, "build", refuse_to_run)
+    monkeypatch.setattr(cosim.runner.runner, "load_system", refuse_to_run)
     status, _, err = run_cli(["run", "dive", "--out", make(tmp_path)], capsys)
     assert status == 2 and message in err
     monkeypatch.setattr(paper, "build", refuse_to_run)
@@ -155,13 +156,13 @@ def test_a_read_only_out_folder_is_refused(tmp_path, capsys):
 
 def test_results_survive_an_output_folder_that_breaks_during_the_run(ssp, tmp_path, monkeypatch):
     out = tmp_path / "out"
-    original = cosim.runner.api.Execution.run
+    original = cosim.master.execution.Execution.run
 
     def run_then_break_the_folder(self, *args, **kwargs):
         original(self, *args, **kwargs)
         out.write_text("someone put a file here")  # the folder cannot be created any more
 
-    monkeypatch.setattr(cosim.runner.api.Execution, "run", run_then_break_the_folder)
+    monkeypatch.setattr(cosim.master.execution.Execution, "run", run_then_break_the_folder)
     result = cosim.run("dive", ssp=ssp, stop_time=0.2, out_dir=out)
     assert out.read_text() == "someone put a file here"
     saved = result.files["csv"]
@@ -173,7 +174,7 @@ def test_results_survive_an_output_folder_that_breaks_during_the_run(ssp, tmp_pa
 # -- Ctrl-C ---------------------------------------------------------------------
 def interrupt_once_running(monkeypatch, after_steps=400):
     """Send SIGINT from another thread shortly after the run has begun stepping."""
-    original = cosim.runner.api.Execution.do_step
+    original = cosim.master.execution.Execution.do_step
     calls = []
 
     def counting(self, name, t, h):
@@ -182,7 +183,7 @@ def interrupt_once_running(monkeypatch, after_steps=400):
             threading.Timer(0.05, os.kill, (os.getpid(), signal.SIGINT)).start()
         return original(self, name, t, h)
 
-    monkeypatch.setattr(cosim.runner.api.Execution, "do_step", counting)
+    monkeypatch.setattr(cosim.master.execution.Execution, "do_step", counting)
 
 
 def test_ctrl_c_stops_at_a_communication_point_and_keeps_the_rows(ssp, tmp_path, capsys, monkeypatch):

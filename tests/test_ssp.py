@@ -2,7 +2,7 @@
 input refused before a run with a message naming file, element and name.
 
 The broken systems are copies of the built, extracted .ssp (built once per
-module with :func:`cosim.runner.api.build`) whose SystemStructure.ssd text is edited;
+module with :func:`cosim.build`) whose SystemStructure.ssd text is edited;
 each edit first checks that the text it replaces is there, so a change of the
 SSD shows up as a clear failure here rather than as a test that no longer tests.
 """
@@ -13,7 +13,7 @@ import pytest
 from lxml import etree
 
 import cosim
-import cosim.runner.api
+import cosim.master.execution
 from cosim.scenario.definition import Scenario
 from cosim.errors import ScenarioError
 from cosim.system.ssd import SCHEMA_DIR, SSD_TEMPLATE, load_system, parse_ssd, read_ssv
@@ -26,7 +26,7 @@ SSD = "SystemStructure.ssd"
 @pytest.fixture(scope="module")
 def built(tmp_path_factory):
     """Path of a freshly built gen2_uuv.ssp."""
-    return cosim.runner.api.build(tmp_path_factory.mktemp("ssp_build"))
+    return cosim.build(tmp_path_factory.mktemp("ssp_build"))
 
 
 @pytest.fixture(scope="module")
@@ -70,7 +70,7 @@ def no_run(monkeypatch):
     """Fail the test if a run gets as far as instantiating an FMU."""
     def forbidden(self):
         raise AssertionError("the run started although the input should have been refused")
-    monkeypatch.setattr(cosim.runner.api.Execution, "instantiate", forbidden)
+    monkeypatch.setattr(cosim.master.execution.Execution, "instantiate", forbidden)
 
 
 def quiet_scenario(**changes):

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 import cosim
-import cosim.runner.api as api
+from cosim.runner import runner
 from cosim.cli import main as cli
 from cosim.study import sweep as sweeps
 from cosim.scenario.definition import load as load_scenario
@@ -116,10 +116,10 @@ def test_reset_instances_give_the_rows_of_fresh_ones(realistic_ssp):
     for s, gain, seed in ((first, 150.0, 1), (second, 450.0, 2)):
         s.stop_time = SHORT
         s.parameters.update({"controller.K_z": gain, "sensors.seed": seed})
-    execution = api.new_execution(system, first)
+    execution = runner.new_execution(system, first)
     try:
-        api.execute(execution, first)
-        reused, failure = api.execute(execution, second)
+        runner.execute(execution, first)
+        reused, failure = runner.execute(execution, second)
     finally:
         execution.terminate()
     assert failure is None

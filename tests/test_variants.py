@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 import cosim
-from cosim.runner.api import build
+from cosim import build
 from cosim.system.ssd import SSD_TEMPLATE, load_system, parse_ssd
 from cosim.catalog import DEFAULT_VARIANTS, VARIANTS, parse_use
 from cosim.errors import VariantError

@@ -1,17 +1,19 @@
 """``uuv-cosim run``: one scenario, its files and its metrics."""
 import sys
-from pathlib import Path
 
-from .. import readers
 from ..catalog import PARAMETER_SETS
-from ..errors import Interrupted, RunError, VariantError
-from ..runner import api
-from ..runner.outputs import FORMATS, check_output_folder
+from ..errors import Interrupted, RunError
+from ..runner import runner
+from ..runner.outputs import FORMATS
 from ..scenario import definition as scenarios
 from ..scenario.definition import ALGORITHMS
 from .console import EXIT_INTERRUPTED, EXIT_RUN_FAILED, FMI_HELP, USE_HELP, print_files, print_summary
 
 HELP = "run a scenario (built-in name or .toml file)"
+# run()'s arguments as this command's flags, for its messages
+FLAG_NAMES = {"stop_time": "--stop-time", "step_size": "--step", "algorithm": "--algorithm",
+              "parameter_set": "--parameter-set", "out_dir": "--out", "data_format": "--format",
+              "ssp": "--ssp", "use": "--use", "build": "uuv-cosim build --use ..."}
 
 
 def add_arguments(parser):
@@ -37,23 +39,12 @@ def add_arguments(parser):
 
 def run(args):
     scenario = scenarios.apply_overrides(scenarios.load(args.scenario), args.set)
-    # the time settings, checked under the names the user gave them
-    names = ("--stop-time" if args.stop_time is not None else "stop_time",
-             "--step" if args.step is not None else "step_size", "[record] interval")
-    readers.check_times(args.stop_time if args.stop_time is not None else scenario.stop_time,
-                        args.step if args.step is not None else scenario.step_size,
-                        scenario.record_interval, names=names,
-                        where="" if args.stop_time is not None or args.step is not None else str(scenario.path))
-    check_output_folder(args.out, "--out")
     panels = [p.strip() for p in args.plot.split(",") if p.strip()] if args.plot else None
-    if args.ssp and args.use:
-        raise VariantError("--use cannot apply to a built --ssp: choose the variants when building "
-                           "(uuv-cosim build --use ...)")
     try:
-        result = api.run(scenario, stop_time=args.stop_time, step_size=args.step, algorithm=args.algorithm,
-                         ssp=args.ssp, use=args.use, out_dir=Path(args.out), progress=True,
-                         overwrite=args.overwrite, parameter_set=args.parameter_set, data_format=args.format,
-                         plot_panels=panels, fmi=args.fmi)
+        result = runner.run(scenario, stop_time=args.stop_time, step_size=args.step, algorithm=args.algorithm,
+                            ssp=args.ssp, use=args.use, out_dir=args.out, progress=True,
+                            overwrite=args.overwrite, parameter_set=args.parameter_set, data_format=args.format,
+                            plot_panels=panels, fmi=args.fmi, names=FLAG_NAMES)
     except RunError as error:
         if error.results is not None:
             print_summary(error.results)

@@ -1,4 +1,6 @@
-"""Scenario files: what a run is, in TOML (read with the standard ``tomllib``).
+"""Scenario files: what a run is, in TOML (read by :mod:`cosim.readers`), parsed
+into a :class:`Scenario`; checking it against a loaded system is the runner's job
+(:mod:`cosim.runner.checks`, :mod:`cosim.runner.start_values`).
 
 Keys (all optional except ``stop_time``)::
 
@@ -7,7 +9,7 @@ Keys (all optional except ``stop_time``)::
     stop_time = 60.0                  # s
     step_size = 0.01                  # s, communication step
     algorithm = "gauss-seidel"        # or "jacobi"
-    use = { fins = "flapping" }       # block variants (cosim.variants), or paths to .fmu files
+    use = { fins = "flapping" }       # block variants (cosim.catalog), or paths to .fmu files
     [parameters]                      # start values before initialization
     "controller.K_r" = 1.0            #   component.variable = value
     [[schedule]]                      # changes during the run
@@ -18,13 +20,13 @@ Keys (all optional except ``stop_time``)::
     [record]
     interval = 1                      # record every n-th communication point
     variables = ["vehicle.depth"]     # default: every output of every component and every scheduled variable
-    [[metric]]                        # numbers printed in the summary (cosim.metrics)
+    [[metric]]                        # numbers printed in the summary
     name = "dive completion time"
-    kind = "completion_time"          # completion_time, overshoot, steady_rate, steady_value, settling_error
+    kind = "completion_time"          # a kind of cosim.scenario.metrics.KINDS
     signal = "vehicle.depth"
-    ...                               # the metric's arguments: t_command, target, window,
-                                      #   fraction, t_end, either_way (see cosim.metrics); start
-                                      #   documents the nominal start (the value at t_command counts)
+    ...                               # the kind's arguments (its row of KINDS): t_command, target,
+                                      #   window, fraction, t_end, either_way; start documents the
+                                      #   nominal start (the value at t_command counts)
     unit = "s"
     scale = 1.0                       # factor applied to the value for display (e.g. 100 for cm)
 """
@@ -35,6 +37,7 @@ from typing import Dict, List, Optional
 from .. import readers
 from ..errors import ScenarioError, did_you_mean
 from ..master.execution import Change
+from . import metrics
 
 BUILTIN_DIR = Path(__file__).resolve().parent / "builtins"
 
@@ -47,22 +50,15 @@ def builtin_names():
 def resolve_path(name_or_path):
     """A built-in scenario name or a path to a .toml file."""
     return readers.resolve(name_or_path, BUILTIN_DIR, "scenario")
+
+
 TOP_KEYS = {"description", "parameter_set", "stop_time", "step_size", "algorithm", "use", "parameters",
             "schedule", "record", "metric"}
 SCHEDULE_KEYS = {"time", "set", "value", "ramp"}
 RECORD_KEYS = {"interval", "variables"}
 ALGORITHMS = ("gauss-seidel", "jacobi")
-# every metric kind: its required arguments, its optional ones (besides name, kind, signal, unit, scale)
-METRIC_ARGUMENTS = {
-    "completion_time": ({"t_command", "target"}, {"start", "fraction", "either_way"}),
-    "overshoot": ({"t_command", "target"}, {"start", "t_end", "either_way"}),
-    "steady_rate": ({"window"}, set()),
-    "steady_value": ({"window"}, set()),
-    "settling_error": ({"target", "window"}, set()),
-}
-METRIC_KINDS = set(METRIC_ARGUMENTS)
 METRIC_COMMON = {"name", "kind", "signal", "unit", "scale"}
-METRIC_KEYS = METRIC_COMMON.union(*(r | o for r, o in METRIC_ARGUMENTS.values()))
+METRIC_KEYS = METRIC_COMMON.union(*(kind.arguments for kind in metrics.KINDS.values()))
 
 
 @dataclass
@@ -83,34 +79,29 @@ class Scenario:
     sources: Dict[str, str] = field(default_factory=dict)  # "component.variable" -> where its value was set
 
 
-def _metric(where, metric):
+def read_metric(where, metric):
+    """A ``[[metric]]`` table checked against its kind's row of :data:`metrics.KINDS`."""
     readers.refuse_unknown_keys(where, metric, METRIC_KEYS)
-    kind = metric.get("kind")
-    if kind not in METRIC_KINDS:
-        raise ScenarioError(f"{where}: kind {kind!r} is not one of {', '.join(sorted(METRIC_KINDS))}"
-                            f"{did_you_mean(kind, METRIC_KINDS)}")
-    required, optional = METRIC_ARGUMENTS[kind]
-    missing = sorted(required - set(metric))
+    name = metric.get("kind")
+    if name not in metrics.KINDS:
+        raise ScenarioError(f"{where}: kind {name!r} is not one of {', '.join(sorted(metrics.KINDS))}"
+                            f"{did_you_mean(name, metrics.KINDS)}")
+    kind = metrics.KINDS[name]
+    missing = sorted(kind.required - set(metric))
     if missing:
-        raise ScenarioError(f"{where}: a {kind} metric needs {', '.join(missing)}")
-    not_for_kind = sorted(set(metric) - METRIC_COMMON - required - optional)
+        raise ScenarioError(f"{where}: a {name} metric needs {', '.join(missing)}")
+    not_for_kind = sorted(set(metric) - METRIC_COMMON - kind.arguments)
     if not_for_kind:
-        raise ScenarioError(f"{where}: {', '.join(not_for_kind)} do(es) not apply to a {kind} metric "
-                            f"(its arguments: {', '.join(sorted(required | optional))})")
-    checked = {"name": readers.text(f"{where}: name", metric.get("name", kind)), "kind": kind}
+        raise ScenarioError(f"{where}: {', '.join(not_for_kind)} do(es) not apply to a {name} metric "
+                            f"(its arguments: {', '.join(sorted(kind.arguments))})")
+    checked = {"name": readers.text(f"{where}: name", metric.get("name", name)), "kind": name}
     readers.variable_name(f"{where}: signal", metric.get("signal"))
     checked["signal"] = metric["signal"]
-    for key in ("t_command", "target", "start", "t_end", "fraction", "scale"):
+    for key, read in metrics.ARGUMENT_READERS.items():
         if key in metric:
-            checked[key] = readers.number(f"{where}: {key}", metric[key])
-    if "fraction" in checked and not 0 < checked["fraction"] <= 1:
-        raise ScenarioError(f"{where}: fraction = {checked['fraction']!r} must lie in (0, 1]")
-    if "either_way" in metric:
-        if not isinstance(metric["either_way"], bool):
-            raise ScenarioError(f"{where}: either_way = {metric['either_way']!r} must be true or false")
-        checked["either_way"] = metric["either_way"]
-    if "window" in metric:
-        checked["window"] = readers.window(f"{where}: window", metric["window"])
+            checked[key] = read(f"{where}: {key}", metric[key])
+    if "scale" in metric:
+        checked["scale"] = readers.number(f"{where}: scale", metric["scale"])
     if "unit" in metric:
         checked["unit"] = readers.text(f"{where}: unit", metric["unit"])
     return checked
@@ -149,7 +140,8 @@ def load(name_or_path):
             if required not in entry:
                 raise ScenarioError(f"{where}: {required} is required")
         component, variable = readers.variable_name(f"{where}: set", entry["set"])
-        time, ramp = readers.number(f"{where}: time", entry["time"]), readers.number(f"{where}: ramp", entry.get("ramp", 0.0))
+        time = readers.number(f"{where}: time", entry["time"])
+        ramp = readers.number(f"{where}: ramp", entry.get("ramp", 0.0))
         if time < 0 or ramp < 0:
             raise ScenarioError(f"{where}: time and ramp must be >= 0 s (time = {time:g}, ramp = {ramp:g})")
         # a value with a unit ("30 cm") stays text until the system says the variable's unit
@@ -165,7 +157,7 @@ def load(name_or_path):
             readers.variable_name(f"{path}: [record] variables", target)
         scenario.record_variables = list(record["variables"])
     for i, metric in enumerate(readers.list_of_tables(f"{path}: metric", data.get("metric", []))):
-        scenario.metrics.append(_metric(f"{path}: [[metric]] #{i + 1}", metric))
+        scenario.metrics.append(read_metric(f"{path}: [[metric]] #{i + 1}", metric))
     readers.check_times(scenario.stop_time, scenario.step_size, scenario.record_interval,
                 names=("stop_time", "step_size", "[record] interval"), where=str(path))
     return scenario

@@ -1,8 +1,21 @@
-"""The metrics behind every reported number, each defined once.
+"""The metrics behind every reported number, each defined once, and the one table
+of metric kinds that the scenario parser and the runner both read.
 
-All take a time vector t (s) and a signal y (any unit) as numpy arrays.
+A new kind of metric is a function here and a row in :data:`KINDS`: its required
+and optional arguments (what a scenario's ``[[metric]]`` may write besides
+``name``, ``kind``, ``signal``, ``unit`` and ``scale``) and the reason it gives
+when it comes out NaN. A new argument is a reader in :data:`ARGUMENT_READERS`.
+
+Every function takes a time vector t (s) and a signal y (any unit) as numpy arrays.
 """
+import math
+from dataclasses import dataclass
+from typing import Callable, Optional
+
 import numpy as np
+
+from .. import readers
+from ..errors import ScenarioError
 
 
 def steady_rate(t, y, window):
@@ -10,7 +23,7 @@ def steady_rate(t, y, window):
     least-squares line through the samples in the window (unit of y per s)."""
     mask = (t >= window[0]) & (t <= window[1])
     if mask.sum() < 2:
-        raise ValueError(f"steady_rate: fewer than two samples in window {window}")
+        raise ValueError(f"steady_rate: fewer than two samples in window {tuple(window)}")
     slope, _ = np.polyfit(t[mask], y[mask], 1)
     return float(slope)
 
@@ -19,7 +32,7 @@ def steady_value(t, y, window):
     """Mean of y over the window (t_start, t_end)."""
     mask = (t >= window[0]) & (t <= window[1])
     if not mask.any():
-        raise ValueError(f"steady_value: no samples in window {window}")
+        raise ValueError(f"steady_value: no samples in window {tuple(window)}")
     return float(np.mean(y[mask]))
 
 
@@ -40,7 +53,7 @@ def _progress(t, y, t_command, target, either_way):
     return t[after], progress
 
 
-def completion_time(t, y, t_command, target, fraction=0.9, either_way=False, **_):
+def completion_time(t, y, t_command, target, fraction=0.9, either_way=False):
     """Time from the command at t_command until y first covers ``fraction`` of the
     change from its value at the command to ``target`` (s); NaN if it never does."""
     times, progress = _progress(t, y, t_command, target, either_way)
@@ -50,7 +63,7 @@ def completion_time(t, y, t_command, target, fraction=0.9, either_way=False, **_
     return float(times[reached[0]] - t_command)
 
 
-def overshoot(t, y, t_command, target, t_end=None, either_way=False, **_):
+def overshoot(t, y, t_command, target, t_end=None, either_way=False):
     """Largest excursion beyond the target, as a fraction of the commanded change
     (0 for an approach from one side); NaN if the response never covers 90 % of it."""
     times, progress = _progress(t, y, t_command, target, either_way)
@@ -65,7 +78,7 @@ def settling_error(t, y, target, window):
     """Largest |y - target| over the window (t_start, t_end)."""
     mask = (t >= window[0]) & (t <= window[1])
     if not mask.any():
-        raise ValueError(f"settling_error: no samples in window {window}")
+        raise ValueError(f"settling_error: no samples in window {tuple(window)}")
     return float(np.max(np.abs(y[mask] - target)))
 
 
@@ -73,3 +86,97 @@ def mean_abs_error(t, y, reference, window):
     """Mean |y - reference| over the window; reference is an array like y."""
     mask = (t >= window[0]) & (t <= window[1])
     return float(np.mean(np.abs(y[mask] - reference[mask])))
+
+
+def _never_completed(metric, end):
+    fraction = metric.get("fraction", 0.9)
+    return f"never reached {100 * fraction:g} % of the change within {end - metric['t_command']:g} s of the command"
+
+
+def _never_near_the_target(metric, end):
+    until = min(end, metric.get("t_end", end))
+    return f"never reached 90 % of the change by t = {until:g} s, so no overshoot is defined"
+
+
+@dataclass(frozen=True)
+class MetricKind:
+    """One kind of metric: its function, the arguments a scenario gives it, and why
+    a NaN it returned is NaN (``(metric, end of the run in s) -> reason``)."""
+    function: Callable
+    required: frozenset
+    optional: frozenset = frozenset()
+    noted: frozenset = frozenset()  # written for the reader of the scenario; the function does not take them
+    why_nan: Optional[Callable] = None
+
+    @property
+    def arguments(self):
+        """Every key a scenario may give a metric of this kind, besides the common ones."""
+        return self.required | self.optional | self.noted
+
+    def value(self, metric, t, y):
+        """The function on one recorded signal, with the metric's arguments."""
+        return self.function(t, y, **{key: metric[key] for key in self.required | self.optional if key in metric})
+
+
+KINDS = {
+    "completion_time": MetricKind(completion_time, frozenset({"t_command", "target"}),
+                                  frozenset({"fraction", "either_way"}), frozenset({"start"}), _never_completed),
+    "overshoot": MetricKind(overshoot, frozenset({"t_command", "target"}), frozenset({"t_end", "either_way"}),
+                            frozenset({"start"}), _never_near_the_target),
+    "steady_rate": MetricKind(steady_rate, frozenset({"window"})),
+    "steady_value": MetricKind(steady_value, frozenset({"window"})),
+    "settling_error": MetricKind(settling_error, frozenset({"target", "window"})),
+}
+
+
+def _fraction(where, value):
+    value = readers.number(where, value)
+    if not 0 < value <= 1:
+        raise ScenarioError(f"{where} = {value!r} must lie in (0, 1]")
+    return value
+
+
+def _true_or_false(where, value):
+    if not isinstance(value, bool):
+        raise ScenarioError(f"{where} = {value!r} must be true or false")
+    return value
+
+
+# every argument of any kind: (where, value) -> the checked value
+ARGUMENT_READERS = {"t_command": readers.number, "target": readers.number, "start": readers.number,
+                    "t_end": readers.number, "fraction": _fraction, "either_way": _true_or_false,
+                    "window": readers.window}
+
+
+def _beyond_the_run(metric, end):
+    """The reason of a NaN that any kind gives when its window or command lies past the end."""
+    if "window" in metric and metric["window"][0] > end:
+        a, b = metric["window"]
+        return f"window {a:g}-{b:g} s lies beyond the end of the run at {end:g} s"
+    if "t_command" in metric and metric["t_command"] >= end:
+        return f"the command at t = {metric['t_command']:g} s lies beyond the end of the run at {end:g} s"
+    return None
+
+
+def why_nan(metric, t):
+    """The reason a metric came out NaN, from its definition and the recorded times."""
+    end = float(t[-1])
+    rule = KINDS[metric["kind"]].why_nan
+    return _beyond_the_run(metric, end) or (rule(metric, end) if rule else None)
+
+
+def evaluate_metrics(scenario, results):
+    """({metric name: value in the metric's display unit}, {name: why it is NaN})."""
+    values, notes = {}, {}
+    t = results["time"]
+    for metric in scenario.metrics:
+        name, y = metric["name"], results[metric["signal"]]
+        try:
+            values[name] = KINDS[metric["kind"]].value(metric, t, y) * metric.get("scale", 1.0)
+        except ValueError as error:  # the run is too short for the metric's window, or the like
+            values[name] = float("nan")
+            notes[name] = str(error)
+        note = why_nan(metric, t) if not math.isfinite(values[name]) else None
+        if note:
+            notes[name] = note
+    return values, notes

@@ -107,6 +107,22 @@ def read_metric(where, metric):
     return checked
 
 
+def read_change(where, entry):
+    """A ``[[schedule]]`` entry as a :class:`Change`."""
+    readers.refuse_unknown_keys(where, entry, SCHEDULE_KEYS)
+    for required in ("time", "set", "value"):
+        if required not in entry:
+            raise ScenarioError(f"{where}: {required} is required")
+    component, variable = readers.variable_name(f"{where}: set", entry["set"])
+    time = readers.number(f"{where}: time", entry["time"])
+    ramp = readers.number(f"{where}: ramp", entry.get("ramp", 0.0))
+    if time < 0 or ramp < 0:
+        raise ScenarioError(f"{where}: time and ramp must be >= 0 s (time = {time:g}, ramp = {ramp:g})")
+    # a value with a unit ("30 cm") stays text until the system says the variable's unit
+    value = entry["value"] if isinstance(entry["value"], str) else readers.number(f"{where}: value", entry["value"])
+    return Change(time, component, variable, value, ramp)
+
+
 def load(name_or_path):
     """Read and check a whole scenario file; raises ScenarioError naming file and key."""
     path = resolve_path(name_or_path)
@@ -134,19 +150,7 @@ def load(name_or_path):
         scenario.parameters[key] = readers.start_value(f"{path}: [parameters] {key}", value)
         scenario.sources[key] = f"{path} [parameters]"
     for i, entry in enumerate(readers.list_of_tables(f"{path}: schedule", data.get("schedule", []))):
-        where = f"{path}: [[schedule]] #{i + 1}"
-        readers.refuse_unknown_keys(where, entry, SCHEDULE_KEYS)
-        for required in ("time", "set", "value"):
-            if required not in entry:
-                raise ScenarioError(f"{where}: {required} is required")
-        component, variable = readers.variable_name(f"{where}: set", entry["set"])
-        time = readers.number(f"{where}: time", entry["time"])
-        ramp = readers.number(f"{where}: ramp", entry.get("ramp", 0.0))
-        if time < 0 or ramp < 0:
-            raise ScenarioError(f"{where}: time and ramp must be >= 0 s (time = {time:g}, ramp = {ramp:g})")
-        # a value with a unit ("30 cm") stays text until the system says the variable's unit
-        value = entry["value"] if isinstance(entry["value"], str) else readers.number(f"{where}: value", entry["value"])
-        scenario.schedule.append(Change(time, component, variable, value, ramp))
+        scenario.schedule.append(read_change(f"{path}: [[schedule]] #{i + 1}", entry))
     record = readers.table(f"{path}: [record]", data.get("record", {}))
     readers.refuse_unknown_keys(f"{path}: [record]", record, RECORD_KEYS)
     scenario.record_interval = record.get("interval", 1)

@@ -8,10 +8,10 @@ nothing was tuned to them. All runs happen once, as `uuv-cosim paper` does.
 import numpy as np
 import pytest
 
-from cosim.reports import derivation, paper, sensitivity
 from cosim import build
-from cosim.scenario.metrics import evaluate_metrics
+from cosim.reports import derivation, paper, sensitivity
 from cosim.scenario.definition import load
+from cosim.scenario.metrics import evaluate_metrics
 
 
 @pytest.fixture(scope="module")

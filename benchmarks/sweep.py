@@ -16,9 +16,9 @@ import time
 from pathlib import Path
 
 import cosim
-import cosim.runner.api as api
+from cosim.runner.runner import execute, new_execution
 from cosim.scenario.definition import load as load_scenario
-from cosim.study import sweep as sweeps
+from cosim.study.sweep import sweep as sweeps
 from cosim.system import packaging
 from cosim.system.ssd import load_system
 
@@ -35,14 +35,14 @@ def bare_execution(ssp, runs):
     system = load_system(ssp)
     scenario = load_scenario("dive")
     scenario.stop_time = STOP_TIME
-    execution = api.new_execution(system, scenario)
-    api.execute(execution, scenario)  # instantiate outside the timing, as a sweep worker does once
+    execution = new_execution(system, scenario)
+    execute(execution, scenario)  # instantiate outside the timing, as a sweep worker does once
     total = 0.0
     try:
         for i in range(runs):
             scenario.parameters["controller.K_z"] = 250.0 + 10.0 * i
             started = time.perf_counter()
-            api.execute(execution, scenario)
+            execute(execution, scenario)
             total += time.perf_counter() - started
     finally:
         execution.terminate()

@@ -10,10 +10,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from cosim.fmu import build
 from cosim.readers import read_toml
 from cosim.reports import derivation, paper, sensitivity
-from cosim.runner.api import build, evaluate_metrics
 from cosim.scenario.definition import load
+from cosim.scenario.metrics import evaluate_metrics
 
 
 @pytest.fixture(scope="module")

@@ -14,14 +14,14 @@ import pytest
 from test_provenance import run_cli
 
 import cosim
-import cosim.runner.api as api
-from cosim.cli import main as cli
+from cosim.cli.main import main as cli
 from cosim.errors import SweepError
+from cosim.runner import runner
 from cosim.scenario.definition import load as load_scenario
-from cosim.study import sweep as sweeps
-from cosim.study import workers
 from cosim.study.expansion import expand
 from cosim.study.spec import load_spec
+from cosim.study.sweep import sweep as sweeps
+from cosim.study.sweep import workers
 from cosim.study.validation import check_values
 from cosim.system import packaging
 from cosim.system.ssd import load_system
@@ -118,10 +118,10 @@ def test_reset_instances_give_the_rows_of_fresh_ones(realistic_ssp):
     for s, gain, seed in ((first, 150.0, 1), (second, 450.0, 2)):
         s.stop_time = SHORT
         s.parameters.update({"controller.K_z": gain, "sensors.seed": seed})
-    execution = api.new_execution(system, first)
+    execution = runner.new_execution(system, first)
     try:
-        api.execute(execution, first)
-        reused, failure = api.execute(execution, second)
+        runner.execute(execution, first)
+        reused, failure = runner.execute(execution, second)
     finally:
         execution.terminate()
     assert failure is None

@@ -1,6 +1,6 @@
 """Observers: they receive the communication points and record, and change nothing.
 
-:class:`Recorder` is the one the runs use (:func:`cosim.runner.api.run`).
+:class:`Recorder` is the one the runs use (:func:`cosim.runner.runner.run`).
 """
 import numpy as np
 

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 from typing import Optional
 
 from ..catalog import use_table
-from ..runner.api import run
+from ..runner.runner import run
 from ..scenario.definition import load
 from ..study.workers import map_in_processes
 from . import sensitivity

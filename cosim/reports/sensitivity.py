@@ -19,8 +19,8 @@ import math
 from dataclasses import dataclass, field
 from typing import Dict, Optional, Tuple
 
-from ..runner.api import evaluate_metrics
 from ..scenario.definition import load
+from ..scenario.metrics import evaluate_metrics
 from ..study.workers import map_in_processes
 from . import derivation, pure_loop
 

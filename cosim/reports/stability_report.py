@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..runner.api import run
+from ..runner.runner import run
 from .stability import METHOD, MODES, NEUTRAL, VEHICLES, largest_real_part
 
 

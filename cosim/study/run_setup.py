@@ -5,12 +5,12 @@ multiplies.
 Shared by the workers (:mod:`cosim.study.workers`, setting up each run) and the
 check before any run (:mod:`cosim.study.validation`), so that both see a run's
 start values the same way; the values themselves are checked and converted by
-the runner's start-value check (``api._parameter_values``).
+the runner's start-value check (:func:`cosim.runner.start_values.start_values`).
 """
 import copy
 
 from ..errors import ScenarioError, SweepError, SystemDescriptionError
-from ..runner import api
+from ..runner.start_values import start_values
 from ..system.ssv import bound_parameter_file, read_ssv
 
 
@@ -73,7 +73,7 @@ def seeded_components(system):
 def checked_values(system, scenario, values, sources):
     """{variable: value in its declared unit} of checked start values (SweepError)."""
     try:
-        _, applied = api._parameter_values(system, scenario.parameter_set, values, sources)
+        _, applied = start_values(system, scenario.parameter_set, values, sources)
     except (ScenarioError, SystemDescriptionError) as error:
         raise SweepError(str(error)) from None
     return {variable: applied[variable]["value"] for variable in values}

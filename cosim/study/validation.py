@@ -9,13 +9,14 @@ the same in each of them.
 import copy
 
 from ..errors import ScenarioError, SweepError, did_you_mean
-from ..runner import api
+from ..runner.checks import record_list
+from ..runner.results import variants_of
 from .run_setup import base_scenario, checked_value, checked_values, nominal_value, seeded_components
 
 
 def check_values(spec, scenario, systems):
     """The spec with every value checked against each of the sweep's loaded
-    systems (``api._parameter_values``: names with a did-you-mean, types, declared
+    systems (:func:`cosim.runner.start_values.start_values`: names with a did-you-mean, types, declared
     ranges) and every value with a unit converted to the variable's declared unit;
     ``units`` {variable: declared unit} filled in. Checked: ``parameters`` (with the
     scenario's), each grid value, each choice, the bounds of uniform and integers,
@@ -72,7 +73,7 @@ def _check_random(spec, system, base, converted):
 
 def _check_traces(spec, system, base):
     try:
-        recorded = [f"{c}.{v}" for c, v in api._record_list(system, base)]
+        recorded = [f"{c}.{v}" for c, v in record_list(system, base)]
     except ScenarioError as error:
         raise SweepError(str(error)) from None
     for name in spec.traces:
@@ -84,7 +85,7 @@ def _check_traces(spec, system, base):
 def _check_seeds(spec, system):
     if spec.seeds and not seeded_components(system):
         raise SweepError(f"{spec.where}: seeds = {spec.seeds!r}: no component of this system has a seed parameter "
-                         f"(variants: {' '.join(f'{b}={v}' for b, v in api.variants_of(system).items())})")
+                         f"(variants: {' '.join(f'{b}={v}' for b, v in variants_of(system).items())})")
 
 
 def _nominal_named(system, scenario, variable, where):

@@ -23,7 +23,7 @@ from multiprocessing import get_context
 from pathlib import Path
 
 from ..errors import Interrupted, RunError, ScenarioError, SweepError, SystemDescriptionError, VariantError
-from ..runner import api
+from ..runner.runner import execute, new_execution
 from ..system.ssd import load_system
 from .run_setup import run_scenario
 
@@ -63,8 +63,8 @@ class Runner:
             scenario = run_scenario(system, self.scenario, self.spec, run, row)
             execution = self.executions.get(digest)
             if execution is None:
-                execution = self.executions[digest] = api.new_execution(system, scenario)
-            result, failure = api.execute(execution, scenario)
+                execution = self.executions[digest] = new_execution(system, scenario)
+            result, failure = execute(execution, scenario)
             if failure is not None:
                 self._discard(digest)
                 if isinstance(failure, Interrupted):

@@ -17,7 +17,7 @@ import math
 
 from fmus.common.parameters import parameter_set as set_values
 
-from ..catalog import DEFAULT_VARIANTS, VARIANTS
+from ..catalog import DEFAULT_VARIANTS, PARAMETER_SETS, VARIANTS
 from ..master.algorithms import GaussSeidel
 from ..master.manipulators import Schedule
 from ..master.observers import Recorder
@@ -133,7 +133,7 @@ def _check_schedule(system, slaves, schedule):
 
 
 def run(parameters=None, stop_time=20.0, step_size=0.01, schedule=(), record=("vehicle.depth",),
-        parameter_set="gen2", vehicle="6dof"):
+        parameter_set=PARAMETER_SETS[0], vehicle=DEFAULT_VARIANTS["vehicle"]):
     """Run the closed loop; returns a structured array with ``time`` and one column per record.
 
     parameters     {"component.variable": value} start values; None: the parameter set's

@@ -35,6 +35,7 @@ from pathlib import Path
 from typing import Dict, List, Optional
 
 from .. import readers
+from ..catalog import PARAMETER_SETS
 from ..errors import ScenarioError, did_you_mean
 from ..master.manipulators import Change
 from . import metrics
@@ -67,9 +68,9 @@ class Scenario:
     path: Optional[Path]
     stop_time: float
     description: str = ""
-    parameter_set: str = "gen2"
+    parameter_set: str = PARAMETER_SETS[0]
     step_size: float = 0.01
-    algorithm: str = "gauss-seidel"
+    algorithm: str = ALGORITHMS[0]
     use: Dict[str, str] = field(default_factory=dict)
     parameters: Dict[str, float] = field(default_factory=dict)
     schedule: List[Change] = field(default_factory=list)
@@ -130,11 +131,13 @@ def load(name_or_path):
     readers.refuse_unknown_keys(str(path), data, TOP_KEYS)
     if "stop_time" not in data:
         raise ScenarioError(f"{path}: stop_time is required")
+    # a key left out takes the Scenario's own default, written once there
     scenario = Scenario(name=path.stem, path=path, stop_time=readers.number(f"{path}: stop_time", data["stop_time"]),
                         description=readers.text(f"{path}: description", data.get("description", "")),
-                        parameter_set=readers.text(f"{path}: parameter_set", data.get("parameter_set", "gen2")),
-                        step_size=readers.number(f"{path}: step_size", data.get("step_size", 0.01)),
-                        algorithm=readers.text(f"{path}: algorithm", data.get("algorithm", "gauss-seidel")))
+                        parameter_set=readers.text(f"{path}: parameter_set",
+                                                   data.get("parameter_set", Scenario.parameter_set)),
+                        step_size=readers.number(f"{path}: step_size", data.get("step_size", Scenario.step_size)),
+                        algorithm=readers.text(f"{path}: algorithm", data.get("algorithm", Scenario.algorithm)))
     if scenario.algorithm not in ALGORITHMS:
         raise ScenarioError(f"{path}: algorithm {scenario.algorithm!r} is not gauss-seidel or jacobi"
                             f"{did_you_mean(scenario.algorithm, ALGORITHMS)}")

@@ -16,8 +16,8 @@ import numpy as np
 import pytest
 
 import cosim
-from cosim.cli.main import main as cli
-from cosim.cli.main import paper
+from cosim.cli import main as cli
+from cosim.cli import paper
 from cosim.readers import read_toml
 from cosim.reports import paper as paper_report
 from cosim.reports import sensitivity

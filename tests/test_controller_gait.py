@@ -12,7 +12,7 @@ from cosim.catalog import VARIANTS
 from cosim.errors import RunError
 from cosim.fmu.build import build_fmu
 from cosim.master.execution import Execution
-from cosim.scenario.definition import definition as scenarios
+from cosim.scenario import definition as scenarios
 from cosim.system.interface import interface_mismatches
 from cosim.system.ssd import SSD_TEMPLATE, load_system, parse_ssd
 from cosim.system.ssv import read_ssv, write_ssv

@@ -33,7 +33,7 @@ from test_portable import compile_host, run_clean, site_packages, values_printed
 import cosim
 import cosim.fmu.portable
 from cosim.catalog import DEFAULT_VARIANTS, VARIANTS
-from cosim.cli.main import main as cli
+from cosim.cli import main as cli
 from cosim.fmu.build import build_fmu
 from cosim.master.slaves import make_slave
 from cosim.system.interface import read_description

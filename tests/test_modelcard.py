@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pytest
 
-from cosim.cli.main import main as cli
+from cosim.cli import main as cli
 from cosim.reports import card_numbers, derivation, modelcard
 
 ROOT = Path(__file__).resolve().parent.parent

@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from cosim.fmu import build
+from cosim import build
 from cosim.readers import read_toml
 from cosim.reports import derivation, paper, sensitivity
 from cosim.scenario.definition import load

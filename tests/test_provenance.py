@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 import cosim
-from cosim.cli.main import main as cli
+from cosim.cli import main as cli
 from cosim.quantities import convert
 from cosim.reports import checkout
 from cosim.runner import outputs

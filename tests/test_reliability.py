@@ -23,8 +23,8 @@ from ssp_edit import edit_parameter_set
 import cosim
 import cosim.master.execution
 import cosim.runner.runner
-from cosim.cli.main import main as cli
-from cosim.cli.main import paper
+from cosim.cli import main as cli
+from cosim.cli import paper
 from cosim.errors import ScenarioError, SystemDescriptionError
 from cosim.scenario.definition import load
 from cosim.system.ssd import load_system

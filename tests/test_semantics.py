@@ -8,7 +8,7 @@ from fmpy.fmi2 import FMU2Slave
 
 import cosim
 from cosim.errors import ScenarioError
-from cosim.scenario.definition import metrics
+from cosim.scenario import metrics
 from fmus.vehicle.model import Vehicle
 
 

@@ -14,14 +14,14 @@ import pytest
 from test_provenance import run_cli
 
 import cosim
-from cosim.cli.main import main as cli
+from cosim.cli import main as cli
 from cosim.errors import SweepError
 from cosim.runner import runner
 from cosim.scenario.definition import load as load_scenario
+from cosim.study import sweep as sweeps
+from cosim.study import workers
 from cosim.study.expansion import expand
 from cosim.study.spec import load_spec
-from cosim.study.sweep import sweep as sweeps
-from cosim.study.sweep import workers
 from cosim.study.validation import check_values
 from cosim.system import packaging
 from cosim.system.ssd import load_system

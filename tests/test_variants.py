@@ -9,9 +9,9 @@ import pytest
 from toy_builder import build_toy
 
 import cosim
+from cosim import build
 from cosim.catalog import DEFAULT_VARIANTS, VARIANTS, parse_use
 from cosim.errors import VariantError
-from cosim.fmu import build
 from cosim.system.interface import interface_mismatches
 from cosim.system.ssd import SSD_TEMPLATE, load_system, parse_ssd
 from fmus.fins.model import QuasiSteadyFins

@@ -195,7 +195,7 @@ def test_every_variant_ssp_runs_in_libcosim(tmp_path, use):
     libcosim = pytest.importorskip("libcosimpy.CosimExecution", reason="libcosimpy is not installed")
     from libcosimpy.CosimObserver import CosimObserver
 
-    from cosim.fmu import build
+    from cosim import build
 
     ssp = build(tmp_path, use=use)
     execution = libcosim.CosimExecution.from_ssp_file(str(ssp), step_size=int(0.01 * 1e9))

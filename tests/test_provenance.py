@@ -64,7 +64,7 @@ def test_units_in_scenario_files_and_sweeps(ssp, tmp_path):
     result = cosim.run(scenario, ssp=ssp)
     assert result.overrides["controller.K_z"]["value"] == pytest.approx(200.0)
     assert result.overrides["vehicle.m"]["value"] == pytest.approx(15.0)
-    from cosim.study.sweep import sweep as study
+    from cosim.study import sweep as study
     table = study.sweep({"scenario": str(scenario), "grid": {"controller.K_z": ["1 deg/cm", "4 deg/cm"]}},
                         workers=1)
     assert [row["status"] for row in table.rows] == ["ok", "ok"]

@@ -29,6 +29,7 @@ from pathlib import Path
 from ..errors import PortabilityWarning
 
 LOADER_SOURCE = Path(__file__).with_name("pythonfmu_loader.c")
+LOADER_HEADERS = (Path(__file__).with_name("loader_python.h"),)  # included by the loader's source
 CONFIG_ENTRY = "resources/uuv_cosim_python.cfg"
 REAL_BINARY = "libpythonfmu-export.so"
 PLATFORMS = {2: "linux64", 3: "x86_64-linux"}  # the Linux binaries' folder in FMI 2.0 and 3.0
@@ -98,13 +99,15 @@ def compile_loader(fmi=2):
                       "so a host without Python must preload libpython (LD_PRELOAD) and put numpy on "
                       "PYTHONPATH; see the README", PortabilityWarning, stacklevel=3)
         return None
-    source = LOADER_SOURCE.read_bytes()
+    source = b"".join(path.read_bytes() for path in (LOADER_SOURCE, *LOADER_HEADERS))
     key = (compiler, hashlib.sha256(source).hexdigest(), fmi)
     if key not in _compiled:
         with tempfile.TemporaryDirectory(prefix="uuv_cosim_loader_") as tmp:
             target = Path(tmp) / "loader.so"
             # compiled from copies at fixed relative names: the bytes do not depend on the tree's location
             shutil.copyfile(LOADER_SOURCE, Path(tmp) / "loader.c")
+            for header in LOADER_HEADERS:
+                shutil.copyfile(header, Path(tmp) / header.name)
             version_flags = []
             if fmi == 3:
                 shutil.copytree(fmi3_headers(), Path(tmp) / "fmi3")

@@ -9,22 +9,24 @@
  * compiled with -DUUV_COSIM_FMI3, every FMI 3.0 function) and, at the first
  * fmi2Instantiate (fmi3InstantiateCoSimulation):
  *
- *   1. uses the host's Python when the process already has one (fmpy, libcosimpy,
- *      a statically linked /usr/bin/python3): it never loads a second libpython;
+ *   1. uses the host's Python when the process already has one running (fmpy,
+ *      libcosimpy, a statically linked /usr/bin/python3): it never loads a second
+ *      libpython; one in the process but not started (LD_PRELOAD) is started;
  *   2. otherwise loads the libpython named in resources/uuv_cosim_python.cfg
  *      (written at build time; overridden by UUV_COSIM_LIBPYTHON,
  *      UUV_COSIM_PYTHONHOME and UUV_COSIM_PYTHONPATH) with RTLD_GLOBAL, so that
- *      extension modules such as numpy's resolve the interpreter's symbols, and
- *      initializes it without signal handlers (a C host keeps its own Ctrl-C);
+ *      extension modules such as numpy's resolve the interpreter's symbols, checks
+ *      that its home holds a standard library, and starts it through
+ *      Py_InitializeFromConfig, keeping the host's signal handlers (loader_python.h);
  *   3. checks that numpy imports, then loads pythonfmu's binary beside this file
  *      and forwards every FMI call to it.
  *
  * Any failure is reported through the FMI logger and on stderr (some hosts, such
  * as ecos, show no FMU log and run on when instantiate fails), and the
- * instantiate function returns NULL: the host never crashes on a missing or
- * broken Python. pythonfmu's binary is unloaded with the loader; an
+ * instantiate function returns NULL: the host never crashes on a missing, broken
+ * or partial Python. pythonfmu's binary is unloaded with the loader; an
  * interpreter the loader started stays until the process ends: finalizing
- * Python under FMUs that may still use it is unsafe.
+ * Python under FMUs that may still use it is unsafe (release_python_state).
  *
  * Built by `uuv-cosim build` with: cc -shared -fPIC -O2 -s -fvisibility=hidden -ldl -lpthread,
  * for FMI 3.0 with -DUUV_COSIM_FMI3 -I<the FMI 3.0 headers pythonfmu3 ships>: the standard's
@@ -256,164 +258,36 @@ static int own_folder(char *out, size_t size) {
     return 1;
 }
 
-/* The Python to load: key = value lines of resources/uuv_cosim_python.cfg, then the
- * environment. UUV_COSIM_LIBPYTHON names another Python, so it also drops the
- * file's home and pythonpath (they belong to the Python it replaces). */
-struct runtime { char libpython[PATH_MAX], home[PATH_MAX], pythonpath[8192]; };
-
-static void read_config(const char *file, struct runtime *rt) {
-    FILE *f = fopen(file, "r");
-    char line[8192];
-    if (!f) return;
-    while (fgets(line, sizeof line, f)) {
-        char *key = line, *eq = strchr(line, '='), *value, *end;
-        if (line[0] == '#' || !eq) continue;
-        *eq = '\0';
-        value = eq + 1;
-        for (end = eq; end > key && (end[-1] == ' ' || end[-1] == '\t'); *--end = '\0') {}
-        while (*value == ' ' || *value == '\t') value++;
-        value[strcspn(value, "\r\n")] = '\0';
-        if (!strcmp(key, "libpython")) snprintf(rt->libpython, sizeof rt->libpython, "%s", value);
-        else if (!strcmp(key, "home")) snprintf(rt->home, sizeof rt->home, "%s", value);
-        else if (!strcmp(key, "pythonpath")) snprintf(rt->pythonpath, sizeof rt->pythonpath, "%s", value);
-    }
-    fclose(f);
-}
-
-static void choose_runtime(const char *config, struct runtime *rt) {
-    const char *lib = getenv("UUV_COSIM_LIBPYTHON"), *home = getenv("UUV_COSIM_PYTHONHOME"),
-               *path = getenv("UUV_COSIM_PYTHONPATH");
-    memset(rt, 0, sizeof *rt);
-    if (lib && *lib) snprintf(rt->libpython, sizeof rt->libpython, "%s", lib);
-    else read_config(config, rt);
-    if (home) snprintf(rt->home, sizeof rt->home, "%s", home);
-    if (path) snprintf(rt->pythonpath, sizeof rt->pythonpath, "%s", path);
-}
-
-/* Set an environment variable for the duration of Py_InitializeEx only. */
-struct saved_env { const char *name; char *old; int had; };
-
-static void push_env(struct saved_env *s, const char *name, const char *value, int prepend) {
-    const char *old = getenv(name);
-    s->name = name;
-    s->had = old != NULL;
-    s->old = old ? strdup(old) : NULL;
-    if (!value || !*value) return;
-    if (prepend && old && *old) {
-        size_t n = strlen(value) + strlen(old) + 2;
-        char *joined = malloc(n);
-        snprintf(joined, n, "%s:%s", value, old);
-        setenv(name, joined, 1);
-        free(joined);
-    } else if (!old) {
-        setenv(name, value, 1);
-    }
-}
-
-static void pop_env(struct saved_env *s) {
-    if (s->had) setenv(s->name, s->old, 1);
-    else unsetenv(s->name);
-    free(s->old);
-}
-
-/* The Python C API, looked up at run time (no Python headers at build time). */
-typedef void *PyObj;
-
-static int start_python(const char *config) {
-    struct runtime rt;
-    void *py = RTLD_DEFAULT;
-    int (*is_initialized)(void) = (int (*)(void))dlsym(RTLD_DEFAULT, "Py_IsInitialized");
-
-    if (!is_initialized) {
-        choose_runtime(config, &rt);
-        if (!*rt.libpython) {
-            fail("no Python to run on: %s names no libpython and UUV_COSIM_LIBPYTHON is not set "
-                 "(set it to a libpython3.x.so of a CPython 3 that has numpy)", config);
-            return 0;
-        }
-        if (!(py = dlopen(rt.libpython, RTLD_NOW | RTLD_GLOBAL))) {
-            fail("cannot load libpython '%s' (from %s): %s; point UUV_COSIM_LIBPYTHON at a "
-                 "libpython3.x.so of a CPython 3 that has numpy",
-                 rt.libpython, getenv("UUV_COSIM_LIBPYTHON") ? "UUV_COSIM_LIBPYTHON" : config, dlerror());
-            return 0;
-        }
-        is_initialized = (int (*)(void))dlsym(py, "Py_IsInitialized");
-        if (!is_initialized) {
-            fail("'%s' is not a libpython (no Py_IsInitialized)", rt.libpython);
-            return 0;
-        }
-    }
-    if (is_initialized()) return 1; /* the host's interpreter, or another FMU's loader started it */
-
-    {
-        void (*initialize)(int) = (void (*)(int))dlsym(py, "Py_InitializeEx");
-        PyObj (*import)(const char *) = (PyObj(*)(const char *))dlsym(py, "PyImport_ImportModule");
-        void (*fetch)(PyObj *, PyObj *, PyObj *) = (void (*)(PyObj *, PyObj *, PyObj *))dlsym(py, "PyErr_Fetch");
-        PyObj (*to_str)(PyObj) = (PyObj(*)(PyObj))dlsym(py, "PyObject_Str");
-        const char *(*utf8)(PyObj) = (const char *(*)(PyObj))dlsym(py, "PyUnicode_AsUTF8");
-        void (*decref)(PyObj) = (void (*)(PyObj))dlsym(py, "Py_DecRef");
-        void *(*save_thread)(void) = (void *(*)(void))dlsym(py, "PyEval_SaveThread");
-        struct saved_env home, path;
-        char landmark[PATH_MAX + 64];
-        PyObj numpy;
-
-        if (!initialize || !import || !fetch || !to_str || !utf8 || !decref || !save_thread) {
-            fail("'%s' lacks the Python C API functions this loader needs", rt.libpython);
-            return 0;
-        }
-        /* a wrong home makes Py_InitializeEx exit the process: check Python's own landmark first */
-        if (*rt.home) {
-            int found = 0;
-            const char *version = strstr(rt.libpython, "libpython");
-            char series[16] = "";
-            if (version && sscanf(version, "libpython%15[0-9.]", series) == 1) {
-                size_t n = strlen(series);
-                while (n && (series[n - 1] == '.')) series[--n] = '\0';
-                snprintf(landmark, sizeof landmark, "%s/lib/python%s/os.py", rt.home, series);
-                found = access(landmark, R_OK) == 0;
-            }
-            if (!found) {
-                fail("Python home '%s' holds no standard library for %s (looked for %s); "
-                     "set UUV_COSIM_PYTHONHOME to that Python's sys.base_prefix",
-                     rt.home, rt.libpython, *series ? landmark : "lib/python3.x/os.py");
-                return 0;
-            }
-        }
-        push_env(&home, "PYTHONHOME", rt.home, 0);
-        push_env(&path, "PYTHONPATH", rt.pythonpath, 1);
-        initialize(0); /* 0: no signal handlers, the host keeps SIGINT */
-        pop_env(&path);
-        pop_env(&home);
-
-        numpy = import("numpy");
-        if (!numpy) {
-            PyObj type = NULL, value = NULL, traceback = NULL, text = NULL;
-            const char *why = NULL;
-            fetch(&type, &value, &traceback);
-            if (value && (text = to_str(value))) why = utf8(text);
-            fail("the Python of '%s' cannot import numpy (%s); pythonpath was '%s': "
-                 "set UUV_COSIM_PYTHONPATH to the site-packages that holds numpy",
-                 rt.libpython, why ? why : "unknown error", rt.pythonpath);
-            if (text) decref(text);
-            if (type) decref(type);
-            if (value) decref(value);
-            if (traceback) decref(traceback);
-            save_thread();
-            return 0;
-        }
-        decref(numpy);
-        save_thread(); /* release the GIL: pythonfmu takes it per call (PyGILState_Ensure) */
-    }
-    return 1;
-}
+#include "loader_python.h"
 
 /* pythonfmu's binary, held only as long as this loader is: its static objects
  * hold Python objects, and their destructors must run when the host unloads the
  * FMU (the interpreter still alive), as they would without the loader, not at
  * process exit after a Python host has finalized its interpreter. */
 static void *real_library;
+static void (*drop_python_state)(void); /* pythonfmu's finalizePythonInterpreter */
+
+/* pythonfmu's binary drops its global shared_ptr<PyState> (finalizePythonInterpreter)
+ * in an __attribute__((destructor)), which runs when the binary is unloaded. Being C++
+ * with unique symbols, it is never unloaded before the process ends (dlclose leaves
+ * it), so that destructor runs in exit's _dl_fini, after exit() has destroyed the
+ * shared_ptr itself (a static object, destroyed through __cxa_atexit): it releases
+ * the freed control block again (valgrind: invalid read in finalizePythonInterpreter;
+ * now and then "free(): corrupted unsorted chunks", exit 134). The loader drops the
+ * reference itself while it is alive, when it is unloaded or, for a host that exits
+ * without unloading it, from an atexit handler registered after pythonfmu's binary
+ * was loaded (so it runs before those static destructors): the late destructor then
+ * finds it empty. Dropping it finalizes nothing: pythonfmu started no interpreter
+ * here (this loader's, or the host's, ran first), and the loader's is never finalized
+ * under objects other FMUs may still hold. Instances still alive keep their own
+ * reference, and pythonfmu's binary stays loaded for a host's exit-time frees. */
+static void release_python_state(void) {
+    if (drop_python_state) drop_python_state();
+    drop_python_state = NULL;
+}
 
 __attribute__((destructor)) static void unload_real_binary(void) {
+    release_python_state();
     if (real_library) dlclose(real_library);
     real_library = NULL;
 }
@@ -440,6 +314,8 @@ static int load_real_binary(const char *folder) {
     LOOK_UP(fmi3EnterInitializationMode, , )
 #endif
     STATUS_FUNCTIONS(LOOK_UP)
+    *(void **)&drop_python_state = dlsym(lib, "finalizePythonInterpreter");
+    if (drop_python_state && atexit(release_python_state) != 0) drop_python_state = NULL;
     return 1;
 }
 

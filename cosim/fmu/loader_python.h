@@ -1,0 +1,251 @@
+/*
+ * The uuv-cosim loader's Python start (included once, by pythonfmu_loader.c, which
+ * defines fail()). start_python() leaves the process with a running interpreter
+ * whose GIL is released, or returns 0 after fail(): it never ends the host.
+ *
+ * Which interpreter:
+ *   - the process's own, when it has one running (fmpy, libcosimpy, our master);
+ *   - a libpython already in the process's global scope but not started (a host run
+ *     with LD_PRELOAD=<libpython>, pythonfmu's documented workaround, or a C program
+ *     linked with libpython): that one is started. Loading the recorded one beside it
+ *     would put two libpythons in the process, and pythonfmu's binary and every
+ *     extension module would bind to whichever the global scope lists first. It gets
+ *     the recorded home and pythonpath only when it is the recorded file;
+ *   - otherwise the recorded one (resources/uuv_cosim_python.cfg, or the environment).
+ *
+ * The start goes through Py_InitializeFromConfig, whose PyStatus reports a failure
+ * (Py_InitializeEx ends the process on one), after a check that the home really
+ * holds a standard library. An interpreter the loader starts is never finalized:
+ * see release_python_state() in pythonfmu_loader.c.
+ */
+#include <signal.h>
+
+/* The Python to load: key = value lines of resources/uuv_cosim_python.cfg, then the
+ * environment. UUV_COSIM_LIBPYTHON names another Python, so it also drops the
+ * file's home and pythonpath (they belong to the Python it replaces). */
+struct runtime { char libpython[PATH_MAX], home[PATH_MAX], pythonpath[8192]; };
+
+static void read_config(const char *file, struct runtime *rt) {
+    FILE *f = fopen(file, "r");
+    char line[8192];
+    if (!f) return;
+    while (fgets(line, sizeof line, f)) {
+        char *key = line, *eq = strchr(line, '='), *value, *end;
+        if (line[0] == '#' || !eq) continue;
+        *eq = '\0';
+        value = eq + 1;
+        for (end = eq; end > key && (end[-1] == ' ' || end[-1] == '\t'); *--end = '\0') {}
+        while (*value == ' ' || *value == '\t') value++;
+        value[strcspn(value, "\r\n")] = '\0';
+        if (!strcmp(key, "libpython")) snprintf(rt->libpython, sizeof rt->libpython, "%s", value);
+        else if (!strcmp(key, "home")) snprintf(rt->home, sizeof rt->home, "%s", value);
+        else if (!strcmp(key, "pythonpath")) snprintf(rt->pythonpath, sizeof rt->pythonpath, "%s", value);
+    }
+    fclose(f);
+}
+
+static void choose_runtime(const char *config, struct runtime *rt) {
+    const char *lib = getenv("UUV_COSIM_LIBPYTHON"), *home = getenv("UUV_COSIM_PYTHONHOME"),
+               *path = getenv("UUV_COSIM_PYTHONPATH");
+    memset(rt, 0, sizeof *rt);
+    if (lib && *lib) snprintf(rt->libpython, sizeof rt->libpython, "%s", lib);
+    else read_config(config, rt);
+    if (home) snprintf(rt->home, sizeof rt->home, "%s", home);
+    if (path) snprintf(rt->pythonpath, sizeof rt->pythonpath, "%s", path);
+}
+
+static int same_file(const char *a, const char *b) {
+    char real_a[PATH_MAX], real_b[PATH_MAX];
+    return realpath(a, real_a) && realpath(b, real_b) && !strcmp(real_a, real_b);
+}
+
+/* The libpython already in the global scope (see the header): from here on the
+ * runtime names it, with the recorded home and pythonpath only if it is the
+ * recorded file (the environment's still apply). */
+static void adopt_loaded_libpython(void *is_initialized, struct runtime *rt) {
+    Dl_info info;
+    memset(&info, 0, sizeof info);
+    if (!dladdr(is_initialized, &info) || !info.dli_fname) return;
+    if (*rt->libpython && same_file(info.dli_fname, rt->libpython)) return;
+    snprintf(rt->libpython, sizeof rt->libpython, "%s", info.dli_fname);
+    if (!getenv("UUV_COSIM_PYTHONHOME")) rt->home[0] = '\0';
+    if (!getenv("UUV_COSIM_PYTHONPATH")) rt->pythonpath[0] = '\0';
+}
+
+/* The handle of the libpython to start in *py (RTLD_DEFAULT, which is NULL: the one
+ * in the global scope); 1, or 0 after fail(). */
+static int open_libpython(const char *config, struct runtime *rt, void **py) {
+    void *is_initialized = dlsym(RTLD_DEFAULT, "Py_IsInitialized");
+    choose_runtime(config, rt);
+    *py = RTLD_DEFAULT;
+    if (is_initialized) {
+        adopt_loaded_libpython(is_initialized, rt);
+        return 1;
+    }
+    if (!*rt->libpython) {
+        fail("no Python to run on: %s names no libpython and UUV_COSIM_LIBPYTHON is not set "
+             "(set it to a libpython3.x.so of a CPython 3 that has numpy)", config);
+        return 0;
+    }
+    if (!(*py = dlopen(rt->libpython, RTLD_NOW | RTLD_GLOBAL))) {
+        fail("cannot load libpython '%s' (from %s): %s; point UUV_COSIM_LIBPYTHON at a "
+             "libpython3.x.so of a CPython 3 that has numpy",
+             rt->libpython, getenv("UUV_COSIM_LIBPYTHON") ? "UUV_COSIM_LIBPYTHON" : config, dlerror());
+        return 0;
+    }
+    if (!dlsym(*py, "Py_IsInitialized")) {
+        fail("'%s' is not a libpython (no Py_IsInitialized)", rt->libpython);
+        return 0;
+    }
+    return 1;
+}
+
+/* A wrong or partial home makes CPython fail deep in its start (or, through
+ * Py_InitializeEx, end the process): check first that it holds a standard library,
+ * as a folder (os.py, the encodings package, the extension modules' lib-dynload) or
+ * as CPython's zip (lib/pythonXY.zip). The version comes from the library itself. */
+static int check_home(void *py, const struct runtime *rt) {
+    const char *(*get_version)(void) = (const char *(*)(void))dlsym(py, "Py_GetVersion");
+    static const char *const landmarks[] = {"os.py", "encodings/__init__.py", "lib-dynload"};
+    char path[PATH_MAX + 64];
+    int major = 0, minor = 0;
+    if (!*rt->home) return 1; /* no home given: CPython finds its own, and reports failure below */
+    if (!get_version || sscanf(get_version(), "%d.%d", &major, &minor) != 2) {
+        fail("'%s' does not say its version (Py_GetVersion)", rt->libpython);
+        return 0;
+    }
+    snprintf(path, sizeof path, "%s/lib/python%d%d.zip", rt->home, major, minor);
+    if (access(path, R_OK) == 0) return 1;
+    for (size_t i = 0; i < sizeof landmarks / sizeof *landmarks; i++) {
+        snprintf(path, sizeof path, "%s/lib/python%d.%d/%s", rt->home, major, minor, landmarks[i]);
+        if (access(path, R_OK) != 0) {
+            fail("Python home '%s' holds no standard library for %s (Python %d.%d; %s is missing); "
+                 "set UUV_COSIM_PYTHONHOME to that Python's sys.base_prefix",
+                 rt->home, rt->libpython, major, minor, path);
+            return 0;
+        }
+    }
+    return 1;
+}
+
+/* Set an environment variable while CPython reads its configuration only. */
+struct saved_env { const char *name; char *old; int had; };
+
+static void push_env(struct saved_env *s, const char *name, const char *value, int prepend) {
+    const char *old = getenv(name);
+    s->name = name;
+    s->had = old != NULL;
+    s->old = old ? strdup(old) : NULL;
+    if (!value || !*value) return;
+    if (prepend && old && *old) {
+        size_t n = strlen(value) + strlen(old) + 2;
+        char *joined = malloc(n);
+        if (!joined) return;
+        snprintf(joined, n, "%s:%s", value, old);
+        setenv(name, joined, 1);
+        free(joined);
+    } else if (!old) {
+        setenv(name, value, 1);
+    }
+}
+
+static void pop_env(struct saved_env *s) {
+    if (s->had) setenv(s->name, s->old, 1);
+    else unsetenv(s->name);
+    free(s->old);
+}
+
+/* CPython's PyStatus (Include/cpython/initconfig.h, the same layout since 3.8). */
+typedef struct { int type; const char *func, *err_msg; int exitcode; } PyStatus;
+/* PyConfig's layout changes with the version: CPython fills it, the loader only holds
+ * the memory (larger than any version's PyConfig) and hands it back. */
+static union { char bytes[16384]; long double align; } py_config;
+
+/* The signals CPython's start takes over (SIGINT's handler, SIGPIPE and SIGXFSZ
+ * ignored): the host keeps its own, as Py_InitializeEx(0) would leave them. */
+static const int host_signals[] = {SIGINT, SIGPIPE, SIGXFSZ};
+
+/* Start the interpreter of py; 1, or 0 after fail(). */
+static int initialize(void *py, const struct runtime *rt) {
+    void (*init_config)(void *) = (void (*)(void *))dlsym(py, "PyConfig_InitPythonConfig");
+    PyStatus (*start)(const void *) = (PyStatus(*)(const void *))dlsym(py, "Py_InitializeFromConfig");
+    void (*clear_config)(void *) = (void (*)(void *))dlsym(py, "PyConfig_Clear");
+    struct sigaction saved[sizeof host_signals / sizeof *host_signals];
+    struct saved_env home, path;
+    PyStatus status;
+
+    if (!init_config || !start || !clear_config) {
+        fail("'%s' lacks Py_InitializeFromConfig (a CPython before 3.8?)", rt->libpython);
+        return 0;
+    }
+    memset(saved, 0, sizeof saved);
+    memset(&status, 0, sizeof status);
+    for (size_t i = 0; i < sizeof host_signals / sizeof *host_signals; i++) sigaction(host_signals[i], NULL, &saved[i]);
+    push_env(&home, "PYTHONHOME", rt->home, 0);
+    push_env(&path, "PYTHONPATH", rt->pythonpath, 1);
+    init_config(&py_config); /* reads PYTHONHOME and PYTHONPATH, set just above */
+    status = start(&py_config);
+    clear_config(&py_config);
+    pop_env(&path);
+    pop_env(&home);
+    for (size_t i = 0; i < sizeof host_signals / sizeof *host_signals; i++) sigaction(host_signals[i], &saved[i], NULL);
+    if (status.type != 0) {
+        fail("the Python of '%s' did not start (home '%s', pythonpath '%s'): %s%s%s", rt->libpython,
+             rt->home, rt->pythonpath, status.func ? status.func : "", status.func ? ": " : "",
+             status.err_msg ? status.err_msg : "exit requested");
+        return 0;
+    }
+    return 1;
+}
+
+typedef void *PyObj;
+
+/* numpy, which the blocks compute with, imports; 1, or 0 after fail(). The GIL is held. */
+static int check_numpy(void *py, const struct runtime *rt) {
+    PyObj (*import)(const char *) = (PyObj(*)(const char *))dlsym(py, "PyImport_ImportModule");
+    void (*fetch)(PyObj *, PyObj *, PyObj *) = (void (*)(PyObj *, PyObj *, PyObj *))dlsym(py, "PyErr_Fetch");
+    PyObj (*to_str)(PyObj) = (PyObj(*)(PyObj))dlsym(py, "PyObject_Str");
+    const char *(*utf8)(PyObj) = (const char *(*)(PyObj))dlsym(py, "PyUnicode_AsUTF8");
+    void (*decref)(PyObj) = (void (*)(PyObj))dlsym(py, "Py_DecRef");
+    PyObj numpy, type = NULL, value = NULL, traceback = NULL, text = NULL;
+    const char *why = NULL;
+
+    if (!import || !fetch || !to_str || !utf8 || !decref) {
+        fail("'%s' lacks the Python C API functions this loader needs", rt->libpython);
+        return 0;
+    }
+    if ((numpy = import("numpy"))) {
+        decref(numpy);
+        return 1;
+    }
+    fetch(&type, &value, &traceback);
+    if (value && (text = to_str(value))) why = utf8(text);
+    fail("the Python of '%s' cannot import numpy (%s); pythonpath was '%s': "
+         "set UUV_COSIM_PYTHONPATH to the site-packages that holds numpy",
+         rt->libpython, why ? why : "unknown error", rt->pythonpath);
+    if (text) decref(text);
+    if (type) decref(type);
+    if (value) decref(value);
+    if (traceback) decref(traceback);
+    return 0;
+}
+
+static int start_python(const char *config) {
+    static struct runtime rt; /* static: 12 kB off the host's (possibly small) thread stack */
+    void *py = RTLD_DEFAULT, *(*save_thread)(void);
+    int (*is_initialized)(void);
+    int usable;
+
+    if (!open_libpython(config, &rt, &py)) return 0;
+    is_initialized = (int (*)(void))dlsym(py, "Py_IsInitialized");
+    if (is_initialized && is_initialized()) return 1; /* the host's, or another FMU's loader started it */
+    save_thread = (void *(*)(void))dlsym(py, "PyEval_SaveThread");
+    if (!is_initialized || !save_thread) {
+        fail("'%s' lacks the Python C API functions this loader needs", rt.libpython);
+        return 0;
+    }
+    if (!check_home(py, &rt) || !initialize(py, &rt)) return 0;
+    usable = check_numpy(py, &rt);
+    save_thread(); /* release the GIL: pythonfmu takes it per call (PyGILState_Ensure) */
+    return usable;
+}

@@ -34,6 +34,7 @@ import cosim
 from cosim.catalog import DEFAULT_VARIANTS, VARIANTS
 from cosim.fmu import portable
 from cosim.fmu.build import build_fmu
+from cosim.scenario import definition as scenarios
 
 HOSTS = Path(__file__).with_name("hosts")
 STEP = 0.01
@@ -202,19 +203,23 @@ def test_a_missing_python_in_ecos_is_said_on_stderr(built, hosts, tmp_path):
     assert "uuv-cosim loader: cannot load libpython '/nonexistent/libpython3.11.so'" in done.stderr
 
 
+def unpack(fmu, folder):
+    """(the unpacked folder, the model identifier, the GUID) of an FMI 2.0 FMU."""
+    with zipfile.ZipFile(fmu) as archive:
+        archive.extractall(folder)
+    return folder, fmu.stem, read_model_description(fmu).guid
+
+
 @pytest.fixture(scope="module")
 def unpacked_fins(built, tmp_path_factory):
     _, fmus = built
-    folder = tmp_path_factory.mktemp("unpacked_fins")
-    with zipfile.ZipFile(fmus["fins"]) as archive:
-        archive.extractall(folder)
-        guid = archive.read("modelDescription.xml").decode().split('guid="')[1].split('"')[0]
-    return folder, fmus["fins"].stem, guid
+    return unpack(fmus["fins"], tmp_path_factory.mktemp("unpacked_fins"))
 
 
-def instantiate(hosts, unpacked, **environment):
+def instantiate(hosts, unpacked, *steps, **environment):
+    """The C host's output: instantiate only, or with ``steps`` also run, free and unload."""
     folder, identifier, guid = unpacked
-    return run_clean([hosts["instantiate"], folder, identifier, guid], folder, **environment)
+    return run_clean([hosts["instantiate"], folder, identifier, guid, *steps], folder, **environment)
 
 
 def test_the_recorded_python_starts_in_a_c_host(hosts, unpacked_fins):
@@ -231,6 +236,46 @@ def test_no_usable_python_is_a_logged_error_and_null(hosts, unpacked_fins, envir
     printed = instantiate(hosts, unpacked_fins, **environment)
     assert "instance: NULL" in printed
     assert "status=3 category=logStatusError: uuv-cosim loader: " + message in printed
+
+
+def test_a_partial_python_home_is_refused_before_python_starts(hosts, unpacked_fins, tmp_path):
+    """A home holding only os.py once passed the loader's check, and CPython then ended the host."""
+    series = sysconfig.get_python_version()
+    (tmp_path / "lib" / f"python{series}").mkdir(parents=True)
+    (tmp_path / "lib" / f"python{series}" / "os.py").touch()
+    printed = instantiate(hosts, unpacked_fins, UUV_COSIM_PYTHONHOME=str(tmp_path))
+    assert "instance: NULL" in printed
+    assert (f"uuv-cosim loader: Python home '{tmp_path}' holds no standard library for "
+            f"{portable.shared_libpython()} (Python {series}; "
+            f"{tmp_path}/lib/python{series}/encodings/__init__.py is missing)") in printed
+
+
+def test_a_broken_standard_library_is_a_logged_error_not_an_exit(hosts, unpacked_fins, tmp_path):
+    """Every landmark there, but the encodings package fails: CPython's start reports it
+    (Py_InitializeFromConfig's PyStatus) and the host goes on."""
+    library = tmp_path / "lib" / f"python{sysconfig.get_python_version()}"
+    (library / "encodings").mkdir(parents=True)
+    (library / "lib-dynload").mkdir()
+    (library / "os.py").touch()
+    (library / "encodings" / "__init__.py").write_text("raise ImportError('a broken standard library')\n")
+    printed = instantiate(hosts, unpacked_fins, 1, UUV_COSIM_PYTHONHOME=str(tmp_path))
+    assert "instance: NULL" in printed
+    assert (f"uuv-cosim loader: the Python of '{portable.shared_libpython()}' did not start (home '{tmp_path}'"
+            in printed)
+    assert "init_fs_encoding: failed to get the Python codec of the filesystem encoding" in printed
+
+
+def test_a_preloaded_libpython_is_started_and_runs_the_fmu(hosts, unpacked_fins):
+    """LD_PRELOAD=<libpython> (pythonfmu's documented workaround): a libpython in the
+    process but not started. The loader starts that one, with the recorded home."""
+    printed = instantiate(hosts, unpacked_fins, 100, LD_PRELOAD=portable.shared_libpython())
+    assert "instance: created" in printed and "steps: 100, status: OK" in printed
+
+
+def test_a_preloaded_libpython_is_checked_like_the_recorded_one(hosts, unpacked_fins):
+    printed = instantiate(hosts, unpacked_fins, 1, LD_PRELOAD=portable.shared_libpython(),
+                          UUV_COSIM_PYTHONHOME="/nonexistent")
+    assert "instance: NULL" in printed and "Python home '/nonexistent' holds no standard library" in printed
 
 
 def test_a_python_without_numpy_is_a_logged_error_and_null(hosts, unpacked_fins):
@@ -274,3 +319,64 @@ def test_without_a_compiler_the_build_warns_and_keeps_pythonfmus_binary(tmp_path
     with zipfile.ZipFile(fmu) as archive:
         names = archive.namelist()
     assert f"binaries/linux64/{fmu.stem}.so" in names and portable.CONFIG_ENTRY not in names
+
+
+VALGRIND_SUPPRESSIONS = HOSTS / "valgrind.supp"
+
+
+def run_under_valgrind(hosts, unpacked, steps, **environment):
+    """valgrind's report of the C host loading, running ``steps`` steps, freeing and unloading an FMU."""
+    valgrind = shutil.which("valgrind")
+    assert valgrind, "the test needs valgrind (apt-get install valgrind; .ci/run installs it)"
+    folder, identifier, guid = unpacked
+    done = subprocess.run([valgrind, "--error-exitcode=99", f"--suppressions={VALGRIND_SUPPRESSIONS}",
+                           hosts["instantiate"], folder, identifier, guid, str(steps)],
+                          cwd=folder, env=clean_environment(**environment), capture_output=True, text=True,
+                          timeout=900)
+    return done.returncode, done.stdout, done.stderr
+
+
+@pytest.mark.parametrize("block", sorted(BLOCK_OUTPUT))
+def test_each_fmu_in_a_c_host_under_valgrind(built, hosts, block, tmp_path):
+    """No invalid read or write, no jump on an uninitialised value, in the loader, in
+    pythonfmu's binary or in the interpreter, from dlopen to exit (what is suppressed,
+    and why: tests/hosts/valgrind.supp)."""
+    _, fmus = built
+    status, printed, report = run_under_valgrind(hosts, unpack(fmus[block], tmp_path), 10)
+    assert "instance: created" in printed and "steps: 10, status: OK" in printed, report
+    assert status == 0 and "ERROR SUMMARY: 0 errors" in report, report
+
+
+def test_a_preloaded_libpython_under_valgrind(hosts, unpacked_fins):
+    """With LD_PRELOAD the loader once read an uninitialised struct (garbage as the home)."""
+    status, printed, report = run_under_valgrind(hosts, unpacked_fins, 10, LD_PRELOAD=portable.shared_libpython())
+    assert "steps: 10, status: OK" in printed, report
+    assert status == 0 and "ERROR SUMMARY: 0 errors" in report, report
+
+
+def test_the_fmus_declare_the_experiment_they_are_validated_at(built, tmp_path):
+    """FMI 2.0 and 3.0: the dive's communication step and stop time, so a host needs no flags."""
+    dive = scenarios.load("dive")
+    _, fmus = built
+    fmi3 = build_fmu(VARIANTS["fins"][DEFAULT_VARIANTS["fins"]], tmp_path, fmi=3)
+    for fmu in [*fmus.values(), fmi3]:
+        experiment = read_model_description(fmu).defaultExperiment
+        assert experiment is not None, fmu
+        assert (float(experiment.startTime), float(experiment.stopTime), float(experiment.stepSize)) == \
+            (0.0, dive.stop_time, dive.step_size), fmu
+        assert experiment.tolerance is None  # co-simulation: the blocks take no tolerance
+
+
+def test_a_host_that_reads_the_default_experiment_needs_no_step_or_stop(built):
+    """fmpy takes the stop time it is not given from the DefaultExperiment and steps
+    (by its output interval, about stop / 500) in whole multiples of its step size.
+    ecos 0.7.2's CLI requires --stepSize whatever the FMU declares."""
+    import fmpy
+
+    _, fmus = built
+    experiment = read_model_description(fmus["fins"]).defaultExperiment
+    step, stop = float(experiment.stepSize), float(experiment.stopTime)
+    time = fmpy.simulate_fmu(str(fmus["fins"]), output=["Z"])["time"]
+    steps_per_interval = np.diff(time) / step
+    np.testing.assert_allclose(steps_per_interval, np.round(steps_per_interval), rtol=0, atol=1e-6)
+    assert time[-1] == pytest.approx(stop, abs=1e-9)

@@ -3,14 +3,16 @@
 Mixed in by ``uuv-cosim build`` (``class UuvVehicle(VehicleSlave, Fmi2Export)``):
 registers the block's variables as pythonfmu variables, completes the model
 description pythonfmu writes (UnitDefinitions, ranges, output dependencies and
-InitialUnknowns, a GUID derived from the interface, a fixed date) and routes
+InitialUnknowns, a DefaultExperiment from :mod:`fmus.common.experiment`, a GUID
+derived from the interface, a fixed date) and routes
 pythonfmu's calls to :class:`fmus.common.slave.BlockSlave`.
 """
 from xml.etree.ElementTree import SubElement
 
-from pythonfmu import Boolean, Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real, String
+from pythonfmu import Boolean, DefaultExperiment, Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real, String
 from pythonfmu.enums import Fmi2Initial, Fmi2Status
 
+from . import experiment
 from .slave import GENERATION_DATE, BlockSlave, interface_token, real_getter, real_setter, stale_marking_setter
 
 VARIABLE_TYPES = {"Real": Real, "Integer": Integer, "Boolean": Boolean, "String": String}
@@ -33,6 +35,8 @@ class Fmi2Export(BlockSlave, Fmi2Slave):
                 arguments["initial"] = Fmi2Initial.calculated
             self.register_variable(VARIABLE_TYPES[kind](name, **arguments))
         self.bind_real_access(Real)
+        self.default_experiment = DefaultExperiment(start_time=experiment.START_TIME, stop_time=experiment.STOP_TIME,
+                                                    step_size=experiment.STEP_SIZE)
 
     def to_xml(self, model_options=dict()):
         root = super().to_xml(model_options)

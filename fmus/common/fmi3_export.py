@@ -6,7 +6,7 @@ same order and with the same value references, as FMI 3.0 types (Real ->
 Float64, Integer -> Int32), plus the independent variable ``time`` that FMI 3.0
 requires (FMI 2.0 leaves it implicit). The model description pythonfmu3 writes
 is completed as for FMI 2.0 (UnitDefinitions, ranges, exact start values,
-output dependencies, an instantiation token derived from the interface, a
+output dependencies, the DefaultExperiment, an instantiation token derived from the interface, a
 fixed date) and corrected where pythonfmu3 0.3.4 gets it wrong: it writes
 ``canHandleVariableCommunicationStepSize`` from another option's value
 (false), and drops the model's description, author and license.
@@ -21,6 +21,7 @@ from xml.etree.ElementTree import SubElement
 
 from pythonfmu3 import (
     Boolean,
+    DefaultExperiment,
     Float64,
     Fmi3Causality,
     Fmi3Initial,
@@ -31,6 +32,7 @@ from pythonfmu3 import (
     String,
 )
 
+from . import experiment
 from .slave import GENERATION_DATE, BlockSlave, interface_token, real_getter, real_setter, stale_marking_setter
 
 VARIABLE_TYPES = {"Real": Float64, "Integer": Int32, "Boolean": Boolean, "String": String}
@@ -61,6 +63,8 @@ class Fmi3Export(BlockSlave, Fmi3Slave):
                                        description="simulation time", getter=lambda: self.current_time))
         self.variable_units[TIME] = "s"
         self.bind_real_access(Float64)  # every variable here is a scalar
+        self.default_experiment = DefaultExperiment(start_time=experiment.START_TIME, stop_time=experiment.STOP_TIME,
+                                                    step_size=experiment.STEP_SIZE)
 
     def to_xml(self, model_options=dict()):
         root = super().to_xml(model_options)

@@ -101,6 +101,7 @@ def hosts(tmp_path_factory):
         "libcosim": compile_host("libcosim_host.c", out, libcosimc, "libcosimc.so"),
         "ecos_c": compile_host("ecos_host.c", out, ecos_binaries, "libecosc.so"),
         "instantiate": compile_host("fmi2_instantiate.c", out),
+        "fmi3": compile_host("fmi3_host.c", out),
         "ecos": ecos,
     }
 
@@ -161,10 +162,15 @@ def read_ecos_csv(path):
     return {name: np.array([float(row[i]) for row in rows[1:]]) for i, name in enumerate(header)}
 
 
-def test_dive_in_the_ecos_cli(built, hosts, ours, tmp_path):
-    ssp, _ = built
+@pytest.mark.parametrize("preload", [False, True], ids=["clean", "LD_PRELOAD"])
+def test_dive_in_the_ecos_cli(built, hosts, ours, tmp_path, preload):
+    """Also with LD_PRELOAD=<libpython> (pythonfmu's documented workaround, which ecos
+    once answered with a segfault: the loader read an uninitialised home)."""
+    ssp = tmp_path / built[0].name
+    shutil.copy2(built[0], ssp)
+    environment = {"LD_PRELOAD": portable.shared_libpython()} if preload else {}
     run_clean([hosts["ecos"], "simulate", "--path", ssp, "--stepSize", STEP, "--stopTime", STOP, "-l", "warn"],
-              ssp.parent)
+              tmp_path, **environment)
     table = read_ecos_csv(ssp.with_suffix(".csv"))
     # rows at 0, h, ..., stop - h, six decimals; ecos at t is ours at t
     assert len(table["time"]) == int(round(STOP / STEP))
@@ -324,16 +330,20 @@ def test_without_a_compiler_the_build_warns_and_keeps_pythonfmus_binary(tmp_path
 VALGRIND_SUPPRESSIONS = HOSTS / "valgrind.supp"
 
 
-def run_under_valgrind(hosts, unpacked, steps, **environment):
-    """valgrind's report of the C host loading, running ``steps`` steps, freeing and unloading an FMU."""
+def under_valgrind(host_command, cwd, **environment):
+    """(exit status, output, valgrind's report) of a C host run under valgrind."""
     valgrind = shutil.which("valgrind")
     assert valgrind, "the test needs valgrind (apt-get install valgrind; .ci/run installs it)"
-    folder, identifier, guid = unpacked
     done = subprocess.run([valgrind, "--error-exitcode=99", f"--suppressions={VALGRIND_SUPPRESSIONS}",
-                           hosts["instantiate"], folder, identifier, guid, str(steps)],
-                          cwd=folder, env=clean_environment(**environment), capture_output=True, text=True,
-                          timeout=900)
+                           *[str(c) for c in host_command]],
+                          cwd=cwd, env=clean_environment(**environment), capture_output=True, text=True, timeout=900)
     return done.returncode, done.stdout, done.stderr
+
+
+def run_under_valgrind(hosts, unpacked, steps, **environment):
+    """The FMI 2.0 C host loading, running ``steps`` steps, freeing and unloading an FMU."""
+    folder, identifier, guid = unpacked
+    return under_valgrind([hosts["instantiate"], folder, identifier, guid, steps], folder, **environment)
 
 
 @pytest.mark.parametrize("block", sorted(BLOCK_OUTPUT))
@@ -344,6 +354,20 @@ def test_each_fmu_in_a_c_host_under_valgrind(built, hosts, block, tmp_path):
     _, fmus = built
     status, printed, report = run_under_valgrind(hosts, unpack(fmus[block], tmp_path), 10)
     assert "instance: created" in printed and "steps: 10, status: OK" in printed, report
+    assert status == 0 and "ERROR SUMMARY: 0 errors" in report, report
+
+
+def test_an_fmi3_fmu_in_a_c_host_under_valgrind(hosts, tmp_path):
+    """The FMI 3.0 loader (the same source, -DUUV_COSIM_FMI3) and pythonfmu3's binary, on the vehicle."""
+    fmu = build_fmu(VARIANTS["vehicle"][DEFAULT_VARIANTS["vehicle"]], tmp_path / "fmu", fmi=3)
+    description = read_model_description(fmu)
+    depth = next(v.valueReference for v in description.modelVariables if v.name == "depth")
+    folder = tmp_path / "unpacked"
+    with zipfile.ZipFile(fmu) as archive:
+        archive.extractall(folder)
+    status, printed, report = under_valgrind(
+        [hosts["fmi3"], folder, fmu.stem, description.instantiationToken, 0.0, STEP, 10 * STEP, depth], folder)
+    assert "instance: created" in printed and "status = 0" in printed, report
     assert status == 0 and "ERROR SUMMARY: 0 errors" in report, report
 
 

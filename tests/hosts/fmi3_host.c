@@ -84,5 +84,6 @@ int main(int argc, char **argv) {
     printf("status = %d\ntime = %.17g\nvalue = %.17g\n", status, last, value);
     ((instance_only_t)need(lib, "fmi3Terminate"))(c);
     free_instance(c);
+    dlclose(lib); /* the whole life of an FMU: the tests run it under valgrind */
     return status != 0;
 }

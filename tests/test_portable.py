@@ -102,6 +102,7 @@ def hosts(tmp_path_factory):
         "ecos_c": compile_host("ecos_host.c", out, ecos_binaries, "libecosc.so"),
         "instantiate": compile_host("fmi2_instantiate.c", out),
         "fmi3": compile_host("fmi3_host.c", out),
+        "instantiate_each": compile_host("fmi2_instantiate_each.c", out),
         "ecos": ecos,
     }
 
@@ -125,9 +126,13 @@ def test_loader_replaces_the_linux_binary(built):
         assert f"home = {sys.base_prefix}" in config
 
 
-def test_dive_in_the_libcosim_c_host_equals_our_jacobi_run(built, hosts, ours, tmp_path):
+@pytest.mark.parametrize("preload", [False, True], ids=["clean", "LD_PRELOAD"])
+def test_dive_in_the_libcosim_c_host_equals_our_jacobi_run(built, hosts, ours, tmp_path, preload):
+    """Also with LD_PRELOAD=<libpython>, which libcosim's C API once refused (a garbage home)."""
     ssp, _ = built
-    printed = values_printed(run_clean([hosts["libcosim"], "ssp", ssp, STEP, STOP, "vehicle.depth"], tmp_path))
+    environment = {"LD_PRELOAD": portable.shared_libpython()} if preload else {}
+    printed = values_printed(run_clean([hosts["libcosim"], "ssp", ssp, STEP, STOP, "vehicle.depth"], tmp_path,
+                                       **environment))
     assert ours["time"][-1] == STOP
     assert abs(printed["vehicle.depth"] - ours["vehicle.depth"][-1]) <= 1e-9
     assert abs(printed["vehicle.depth"] - 0.4) < 1e-3  # the dive did happen
@@ -256,19 +261,39 @@ def test_a_partial_python_home_is_refused_before_python_starts(hosts, unpacked_f
             f"{tmp_path}/lib/python{series}/encodings/__init__.py is missing)") in printed
 
 
-def test_a_broken_standard_library_is_a_logged_error_not_an_exit(hosts, unpacked_fins, tmp_path):
-    """Every landmark there, but the encodings package fails: CPython's start reports it
-    (Py_InitializeFromConfig's PyStatus) and the host goes on."""
-    library = tmp_path / "lib" / f"python{sysconfig.get_python_version()}"
+def broken_standard_library(home):
+    """A home whose standard library has every landmark but a failing encodings package."""
+    library = home / "lib" / f"python{sysconfig.get_python_version()}"
     (library / "encodings").mkdir(parents=True)
     (library / "lib-dynload").mkdir()
     (library / "os.py").touch()
     (library / "encodings" / "__init__.py").write_text("raise ImportError('a broken standard library')\n")
+    return library
+
+
+def test_a_broken_standard_library_is_a_logged_error_not_an_exit(hosts, unpacked_fins, tmp_path):
+    """Every landmark there, but the encodings package fails: CPython's start reports it
+    (Py_InitializeFromConfig's PyStatus) and the host goes on."""
+    broken_standard_library(tmp_path)
     printed = instantiate(hosts, unpacked_fins, 1, UUV_COSIM_PYTHONHOME=str(tmp_path))
     assert "instance: NULL" in printed
     assert (f"uuv-cosim loader: the Python of '{portable.shared_libpython()}' did not start (home '{tmp_path}'"
             in printed)
     assert "init_fs_encoding: failed to get the Python codec of the filesystem encoding" in printed
+
+
+def test_after_a_failed_start_the_next_fmu_does_not_start_python_again(built, hosts, tmp_path):
+    """A start that failed past CPython's core leaves a half-made interpreter: the next
+    FMU's loader refuses it with a message instead of building on it."""
+    _, fmus = built
+    library = broken_standard_library(tmp_path / "home")
+    command = [hosts["instantiate_each"]]
+    for block in ("fins", "sensors"):
+        command += unpack(fmus[block], tmp_path / block)
+    printed = run_clean(command, tmp_path, UUV_COSIM_PYTHONHOME=str(library.parent.parent))
+    assert "UuvFins: NULL" in printed and "UuvSensors: NULL" in printed
+    assert "init_fs_encoding" in printed
+    assert "an earlier start of the Python of" in printed and "failed in this process" in printed
 
 
 def test_a_preloaded_libpython_is_started_and_runs_the_fmu(hosts, unpacked_fins):

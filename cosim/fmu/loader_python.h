@@ -233,7 +233,7 @@ static int check_numpy(void *py, const struct runtime *rt) {
 static int start_python(const char *config) {
     static struct runtime rt; /* static: 12 kB off the host's (possibly small) thread stack */
     void *py = RTLD_DEFAULT, *(*save_thread)(void);
-    int (*is_initialized)(void);
+    int (*is_initialized)(void), (*is_core_initialized)(void);
     int usable;
 
     if (!open_libpython(config, &rt, &py)) return 0;
@@ -242,6 +242,14 @@ static int start_python(const char *config) {
     save_thread = (void *(*)(void))dlsym(py, "PyEval_SaveThread");
     if (!is_initialized || !save_thread) {
         fail("'%s' lacks the Python C API functions this loader needs", rt.libpython);
+        return 0;
+    }
+    /* CPython private, optional: a start that failed after its core came up (another FMU's
+     * loader, say) leaves a half-made interpreter that a second start would build upon */
+    is_core_initialized = (int (*)(void))dlsym(py, "_Py_IsCoreInitialized");
+    if (is_core_initialized && is_core_initialized()) {
+        fail("an earlier start of the Python of '%s' failed in this process; it cannot be started "
+             "again (see that FMU's message, then restart the host)", rt.libpython);
         return 0;
     }
     if (!check_home(py, &rt) || !initialize(py, &rt)) return 0;

@@ -260,10 +260,8 @@ static int own_folder(char *out, size_t size) {
 
 #include "loader_python.h"
 
-/* pythonfmu's binary, held only as long as this loader is: its static objects
- * hold Python objects, and their destructors must run when the host unloads the
- * FMU (the interpreter still alive), as they would without the loader, not at
- * process exit after a Python host has finalized its interpreter. */
+/* pythonfmu's binary, released when this loader is unloaded, as the host would
+ * release it without the loader (glibc keeps it mapped: see below). */
 static void *real_library;
 static void (*drop_python_state)(void); /* pythonfmu's finalizePythonInterpreter */
 

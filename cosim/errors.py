@@ -6,6 +6,7 @@ Bad input (refused before anything runs, exit status 2 on the CLI) is a
 :class:`SweepError`. A run that started and stopped early is a
 :class:`RunError` (exit status 1), holding what was recorded.
 """
+import signal
 from difflib import get_close_matches
 
 
@@ -53,12 +54,21 @@ class RunError(RuntimeError):
 
 
 class Interrupted(RunError):
-    """A run stopped on request (Ctrl-C) at a communication point; ``time`` is
-    where, ``results`` what was recorded up to then."""
+    """A run stopped on request (Ctrl-C, or SIGTERM or SIGHUP: ``signum``) at a
+    communication point; ``time`` is where, ``results`` what was recorded up to then."""
 
-    def __init__(self, time, results=None):
-        super().__init__(f"interrupted at t = {time:g} s", results)
-        self.time = time
+    def __init__(self, time, results=None, signum=signal.SIGINT):
+        by = "" if signum == signal.SIGINT else f" by {signal_name(signum)}"
+        super().__init__(f"interrupted{by} at t = {time:g} s", results)
+        self.time, self.signum = time, signum
+
+
+def signal_name(signum):
+    """"SIGTERM" for 15 (the number itself when the platform has no such signal)."""
+    try:
+        return signal.Signals(signum).name
+    except ValueError:
+        return f"signal {signum}"
 
 
 class SweepInterrupted(RuntimeError):

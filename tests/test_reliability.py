@@ -166,7 +166,8 @@ def test_results_survive_an_output_folder_that_breaks_during_the_run(ssp, tmp_pa
     assert out.read_text() == "someone put a file here"
     saved = result.files["csv"]
     assert saved.parent != out and len(saved.read_text().splitlines()) == 1 + 21
-    assert any(f"could not write the results to {out}" in w and str(saved.parent) in w for w in result.warnings)
+    assert any(f"could not write into {out}" in w and str(saved.parent) in w for w in result.warnings)
+    assert result.write_error.startswith(f"could not write into {out}")
     shutil.rmtree(saved.parent)
 
 

@@ -1,14 +1,25 @@
 """The ``uuv-cosim`` console script: the parser tree of every command, and one place
 that turns errors into exit statuses."""
 import argparse
+import contextlib
+import os
 import re
+import signal
 import sys
 import warnings as python_warnings
 
-from ..errors import Interrupted, OutputError, ScenarioError, SweepError, SystemDescriptionError, VariantError
+from ..errors import (
+    Interrupted,
+    OutputError,
+    ScenarioError,
+    SweepError,
+    SystemDescriptionError,
+    VariantError,
+    signal_name,
+)
 from ..runner.outputs import package_version
 from . import build, derive, listing, modelcard, paper, run, show, stability, sweep
-from .console import EXIT_BAD_INPUT, EXIT_INTERRUPTED, show_warning
+from .console import EXIT_BAD_INPUT, EXIT_INTERRUPTED, exit_status_of_signal, show_warning
 
 # command name -> module (HELP, add_arguments, run), in the order `--help` lists them
 COMMANDS = {"run": run, "sweep": sweep, "build": build, "show": show, "list": listing, "derive": derive,
@@ -29,13 +40,51 @@ def parser():
     return top
 
 
+class Terminated(KeyboardInterrupt):
+    """SIGTERM or SIGHUP outside a run's stepping (which stops at a communication
+    point instead): unwinds like Ctrl-C, so that temporary folders are removed and
+    no file is left half-written."""
+
+    def __init__(self, signum):
+        super().__init__(signum)
+        self.signum = signum
+
+
+def _terminate(signum, frame):
+    raise Terminated(signum)
+
+
+@contextlib.contextmanager
+def terminate_as_interrupt():
+    """SIGTERM and SIGHUP raise :class:`Terminated` while the command runs."""
+    numbers = [getattr(signal, name) for name in ("SIGTERM", "SIGHUP") if hasattr(signal, name)]
+    previous = {signum: signal.signal(signum, _terminate) for signum in numbers}
+    try:
+        yield
+    finally:
+        for signum, action in previous.items():
+            signal.signal(signum, action)
+
+
+def _quiet_stdout():
+    """A reader that went away (``| head -1``): the rest of the output goes nowhere,
+    and Python's flush at exit finds nothing to complain about."""
+    with contextlib.suppress(OSError, ValueError):
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+
+
 def main(argv=None):
     """The console script: exit 0 on success, 2 for bad input, 1 for a run that
-    failed, 130 when interrupted (Ctrl-C); every error is one line on stderr."""
+    failed, 128 + the signal's number when stopped by one (Ctrl-C 130, SIGTERM 143,
+    SIGHUP 129), 141 when the reader of the output went away; every error is one
+    line on stderr."""
     python_warnings.showwarning = show_warning
     try:
-        args = parser().parse_args(sys.argv[1:] if argv is None else list(argv))
-        return args.handler(args)
+        with terminate_as_interrupt():
+            args = parser().parse_args(sys.argv[1:] if argv is None else list(argv))
+            status = args.handler(args)
+            sys.stdout.flush()  # a closed pipe shows here, not at exit
+            return status
     except BAD_INPUT as error:
         message = str(error)
         if isinstance(error, VariantError):  # the API's argument names are the CLI's flags here
@@ -44,10 +93,16 @@ def main(argv=None):
         return EXIT_BAD_INPUT
     except Interrupted as error:
         print(str(error), file=sys.stderr)
-        return EXIT_INTERRUPTED
+        return exit_status_of_signal(error.signum)
+    except Terminated as stop:
+        print(f"stopped by {signal_name(stop.signum)}", file=sys.stderr)
+        return exit_status_of_signal(stop.signum)
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED
+    except BrokenPipeError:
+        _quiet_stdout()
+        return exit_status_of_signal(signal.SIGPIPE)
 
 
 if __name__ == "__main__":

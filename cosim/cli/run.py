@@ -7,13 +7,14 @@ from ..runner import runner
 from ..runner.outputs import FORMATS
 from ..scenario import definition as scenarios
 from ..scenario.definition import ALGORITHMS
-from .console import EXIT_INTERRUPTED, EXIT_RUN_FAILED, FMI_HELP, USE_HELP, print_files, print_summary
+from .console import EXIT_RUN_FAILED, FMI_HELP, USE_HELP, exit_status_of_signal, print_files, print_summary
 
 HELP = "run a scenario (built-in name or .toml file)"
 # run()'s arguments as this command's flags, for its messages
 FLAG_NAMES = {"stop_time": "--stop-time", "step_size": "--step", "algorithm": "--algorithm",
               "parameter_set": "--parameter-set", "out_dir": "--out", "data_format": "--format",
-              "ssp": "--ssp", "use": "--use", "build": "uuv-cosim build --use ..."}
+              "ssp": "--ssp", "use": "--use", "build": "uuv-cosim build --use ...",
+              "output_interval": "--output-interval"}
 
 
 def add_arguments(parser):
@@ -22,6 +23,9 @@ def add_arguments(parser):
                         help="start value of a parameter or input (repeatable)")
     parser.add_argument("--stop-time", type=float, help="s (default: the scenario's)")
     parser.add_argument("--step", type=float, help="communication step, s (default: the scenario's)")
+    parser.add_argument("--output-interval", type=float, metavar="S",
+                        help="record a row every S seconds, a whole number of steps (default: the scenario's "
+                             "[record] interval, in steps)")
     parser.add_argument("--algorithm", choices=ALGORITHMS, help="stepping (default: the scenario's)")
     parser.add_argument("--ssp", help="a built .ssp to run (default: build afresh)")
     parser.add_argument("--use", action="append", metavar="BLOCK=VARIANT", help=USE_HELP)
@@ -42,6 +46,7 @@ def run(args):
     panels = [p.strip() for p in args.plot.split(",") if p.strip()] if args.plot else None
     try:
         result = runner.run(scenario, stop_time=args.stop_time, step_size=args.step, algorithm=args.algorithm,
+                            output_interval=args.output_interval,
                             ssp=args.ssp, use=args.use, out_dir=args.out, progress=True,
                             overwrite=args.overwrite, parameter_set=args.parameter_set, data_format=args.format,
                             plot_panels=panels, fmi=args.fmi, names=FLAG_NAMES)
@@ -50,10 +55,20 @@ def run(args):
             print_summary(error.results)
             print_files(error.results)
         if isinstance(error, Interrupted):
-            print(f"{error} (the rows recorded up to then are written)", file=sys.stderr)
-            return EXIT_INTERRUPTED
+            print(f"{error} ({_what_was_written(error.results)})", file=sys.stderr)
+            return exit_status_of_signal(error.signum)
         print(f"error: {error}", file=sys.stderr)
         return EXIT_RUN_FAILED
     print_summary(result)
     print_files(result)
+    if result.write_error:
+        print(f"error: {result.write_error}; {_what_was_written(result)}", file=sys.stderr)
+        return EXIT_RUN_FAILED
     return 0
+
+
+def _what_was_written(result):
+    if result is None or not result.files:
+        return "nothing was written"
+    folder = next(iter(result.files.values())).parent
+    return f"the {len(result.results)} rows recorded are written in {folder}"

@@ -14,6 +14,7 @@ system), split as libcosim splits one:
 
 Time advances on an integer step counter (t = t0 + n h), never by t += h.
 """
+import shutil
 from typing import Dict
 
 from fmpy import extract
@@ -137,3 +138,7 @@ class Execution:
                 slave.fmu.freeInstance()
             except Exception:
                 pass
+        # the unpacked FMUs (fmpy extracts each into a new folder in $TMPDIR): gone with the run
+        for folder in self._extracted.values():
+            shutil.rmtree(folder, ignore_errors=True)
+        self._extracted.clear()

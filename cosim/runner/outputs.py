@@ -3,9 +3,11 @@ summary and a JSON manifest that says exactly what was run.
 
 Files are named after the scenario and the variants (``dive.csv``,
 ``dive_fins-flapping.csv``) and never replace an earlier run's unless asked
-(``dive_2.csv``, ...). The output folder is checked before a run starts; if
-writing still fails afterwards, the results go to a temporary folder and a
-warning says where.
+(``dive_2.csv``, ...). The output folder is checked before a run starts. Every
+file is written beside its destination under a hidden name and renamed into place
+when all are complete (:mod:`cosim.runner.files`): a failed write leaves no torn
+file and an earlier result whole. If writing fails, the results go to a temporary
+folder, ``write_error`` says which file failed and why, and a warning where they are.
 """
 import csv
 import json
@@ -20,6 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import OutputError
+from .files import WriteFailed, files_in_place
 
 FORMATS = ("csv", "mat", "npz")
 RAD_TO_DEG = 180 / math.pi
@@ -30,6 +33,7 @@ PLOT_PANELS = (("vehicle.depth", "depth (m)", 1.0), ("vehicle.psi", "heading (de
                ("vehicle.phi", "roll (deg)", RAD_TO_DEG),
                ("controller.Phi_bias_LF", "stroke bias LF (deg)", 1.0), ("controller.kappa_LF", "curvature LF", 1.0),
                ("controller.kappa_RF", "curvature RF", 1.0))
+CSV_CHUNK_ROWS = 10_000  # rows converted to text at a time: the memory a CSV write takes
 FLAT = 1e-9  # a signal whose range stays below this is shown only when asked for
 
 
@@ -85,7 +89,8 @@ def _paths(out_dir, stem, data_format):
 def output_paths(out_dir, stem, data_format="csv", overwrite=False):
     """{kind: path}: ``stem.*``, or ``stem_2.*``, ... when another run's files are there."""
     candidate, n = _paths(out_dir, stem, data_format), 1
-    while not overwrite and any(path.exists() for path in candidate.values()):
+    # lexists: a dangling symbolic link takes its name too
+    while not overwrite and any(os.path.lexists(path) for path in candidate.values()):
         n += 1
         candidate = _paths(out_dir, f"{stem}_{n}", data_format)
     return candidate
@@ -95,30 +100,38 @@ def write_outputs(result, out_dir, overwrite=False, data_format="csv", panels=No
     """The data file, a PNG, the summary and the manifest; {kind: path}.
 
     Should ``out_dir`` fail to take them (a full disk, a folder removed during the
-    run), they go to a new temporary folder instead and a warning says where: the
-    results of a run are never lost to a write error."""
+    run), none is left there half-written; they go to a new temporary folder instead,
+    ``result.write_error`` says which file failed and why, and a warning where they
+    are: the results of a run are never lost to a write error."""
     out_dir = Path(out_dir)
     try:
         out_dir.mkdir(parents=True, exist_ok=True)
         return _write_files(result, output_paths(out_dir, run_stem(result), data_format, overwrite), panels)
     except OSError as error:
+        reason = str(error) if isinstance(error, WriteFailed) else \
+            f"could not write into {out_dir} ({error.strerror or error})"
         fallback = Path(tempfile.mkdtemp(prefix="uuv_cosim_results_"))
-        result.warnings.append(f"could not write the results to {out_dir} ({error.strerror or error}); "
-                               f"they are in {fallback}")
+        result.write_error = reason
+        result.warnings.append(f"{reason}; the results are in {fallback}")
         return _write_files(result, output_paths(fallback, run_stem(result), data_format, True), panels)
 
 
 def _write_files(result, paths, panels):
-    files = {}
-    data = paths["data"]
-    {"csv": write_csv, "mat": write_mat, "npz": write_npz}[data.suffix[1:]](result, data)
-    files[data.suffix[1:]] = data
-    if len(result.results) > 1:
-        files["png"] = plot(result, paths["png"], panels)
-    files["summary"] = paths["summary"]
-    files["manifest"] = paths["manifest"]
-    paths["summary"].write_text(summary(result) + "\n", encoding="utf-8")
-    paths["manifest"].write_text(json.dumps(manifest(result, files), indent=2) + "\n", encoding="utf-8")
+    """Every file under a hidden name first, then all renamed into place."""
+    kind = paths["data"].suffix[1:]
+    if len(result.results) <= 1:
+        paths.pop("png")
+    files = {kind: paths["data"], **{k: paths[k] for k in ("png", "summary", "manifest") if k in paths}}
+    with files_in_place(paths) as (hidden, tracker):
+        with tracker.writing("data") as data:
+            {"csv": write_csv, "mat": write_mat, "npz": write_npz}[kind](result, data)
+        if "png" in paths:
+            with tracker.writing("png") as png:
+                plot(result, png, panels)
+        with tracker.writing("summary") as text:
+            text.write_text(summary(result) + "\n", encoding="utf-8")
+        with tracker.writing("manifest") as text:
+            text.write_text(json.dumps(manifest(result, files), indent=2) + "\n", encoding="utf-8")
     return files
 
 
@@ -132,7 +145,8 @@ def write_csv(result, path):
     with open(path, "w", newline="") as file:
         writer = csv.writer(file)
         writer.writerow([_header(result, name) for name in result.results.dtype.names])
-        writer.writerows(result.results.tolist())
+        for start in range(0, len(result.results), CSV_CHUNK_ROWS):  # a long run is not copied whole
+            writer.writerows(result.results[start:start + CSV_CHUNK_ROWS].tolist())
 
 
 def _matlab_name(name):

@@ -20,6 +20,7 @@ class RunResult:
     metrics: Dict[str, float] = field(default_factory=dict)
     files: Dict[str, Path] = field(default_factory=dict)
     error: Optional[str] = None
+    write_error: Optional[str] = None   # which file could not be written in the output folder, and why
     warnings: list = field(default_factory=list)
     metric_notes: Dict[str, str] = field(default_factory=dict)
     variants: Dict[str, str] = field(default_factory=dict)       # block -> variant (or FMU file)

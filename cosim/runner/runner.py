@@ -28,6 +28,7 @@ from ..scenario.definition import ALGORITHMS, Scenario, load
 from ..scenario.metrics import evaluate_metrics
 from ..system.packaging import build
 from ..system.ssd import load_system
+from .budget import check_disk_space, record_interval_steps
 from .checks import check_plot_panels, check_targets, late_changes, record_list
 from .outputs import check_format, check_output_folder, now, write_outputs
 from .results import RunResult, fmu_checksums, recorded_units, variants_of
@@ -37,18 +38,20 @@ from .start_values import check_parameter_set, start_values
 # "build" is how the caller builds a system with variants, named when they come too late for one
 ARGUMENT_NAMES = {"stop_time": "stop_time", "step_size": "step_size", "algorithm": "algorithm",
                   "parameter_set": "parameter_set", "out_dir": "out_dir", "data_format": "data_format",
-                  "ssp": "ssp", "use": "use", "build": "cosim.build(use=...)"}
+                  "ssp": "ssp", "use": "use", "build": "cosim.build(use=...)", "output_interval": "output_interval"}
 
 
 def run(scenario="dive", overrides=None, stop_time=None, step_size=None, algorithm=None,
         ssp=None, use=None, out_dir=None, progress=False, write_files=True, overwrite=False,
-        parameter_set=None, data_format="csv", plot_panels=None, fmi=None, names=None):
+        parameter_set=None, data_format="csv", plot_panels=None, fmi=None, names=None, output_interval=None):
     """Run a scenario and return a :class:`RunResult`.
 
     scenario   built-in name ("dive", ...), path to a .toml file, or a Scenario
     overrides  {"component.variable": value} start values (None: the scenario's)
     stop_time  s; None: the scenario's
     step_size  s, communication step; None: the scenario's
+    output_interval  s between recorded rows, a whole number of steps (as fmpy's
+               ``output_interval``); None: the scenario's ``[record] interval`` (in steps)
     algorithm  "gauss-seidel" or "jacobi"; None: the scenario's
     ssp        path of a built .ssp or an SSD; None: build the system afresh (seconds)
     use        {block: variant or .fmu path} (or ["block=variant"]) on top of the
@@ -69,13 +72,20 @@ def run(scenario="dive", overrides=None, stop_time=None, step_size=None, algorit
                ARGUMENT_NAMES; the CLI gives its flags, {"stop_time": "--stop-time"})
 
     Every input is checked before the run (ScenarioError, SystemDescriptionError,
-    VariantError, OutputError). A run that stops early (an FMU error, a
+    VariantError, OutputError), and the disk space the rows will take against
+    what is free (OutputError naming the flags that record fewer). The rows stream
+    to a temporary file as the run goes; ``results`` holds them in memory up to
+    64 MiB and maps that file (read back lazily) beyond. A run that stops early (an FMU error, a
     non-finite output) still writes what it recorded and raises RunError with
     ``.results`` set; Ctrl-C stops it at the next communication point and
-    raises :class:`Interrupted` (a RunError) the same way.
+    raises :class:`Interrupted` (a RunError) the same way; so do SIGTERM and
+    SIGHUP (``.signum`` says which).
     """
     names = {**ARGUMENT_NAMES, **(names or {})}
     scenario = _with_arguments(scenario, overrides, stop_time, step_size, algorithm, parameter_set, names)
+    if output_interval is not None:
+        scenario.record_interval = record_interval_steps(output_interval, scenario.step_size,
+                                                         names["output_interval"])
     writes = out_dir is not None and write_files
     if writes:
         check_output_folder(out_dir, names["out_dir"])
@@ -86,12 +96,13 @@ def run(scenario="dive", overrides=None, stop_time=None, step_size=None, algorit
     late = late_changes(scenario)
     for message in late:
         python_warnings.warn(message, ScenarioWarning, stacklevel=2)
-    result, failure = _run_on_a_fresh_system(scenario, ssp, choices, versions, plot_panels, progress)
+    space = {"out_dir": Path(out_dir) if writes else None, "data_format": data_format, "names": names}
+    result, failure = _run_on_a_fresh_system(scenario, ssp, choices, versions, plot_panels, progress, space)
     result.warnings[:0] = late
     if writes:
         result.files = write_outputs(result, Path(out_dir), overwrite, data_format, plot_panels)
     if isinstance(failure, Interrupted):
-        raise Interrupted(failure.time, result)
+        raise Interrupted(failure.time, result, failure.signum)
     if failure is not None:
         raise RunError(str(failure), result)
     return result
@@ -148,14 +159,17 @@ def _what_to_build(scenario, ssp, use, fmi, names):
     return {**scenario.use, **use_table(use)}, parse_fmi(fmi)
 
 
-def _run_on_a_fresh_system(scenario, ssp, choices, versions, plot_panels, progress):
-    """execute() on the system built (or the ``ssp`` loaded) into a temporary folder."""
+def _run_on_a_fresh_system(scenario, ssp, choices, versions, plot_panels, progress, space):
+    """execute() on the system built (or the ``ssp`` loaded) into a temporary folder,
+    its output size checked against the free disk space (``space``: the arguments
+    of :func:`check_disk_space` but the scenario and the columns)."""
     with tempfile.TemporaryDirectory(prefix="uuv_cosim_run_") as tmp:
         tmp = Path(tmp)
         system = load_system(ssp if ssp is not None else build(tmp / "build", choices, versions),
                              extract_dir=tmp / "ssp")
         if plot_panels:
             check_plot_panels(system, scenario, plot_panels)
+        check_disk_space(scenario, 1 + len(record_list(system, scenario)), **space)
         execution = new_execution(system, scenario)
         try:
             return execute(execution, scenario, progress=progress)
@@ -183,10 +197,11 @@ def execute(execution, scenario, progress=False):
     execution.manipulators[:] = [Schedule(scenario.schedule)]
     failure = None
     try:
-        with stop_on_interrupt(execution):
+        with stop_on_interrupt(execution) as received:
             _step_through(execution, scenario, parameters, progress)
     except RunError as stopped:
-        failure = stopped
+        failure = Interrupted(stopped.time, signum=received[0]) if isinstance(stopped, Interrupted) and received \
+            else stopped
     warnings = [message for slave in execution.slaves.values() for status, message in slave.log if status == 1]
     result = RunResult(scenario, recorder.results(), error=None if failure is None else str(failure),
                        warnings=warnings, overrides=applied, units=recorded_units(system, variables),
@@ -214,23 +229,34 @@ def _step_through(execution, scenario, parameters, progress):
             report.close()
 
 
+# the signals that stop a run at its next communication point, its rows kept: Ctrl-C, kill, a closed terminal
+STOP_SIGNALS = tuple(getattr(signal, name) for name in ("SIGINT", "SIGTERM", "SIGHUP") if hasattr(signal, name))
+
+
 @contextlib.contextmanager
 def stop_on_interrupt(execution):
-    """While the block runs, Ctrl-C (SIGINT) asks ``execution`` to stop at its next
-    communication point instead of raising KeyboardInterrupt wherever Python happens
+    """While the block runs, Ctrl-C (SIGINT), SIGTERM and SIGHUP ask ``execution`` to
+    stop at its next communication point instead of raising wherever Python happens
     to be, possibly inside an FMU's code (pythonfmu FMUs share this interpreter).
-    A second Ctrl-C interrupts at once. Only in the main thread (Python's rule)."""
+    Yields a list that then holds the signal's number. A second signal gets the
+    handlers from before (Ctrl-C: KeyboardInterrupt at once). Only in the main
+    thread (Python's rule)."""
+    received = []
     if threading.current_thread() is not threading.main_thread():
-        yield
+        yield received
         return
-    previous = signal.getsignal(signal.SIGINT)
+    previous = {signum: signal.getsignal(signum) for signum in STOP_SIGNALS}
 
     def handler(signum, frame):
+        received.append(signum)
         execution.request_stop()
-        signal.signal(signal.SIGINT, previous)
+        for number, action in previous.items():
+            signal.signal(number, action)
 
-    signal.signal(signal.SIGINT, handler)
+    for signum in STOP_SIGNALS:
+        signal.signal(signum, handler)
     try:
-        yield
+        yield received
     finally:
-        signal.signal(signal.SIGINT, previous)
+        for signum, action in previous.items():
+            signal.signal(signum, action)

@@ -9,7 +9,7 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 # lower layers first: a module may import its own layer and the layers before it
 LAYERS = (
-    ("cosim.errors", "cosim.quantities", "cosim.progress", "cosim.readers"),
+    ("cosim.errors", "cosim.files", "cosim.quantities", "cosim.progress", "cosim.readers"),
     ("cosim.catalog", "cosim.fmu"),
     ("cosim.system",),
     ("cosim.master",),

@@ -4,6 +4,7 @@ import tempfile
 from pathlib import Path
 
 from ..errors import Interrupted, RunError
+from ..files import written_aside
 from ..progress import progress_reporter
 from ..reports.paper import report, run_report, table
 from ..runner.outputs import check_output_folder
@@ -33,16 +34,21 @@ def run(args):
                 raise
             print(f"error: {error}", file=sys.stderr)
             return EXIT_RUN_FAILED
+    write_failed = False
     try:
-        path, ok = report(results, Path(args.out), spread, args.use)
+        with written_aside(args.out) as staging:  # renamed into place when every file is complete
+            path, ok = report(results, staging, spread, args.use)
+        path = Path(args.out) / path.relative_to(staging)
     except OSError as error:  # the runs are done: keep their report
         fallback = Path(tempfile.mkdtemp(prefix="uuv_cosim_paper_"))
-        print(f"warning: could not write the report to {args.out} ({error.strerror or error}); "
-              f"writing it to {fallback}", file=sys.stderr)
+        failed = Path(args.out) / Path(error.filename).name if error.filename else Path(args.out)
+        print(f"error: could not write {failed} ({error.strerror or error}); the report is in {fallback} "
+              f"and {args.out} is as it was", file=sys.stderr)
         path, ok = report(results, fallback, spread, args.use)
+        write_failed = True
     print(table(results)[0])
     print(f"report: {path}")
     if args.check and not ok:
         print("error: some numbers are outside their tolerance", file=sys.stderr)
         return EXIT_RUN_FAILED
-    return 0
+    return EXIT_RUN_FAILED if write_failed else 0

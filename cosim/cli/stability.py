@@ -1,5 +1,8 @@
 """``uuv-cosim stability``: eigenvalues of the vehicle variants in steady surge."""
+from pathlib import Path
+
 from .. import catalog
+from ..files import written_aside
 from ..reports.stability import analyse
 from ..reports.stability_report import findings, perturbed_surge, report, surge_lines
 from ..runner.outputs import check_output_folder
@@ -17,7 +20,8 @@ def run(args):
     results = analyse(parameter_set=args.parameter_set)
     # the perturbed open-loop surge is the default vehicle's run (surge_gen2)
     runs = perturbed_surge() if args.parameter_set == catalog.PARAMETER_SETS[0] else ()
-    path = report(results, args.out, runs)
+    with written_aside(args.out) as staging:  # renamed into place when every file is complete
+        path = Path(args.out) / report(results, staging, runs).relative_to(staging)
     print("\n".join(findings(results)))
     if runs:
         print("\n".join(surge_lines(runs)))

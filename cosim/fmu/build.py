@@ -27,6 +27,7 @@ import zipfile
 from pathlib import Path
 
 from ..catalog import DEFAULT_VARIANTS, VARIANTS, fmi_version
+from ..files import replace_file
 from .archive import write_archive
 from .portable import compile_loader, make_portable
 from .sources import SOURCE_ROOT, bundled_files
@@ -108,15 +109,20 @@ def build_fmu(recipe, out_dir, fmi=2):
     out_dir.mkdir(parents=True, exist_ok=True)
     destination = out_dir / f"{recipe.identifier}.fmu"
     package = recipe.package_for(fmi)
+    # built and finished aside, then renamed into place: a concurrent build into the same
+    # folder, or a failure, never leaves a half-written FMU under its name
     with tempfile.TemporaryDirectory(prefix="uuv_cosim_build_") as tmp:
-        staging = Path(tmp)
+        staging, aside = Path(tmp) / "sources", Path(tmp) / "fmu"
+        staging.mkdir()
+        aside.mkdir()
+        built = aside / destination.name
         entry, package_dir = _stage(recipe, staging, fmi)
         # an instance of this FMU in this process leaves its modules cached: build from the staged copy
         for name in [m for m in sys.modules if m.partition(".")[0] in (package, entry.stem)]:
             del sys.modules[name]
         try:
             # pythonfmu takes the FMU's file name, pythonfmu3 its folder (and names it by the identifier)
-            FmuBuilder.build_FMU(entry, dest=out_dir if fmi == 3 else destination, project_files=[package_dir])
+            FmuBuilder.build_FMU(entry, dest=aside if fmi == 3 else built, project_files=[package_dir])
         finally:
             # the builder imported the staged copy; forget it so the next build starts clean
             for name in [m for m in sys.modules if m == package or m.startswith(package + ".")
@@ -124,7 +130,8 @@ def build_fmu(recipe, out_dir, fmi=2):
                 del sys.modules[name]
             while str(staging) in sys.path:
                 sys.path.remove(str(staging))
-    _finish(destination, recipe, compile_loader(fmi), fmi)
+        _finish(built, recipe, compile_loader(fmi), fmi)
+        replace_file(built, destination)
     return destination
 
 

@@ -5,7 +5,7 @@ Files are named after the scenario and the variants (``dive.csv``,
 ``dive_fins-flapping.csv``) and never replace an earlier run's unless asked
 (``dive_2.csv``, ...). The output folder is checked before a run starts. Every
 file is written beside its destination under a hidden name and renamed into place
-when all are complete (:mod:`cosim.runner.files`): a failed write leaves no torn
+when all are complete (:mod:`cosim.files`): a failed write leaves no torn
 file and an earlier result whole. If writing fails, the results go to a temporary
 folder, ``write_error`` says which file failed and why, and a warning where they are.
 """
@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import OutputError
-from .files import WriteFailed, files_in_place
+from ..files import WriteFailed, files_in_place
 
 FORMATS = ("csv", "mat", "npz")
 RAD_TO_DEG = 180 / math.pi
@@ -86,6 +86,15 @@ def _paths(out_dir, stem, data_format):
             "summary": out_dir / f"{stem}_summary.txt", "manifest": out_dir / f"{stem}_manifest.json"}
 
 
+def refuse_links(out_dir, stem, data_format, name="out_dir"):
+    """Before a run with ``overwrite``: OutputError if a file it would replace is a
+    symbolic link (the run would replace the link, and a user meant the file)."""
+    for path in _paths(Path(out_dir), stem, data_format).values():
+        if path.is_symlink():
+            raise OutputError(f"{name} {out_dir}: {path.name} is a symbolic link (to {os.readlink(path)}); "
+                              "refusing to replace it: remove it or choose another folder")
+
+
 def output_paths(out_dir, stem, data_format="csv", overwrite=False):
     """{kind: path}: ``stem.*``, or ``stem_2.*``, ... when another run's files are there."""
     candidate, n = _paths(out_dir, stem, data_format), 1
@@ -107,9 +116,9 @@ def write_outputs(result, out_dir, overwrite=False, data_format="csv", panels=No
     try:
         out_dir.mkdir(parents=True, exist_ok=True)
         return _write_files(result, output_paths(out_dir, run_stem(result), data_format, overwrite), panels)
-    except OSError as error:
-        reason = str(error) if isinstance(error, WriteFailed) else \
-            f"could not write into {out_dir} ({error.strerror or error})"
+    except (OSError, OutputError) as error:  # OutputError: a destination became a symbolic link
+        reason = f"could not write into {out_dir} ({error.strerror or error})" \
+            if isinstance(error, OSError) and not isinstance(error, WriteFailed) else str(error)
         fallback = Path(tempfile.mkdtemp(prefix="uuv_cosim_results_"))
         result.write_error = reason
         result.warnings.append(f"{reason}; the results are in {fallback}")

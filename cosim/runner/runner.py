@@ -30,7 +30,7 @@ from ..system.packaging import build
 from ..system.ssd import load_system
 from .budget import check_disk_space, record_interval_steps
 from .checks import check_plot_panels, check_targets, late_changes, record_list
-from .outputs import check_format, check_output_folder, now, write_outputs
+from .outputs import check_format, check_output_folder, now, refuse_links, write_outputs
 from .results import RunResult, fmu_checksums, recorded_units, variants_of
 from .start_values import check_parameter_set, start_values
 
@@ -90,6 +90,8 @@ def run(scenario="dive", overrides=None, stop_time=None, step_size=None, algorit
     if writes:
         check_output_folder(out_dir, names["out_dir"])
         check_format(data_format, names["data_format"])
+        if overwrite:
+            refuse_links(out_dir, scenario.name, data_format, names["out_dir"])
     check_parameter_set(scenario.parameter_set, names["parameter_set"] if parameter_set is not None
                         else str(scenario.path))
     choices, versions = _what_to_build(scenario, ssp, use, fmi, names)

@@ -8,6 +8,7 @@ from pathlib import Path
 from lxml import etree
 
 from ..catalog import PARAMETER_SETS, parse_fmi, parse_use
+from ..files import files_in_place
 from ..fmu.archive import write_archive
 from ..fmu.build import build_fmus
 from .interface import check_choice
@@ -70,6 +71,7 @@ def _package(out_dir, components, tree, staging):
             write_ssv(staging / "resources" / file_name, Path(file_name).stem, values, specs)
     tree.write(str(staging / "SystemStructure.ssd"), xml_declaration=True, encoding="UTF-8")
     archive_path = out_dir / SSP_NAME
-    write_archive(archive_path, {str(file.relative_to(staging)): file.read_bytes()
-                                 for file in staging.rglob("*") if file.is_file()})
+    with files_in_place({"ssp": archive_path}) as (hidden, _):  # written aside, renamed when complete
+        write_archive(hidden["ssp"], {str(file.relative_to(staging)): file.read_bytes()
+                                      for file in staging.rglob("*") if file.is_file()})
     return archive_path

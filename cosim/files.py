@@ -9,18 +9,18 @@ import shutil
 import tempfile
 from pathlib import Path
 
-from ..errors import OutputError
+from .errors import OutputError
 
 PARTIAL = ".partial"  # part of the hidden name a file has while it is written
 
 
-def refuse_link(path, name="--out"):
+def refuse_link(path):
     """OutputError if ``path`` is a symbolic link (dangling or not): writing there
     would change a file elsewhere, or create one outside the output folder."""
     path = Path(path)
     if path.is_symlink():
-        raise OutputError(f"{name} {path.parent}: {path.name} is a symbolic link (to {os.readlink(path)}); "
-                          "refusing to write through it: remove it or choose another folder")
+        raise OutputError(f"{path} is a symbolic link (to {os.readlink(path)}); refusing to write through it: "
+                          "remove it or choose another folder")
 
 
 def hidden_twin(path):
@@ -28,8 +28,17 @@ def hidden_twin(path):
     (numpy and scipy add a suffix a name lacks)."""
     path = Path(path)
     handle, name = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}.", suffix=PARTIAL + path.suffix)
-    os.close(handle)
+    try:
+        os.fchmod(handle, 0o666 & ~_umask())  # the permissions open() would give, not mkstemp's 0600
+    finally:
+        os.close(handle)
     return Path(name)
+
+
+def _umask():
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
 
 
 class WriteFailed(OSError):
@@ -90,3 +99,26 @@ def replace_file(source, destination):
     destination = Path(destination)
     with files_in_place({"file": destination}) as (hidden, _):
         shutil.copyfile(source, hidden["file"])
+
+
+@contextlib.contextmanager
+def written_aside(out_dir):
+    """Yield a hidden folder inside ``out_dir`` for a writer that takes a folder (a
+    report and its figures); when the block ends without an error, rename every file
+    it holds into the same place under ``out_dir`` (links there refused); always
+    remove the hidden folder, so a failure leaves ``out_dir`` as it was."""
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    staging = Path(tempfile.mkdtemp(dir=out_dir, prefix=".staging."))
+    try:
+        yield staging
+        files = sorted(path for path in staging.rglob("*") if path.is_file())
+        for path in files:
+            refuse_link(out_dir / path.relative_to(staging))
+        for path in files:
+            destination = out_dir / path.relative_to(staging)
+            destination.parent.mkdir(parents=True, exist_ok=True)
+            os.chmod(path, 0o666 & ~_umask())
+            os.replace(path, destination)
+    finally:
+        shutil.rmtree(staging, ignore_errors=True)

@@ -39,6 +39,7 @@ class Recorder:
             return
         if self._readers is None:
             self._bind(execution.exchange)
+            self._file = tempfile.TemporaryFile(prefix="uuv_cosim_rows_")
         row = [t]
         for read in self._readers:
             row += read()
@@ -62,8 +63,6 @@ class Recorder:
         ordered = np.empty_like(grouped)
         ordered[:, 0] = grouped[:, 0]
         ordered[:, [column + 1 for column in self._columns or ()]] = grouped[:, 1:]
-        if self._file is None:
-            self._file = tempfile.TemporaryFile(prefix="uuv_cosim_rows_")
         ordered.tofile(self._file)
         self._pending.clear()
 

@@ -194,6 +194,7 @@ def test_a_report_that_cannot_be_finished_leaves_the_folder_as_it_was(small_disk
         with written_aside(out) as staging:
             (staging / "report.md").write_text("the new report\n")
             fill(staging)
+            (staging / "figure.png").write_bytes(b"\x89PNG" * 4096)  # the disk is full by now
     assert failed.value.errno == errno.ENOSPC
     assert [p.name for p in out.iterdir()] == ["report.md"]
     assert (out / "report.md").read_text() == "the earlier report\n"

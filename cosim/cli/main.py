@@ -6,6 +6,7 @@ import os
 import re
 import signal
 import sys
+import threading
 import warnings as python_warnings
 
 from ..errors import (
@@ -56,8 +57,11 @@ def _terminate(signum, frame):
 
 @contextlib.contextmanager
 def terminate_as_interrupt():
-    """SIGTERM and SIGHUP raise :class:`Terminated` while the command runs."""
+    """SIGTERM and SIGHUP raise :class:`Terminated` while the command runs (handlers
+    can only be set in the main thread: elsewhere they stay as they are)."""
     numbers = [getattr(signal, name) for name in ("SIGTERM", "SIGHUP") if hasattr(signal, name)]
+    if threading.current_thread() is not threading.main_thread():
+        numbers = []
     previous = {signum: signal.signal(signum, _terminate) for signum in numbers}
     try:
         yield

@@ -186,6 +186,22 @@ def test_a_full_disk_keeps_the_earlier_result_and_leaves_no_torn_file(
     fallback.rmdir()
 
 
+def test_a_build_on_a_full_disk_keeps_the_earlier_archives_whole(small_disk, capsys):
+    out = small_disk / "build"
+    assert cli.main(["build", "--out", str(out)]) == 0
+    archives = sorted([out / "gen2_uuv.ssp", *(out / "fmus").glob("*.fmu")])
+    assert len(archives) == 6
+    earlier = {path: path.read_bytes() for path in archives}
+    capsys.readouterr()
+    fill(small_disk)
+    assert cli.main(["build", "--out", str(out)]) == 1
+    stderr = capsys.readouterr().err
+    assert "error: could not write " in stderr and "(No space left on device)" in stderr
+    assert "Traceback" not in stderr and stderr.count("\n") == 1
+    assert sorted(out.rglob("*")) == sorted([*archives, out / "fmus"])  # no hidden file left
+    assert {path: path.read_bytes() for path in archives} == earlier
+
+
 def test_a_report_that_cannot_be_finished_leaves_the_folder_as_it_was(small_disk):
     out = small_disk / "report"
     out.mkdir()

@@ -1,9 +1,11 @@
 """``uuv-cosim build``: the FMUs and the .ssp."""
+import sys
 from pathlib import Path
 
+from ..files import WriteFailed
 from ..runner.outputs import check_output_folder
 from ..system.packaging import build
-from .console import FMI_HELP
+from .console import EXIT_RUN_FAILED, FMI_HELP
 
 HELP = "build the FMUs and the .ssp"
 
@@ -17,6 +19,11 @@ def add_arguments(parser):
 
 def run(args):
     check_output_folder(args.out, "--out")
-    path = build(Path(args.out), use=args.use, fmi=args.fmi)
+    try:
+        path = build(Path(args.out), use=args.use, fmi=args.fmi)
+    except OSError as error:  # a full disk: each archive is renamed into place only when whole
+        print(f"error: {error if isinstance(error, WriteFailed) else f'{args.out}: {error.strerror or error}'}; "
+              f"the archives already in {args.out} are whole (earlier ones, or this build's)", file=sys.stderr)
+        return EXIT_RUN_FAILED
     print(f"built {path} and the FMUs in {Path(args.out) / 'fmus'}")
     return 0

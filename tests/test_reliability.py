@@ -1,6 +1,7 @@
 """Bad input, lost data, Ctrl-C and faults inside a step: every one ends in the
 project's own error (one line and exit 2 for bad input, 1 for a failed run, 130
-for an interrupt on the CLI), and nothing a user owns is touched.
+for Ctrl-C on the CLI), and nothing a user owns is touched. Other signals, full
+disks, symbolic links and concurrent builds: tests/test_reliable_runs.py.
 
 One test (or one parametrized test) per class of fault; property-based tests
 (hypothesis) over the scenario loader and the CLI's argument handling.

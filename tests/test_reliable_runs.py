@@ -277,6 +277,16 @@ def test_a_link_made_during_the_run_is_not_written_through(ssp, tmp_path, monkey
     assert sorted(p.name for p in out.iterdir()) == ["dive.csv"]
 
 
+def test_a_build_refuses_a_linked_fmus_folder(tmp_path, capsys):
+    out, elsewhere = tmp_path / "build", tmp_path / "elsewhere"
+    out.mkdir()
+    elsewhere.mkdir()
+    (out / "fmus").symlink_to(elsewhere)
+    assert cli.main(["build", "--out", str(out)]) == 2
+    assert f"{out / 'fmus'} is a symbolic link" in capsys.readouterr().err
+    assert list(elsewhere.iterdir()) == [] and sorted(p.name for p in out.iterdir()) == ["fmus"]
+
+
 # -- concurrent builds ----------------------------------------------------------------
 def test_concurrent_builds_into_one_folder_give_whole_archives(tmp_path, private_tmp):
     out = tmp_path / "build"

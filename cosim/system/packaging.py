@@ -8,7 +8,7 @@ from pathlib import Path
 from lxml import etree
 
 from ..catalog import PARAMETER_SETS, parse_fmi, parse_use
-from ..files import files_in_place
+from ..files import files_in_place, refuse_link
 from ..fmu.archive import write_archive
 from ..fmu.build import build_fmus
 from .interface import check_choice
@@ -29,6 +29,7 @@ def build(out_dir, use=None, fmi=None):
     choices = parse_use(use)
     versions = parse_fmi(fmi)
     recipes = [c.recipe for c in choices.values() if c.recipe is not None]
+    refuse_link(out_dir / "fmus")  # the FMUs would land wherever it points, outside out_dir
     built = build_fmus(out_dir / "fmus", recipes, fmi=versions)
     template = parse_ssd(SSD_TEMPLATE)
     components = {}

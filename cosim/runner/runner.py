@@ -171,10 +171,9 @@ def _run_on_a_fresh_system(scenario, ssp, choices, versions, plot_panels, progre
                              extract_dir=tmp / "ssp")
         if plot_panels:
             check_plot_panels(system, scenario, plot_panels)
-        check_disk_space(scenario, 1 + len(record_list(system, scenario)), **space)
         execution = new_execution(system, scenario)
         try:
-            return execute(execution, scenario, progress=progress)
+            return execute(execution, scenario, progress=progress, space=space)
         finally:
             execution.terminate()
 
@@ -184,16 +183,20 @@ def new_execution(system, scenario):
     return Execution(system, Jacobi() if scenario.algorithm == "jacobi" else GaussSeidel())
 
 
-def execute(execution, scenario, progress=False):
+def execute(execution, scenario, progress=False, space=None):
     """Run a checked scenario on ``execution``: (RunResult, the RunError that stopped
     it or None). A fresh execution is instantiated; one that ran before is reset
     (fmi2Reset) and reused, which gives the same result as fresh instances
-    (tests/test_sweep.py) without extracting or loading the FMUs again."""
+    (tests/test_sweep.py) without extracting or loading the FMUs again. ``space``:
+    {out_dir, data_format, names}, to refuse (OutputError) rows that will not fit
+    on the disk, before the first step."""
     system = execution.system
     started, clock = now(), time.perf_counter()
     parameters, applied = start_values(system, scenario.parameter_set, scenario.parameters, scenario.sources)
     check_targets(system, scenario)
     variables = record_list(system, scenario)
+    if space is not None:  # {out_dir, data_format, names}: the rows checked against the free disk space
+        check_disk_space(scenario, 1 + len(variables), **space)
     recorder = Recorder(variables, scenario.record_interval)
     execution.observers[:] = [recorder]
     execution.manipulators[:] = [Schedule(scenario.schedule)]

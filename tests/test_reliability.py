@@ -1,6 +1,7 @@
 """Bad input, lost data, Ctrl-C and faults inside a step: every one ends in the
 project's own error (one line and exit 2 for bad input, 1 for a failed run, 130
-for an interrupt on the CLI), and nothing a user owns is touched.
+for Ctrl-C on the CLI), and nothing a user owns is touched. Other signals, full
+disks, symbolic links and concurrent builds: tests/test_reliable_runs.py.
 
 One test (or one parametrized test) per class of fault; property-based tests
 (hypothesis) over the scenario loader and the CLI's argument handling.
@@ -166,7 +167,8 @@ def test_results_survive_an_output_folder_that_breaks_during_the_run(ssp, tmp_pa
     assert out.read_text() == "someone put a file here"
     saved = result.files["csv"]
     assert saved.parent != out and len(saved.read_text().splitlines()) == 1 + 21
-    assert any(f"could not write the results to {out}" in w and str(saved.parent) in w for w in result.warnings)
+    assert any(f"could not write into {out}" in w and str(saved.parent) in w for w in result.warnings)
+    assert result.write_error.startswith(f"could not write into {out}")
     shutil.rmtree(saved.parent)
 
 

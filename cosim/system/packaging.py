@@ -8,6 +8,7 @@ from pathlib import Path
 from lxml import etree
 
 from ..catalog import PARAMETER_SETS, parse_fmi, parse_use
+from ..files import files_in_place, refuse_link
 from ..fmu.archive import write_archive
 from ..fmu.build import build_fmus
 from .interface import check_choice
@@ -28,6 +29,7 @@ def build(out_dir, use=None, fmi=None):
     choices = parse_use(use)
     versions = parse_fmi(fmi)
     recipes = [c.recipe for c in choices.values() if c.recipe is not None]
+    refuse_link(out_dir / "fmus")  # the FMUs would land wherever it points, outside out_dir
     built = build_fmus(out_dir / "fmus", recipes, fmi=versions)
     template = parse_ssd(SSD_TEMPLATE)
     components = {}
@@ -70,6 +72,7 @@ def _package(out_dir, components, tree, staging):
             write_ssv(staging / "resources" / file_name, Path(file_name).stem, values, specs)
     tree.write(str(staging / "SystemStructure.ssd"), xml_declaration=True, encoding="UTF-8")
     archive_path = out_dir / SSP_NAME
-    write_archive(archive_path, {str(file.relative_to(staging)): file.read_bytes()
-                                 for file in staging.rglob("*") if file.is_file()})
+    with files_in_place({"ssp": archive_path}) as (hidden, _):  # written aside, renamed when complete
+        write_archive(hidden["ssp"], {str(file.relative_to(staging)): file.read_bytes()
+                                      for file in staging.rglob("*") if file.is_file()})
     return archive_path

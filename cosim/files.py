@@ -1,0 +1,124 @@
+"""Writing files so that a failure never leaves a torn file under a result's name:
+each file is written beside its destination under a hidden name and renamed into
+place once complete (a rename within one folder is atomic on POSIX), and a
+destination that is a symbolic link is refused, never written through.
+"""
+import contextlib
+import os
+import shutil
+import tempfile
+from pathlib import Path
+
+from .errors import OutputError
+
+PARTIAL = ".partial"  # part of the hidden name a file has while it is written
+
+
+def refuse_link(path):
+    """OutputError if ``path`` is a symbolic link (dangling or not): writing there
+    would change a file elsewhere, or create one outside the output folder."""
+    path = Path(path)
+    if path.is_symlink():
+        raise OutputError(f"{path} is a symbolic link (to {os.readlink(path)}); refusing to write through it: "
+                          "remove it or choose another folder")
+
+
+def hidden_twin(path):
+    """A new, empty file beside ``path`` with a hidden name and ``path``'s suffix
+    (numpy and scipy add a suffix a name lacks)."""
+    path = Path(path)
+    handle, name = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}.", suffix=PARTIAL + path.suffix)
+    try:
+        os.fchmod(handle, 0o666 & ~_umask())  # the permissions open() would give, not mkstemp's 0600
+    finally:
+        os.close(handle)
+    return Path(name)
+
+
+def _umask():
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
+
+
+class WriteFailed(OSError):
+    """Writing ``path`` failed (``reason``); nothing was left under its name."""
+
+    def __init__(self, path, reason):
+        super().__init__(f"could not write {path} ({reason})")
+        self.path, self.reason = Path(path), reason
+
+
+@contextlib.contextmanager
+def files_in_place(paths):
+    """Yield {key: hidden path} for {key: destination}; when the block ends without
+    an error, rename every hidden file onto its destination (the destinations'
+    earlier files stay whole until then); after an error (or a signal) remove them
+    all and leave the destinations as they were. A writing error is re-raised as
+    :class:`WriteFailed` naming the destination."""
+    for path in paths.values():
+        refuse_link(path)
+    hidden = {}
+    current = None
+    try:
+        for key, path in paths.items():
+            current = path
+            hidden[key] = hidden_twin(path)
+        current = None
+        yield hidden, _Tracker(hidden, paths)
+        for key, path in paths.items():
+            if hidden[key].exists():
+                refuse_link(path)
+                os.replace(hidden[key], path)
+    except OSError as error:
+        if isinstance(error, WriteFailed):
+            raise
+        raise WriteFailed(current or error.filename or "a file", error.strerror or str(error)) from None
+    finally:
+        for path in hidden.values():
+            with contextlib.suppress(FileNotFoundError):
+                path.unlink()
+
+
+class _Tracker:
+    """Which destination a block is writing, so that an error names it."""
+
+    def __init__(self, hidden, paths):
+        self._hidden, self._paths = hidden, paths
+
+    @contextlib.contextmanager
+    def writing(self, key):
+        try:
+            yield self._hidden[key]
+        except OSError as error:
+            raise WriteFailed(self._paths[key], error.strerror or str(error)) from None
+
+
+def replace_file(source, destination):
+    """Copy ``source`` beside ``destination`` and rename it into place (a link refused)."""
+    destination = Path(destination)
+    with files_in_place({"file": destination}) as (hidden, _):
+        shutil.copyfile(source, hidden["file"])
+
+
+@contextlib.contextmanager
+def written_aside(out_dir):
+    """Yield a hidden folder inside ``out_dir`` for a writer that takes a folder (a
+    report and its figures); when the block ends without an error, rename every file
+    it holds into the same place under ``out_dir`` (links there refused); always
+    remove the hidden folder, so a failure leaves ``out_dir`` as it was."""
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    staging = Path(tempfile.mkdtemp(dir=out_dir, prefix=".staging."))
+    try:
+        yield staging
+        files = sorted(path for path in staging.rglob("*") if path.is_file())
+        for path in files:
+            refuse_link(out_dir / path.relative_to(staging))
+        for path in files:
+            destination = out_dir / path.relative_to(staging)
+            destination.parent.mkdir(parents=True, exist_ok=True)
+            os.chmod(path, 0o666 & ~_umask())
+            os.replace(path, destination)
+    finally:
+        shutil.rmtree(staging, ignore_errors=True)

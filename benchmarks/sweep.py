@@ -26,7 +26,7 @@ STOP_TIME = 30.0
 
 
 def spec(runs):
-    return {"scenario": "dive", "stop_time": STOP_TIME, "metrics": ["dive: time to 90 % of 40 cm"],
+    return {"scenario": "dive", "stop_time": STOP_TIME, "metrics": ["dive: time to 90 % of z_com"],
             "grid": {"controller.K_z": [250.0 + 10.0 * i for i in range(runs)]}}
 
 

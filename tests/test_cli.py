@@ -58,7 +58,7 @@ def test_run_writes_what_the_api_computes(tmp_path, built_ssp):
     done = uuv_cosim("run", "dive", "--ssp", built_ssp, "--stop-time", 3, "--set", "controller.K_z=200",
                      "--out", tmp_path / "o", cwd=tmp_path)
     assert done.returncode == 0, done.stderr
-    assert "scenario dive:" in done.stdout and "dive: time to 90 % of 40 cm:" in done.stdout
+    assert "scenario dive:" in done.stdout and "dive: time to 90 % of z_com:" in done.stdout
     for suffix in (".csv", ".png", "_summary.txt"):
         assert (tmp_path / "o" / f"dive{suffix}").stat().st_size > 0
     with open(tmp_path / "o" / "dive.csv", newline="") as file:
@@ -133,7 +133,7 @@ def test_paper_check_exit_code(monkeypatch, tmp_path, capsys, recorded_report, d
     if dive_time is not None:
         dive = results["dive"]
         results = dict(results, dive=replace(dive, metrics=dict(dive.metrics, **{
-            "dive: time to 90 % of 40 cm": dive_time})))
+            "dive: time to 90 % of z_com": dive_time})))
     monkeypatch.setattr(paper, "run_report", lambda ssp, progress=None, workers=None: (results, spread))
     assert cli.main(["paper", "--check", "--out", str(tmp_path / "report")]) == exit_code
     out, err = capsys.readouterr()

@@ -13,7 +13,6 @@ import pytest
 from cosim import build
 from cosim.readers import read_toml
 from cosim.reports import derivation, paper, sensitivity
-from cosim.scenario.definition import load
 from cosim.scenario.metrics import evaluate_metrics
 
 
@@ -40,7 +39,7 @@ def test_yaw_gait_has_near_zero_net_surge(results):
 
 def test_dive_prediction(results):
     metrics = results["dive"].metrics
-    assert metrics["dive: time to 90 % of 40 cm"] == pytest.approx(14.0, abs=2.0)  # s, Fig. 10
+    assert metrics["dive: time to 90 % of z_com"] == pytest.approx(14.0, abs=2.0)  # s, Fig. 10
     assert metrics["dive: overshoot"] <= 15.0                                       # %
     assert metrics["dive: depth error 25-30 s"] <= 2.0                              # cm
 
@@ -55,7 +54,7 @@ def test_turn_prediction_and_yaw_rate_damping(results):
 # the paper's; these catch a change of our own model: a gain halved, a term dropped). Times
 # are read on the 10 ms record grid; overshoots and errors are continuous in the parameters.
 @pytest.mark.parametrize("scenario, metric, value, tolerance", [
-    ("dive", "dive: time to 90 % of 40 cm", 14.07, 0.006),        # s
+    ("dive", "dive: time to 90 % of z_com", 14.07, 0.006),        # s
     ("dive", "dive: overshoot", 0.1170, 0.0005),                  # %
     ("dive", "dive: depth error 25-30 s", 0.0468, 0.0005),        # cm
     ("dive", "resurfacing: time to 90 %", 14.07, 0.006),          # s
@@ -95,7 +94,7 @@ def test_sensitivity_runs_give_the_reports_numbers_with_the_files_assumptions(re
     turns = ("turn", "turn_damped")
     found = sensitivity.run_case(sensitivity.Case("as in the parameter files"), turns)
     dive = results["dive"].results
-    cut, _ = evaluate_metrics(load("dive"), dive[dive["time"] <= sensitivity.RUNS["dive"][0] + 1e-9])
+    cut, _ = evaluate_metrics(results["dive"].scenario, dive[dive["time"] <= sensitivity.RUNS["dive"][0] + 1e-9])
     for prediction in (p for p in sensitivity.PREDICTIONS if p.scenario == "dive"):
         assert cut[prediction.metric] == results["dive"].metrics[prediction.metric]
     for prediction in (p for p in sensitivity.PREDICTIONS if p.scenario in turns):

@@ -50,7 +50,7 @@ def test_the_papers_k_z_on_the_command_line(ssp, tmp_path, capsys):
     assert manifest["overrides"]["controller.K_z"] == {"value": 300.0, "unit": "deg/m",
                                                        "source": "--set controller.K_z=3 deg/cm"}
     # the same dive as the default K_z = 300 deg/m
-    assert manifest["metrics"]["dive: time to 90 % of 40 cm"] == pytest.approx(14.07, abs=0.01)
+    assert manifest["metrics"]["dive: time to 90 % of z_com"] == pytest.approx(14.07, abs=0.01)
 
 
 def test_a_unit_of_the_wrong_dimension_is_refused(ssp, capsys):
@@ -75,10 +75,10 @@ def test_nan_metrics_give_their_reason(ssp):
     result = cosim.run("dive", ssp=ssp, stop_time=20.0, overrides={"controller.K_z": 30.0})
     notes = result.metric_notes
     assert notes["dive: depth error 25-30 s"] == "window 25-30 s lies beyond the end of the run at 20 s"
-    assert notes["dive: time to 90 % of 40 cm"] == "never reached 90 % of the change within 20 s of the command"
+    assert notes["dive: time to 90 % of z_com"] == "never reached 90 % of the change within 20 s of the command"
     assert notes["resurfacing: time to 90 %"].startswith("the command at t = 30 s lies beyond the end")
     text = outputs.summary(result)
-    assert "dive: time to 90 % of 40 cm: nan s (never reached 90 % of the change within 20 s" in text
+    assert "dive: time to 90 % of z_com: nan s (never reached 90 % of the change within 20 s" in text
     assert "dive: depth error" in text and all(math.isnan(result.metrics[n]) for n in notes)
 
 

@@ -103,7 +103,7 @@ def test_dive_completes_with_realistic_sensors(dive):
     t, depth = dive.results["time"], dive.results["vehicle.depth"]
     late = (t >= 25) & (t <= 30)
     assert np.max(np.abs(depth[late] - 0.4)) < 0.03
-    assert math.isfinite(dive.metrics["dive: time to 90 % of 40 cm"])
+    assert math.isfinite(dive.metrics["dive: time to 90 % of z_com"])
 
 
 def test_depth_on_adc_grid(dive):

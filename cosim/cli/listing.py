@@ -1,8 +1,10 @@
-"""``uuv-cosim list``: the built-in scenarios, the parameter sets, the blocks and their variants."""
+"""``uuv-cosim list``: the built-in scenarios and sweeps, the parameter sets, the blocks and their variants."""
 from .. import catalog
 from ..scenario import definition as scenarios
+from ..study.spec import builtin_specs, load_spec
+from .show import sweep_description
 
-HELP = "list built-in scenarios and parameter sets"
+HELP = "list built-in scenarios, sweeps, parameter sets and block variants"
 
 
 def add_arguments(parser):
@@ -19,7 +21,10 @@ def variant_lines():
 def run(args):
     print("scenarios:")
     for name in scenarios.builtin_names():
-        print(f"  {name:16s} {scenarios.load(name).description}")
+        print(f"  {name:16s} {scenarios.nominal(scenarios.load(name)).description}")
+    print("sweeps (uuv-cosim show NAME, uuv-cosim sweep NAME --out DIR):")
+    for name in builtin_specs():
+        print(f"  {name:16s} {sweep_description(load_spec(name))}")
     default, *others = catalog.PARAMETER_SETS
     print(f"parameter sets: {default} (default), {', '.join(others)}")
     print("FMI versions of the built FMUs (--fmi): 2 (default), 3, or BLOCK=VERSION for a mixed system")

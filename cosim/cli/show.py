@@ -1,15 +1,18 @@
-"""``uuv-cosim show BLOCK|BLOCK=VARIANT|SCENARIO``: what a block's FMU exposes, or
-what a scenario does: every parameter, input and output with unit, range,
-Gen2 and Gen1 defaults and source."""
+"""``uuv-cosim show BLOCK|BLOCK=VARIANT|FILE.fmu|SCENARIO|SWEEP``: what a block's FMU
+exposes (every parameter, input and output with unit, range, Gen2 and Gen1 defaults and
+source), what a scenario does, or what a sweep runs."""
 from pathlib import Path
 
 from fmpy import read_model_description
 
+from .. import readers
 from ..catalog import DEFAULT_VARIANTS, PARAMETER_SETS, VARIANTS
-from ..errors import ScenarioError, did_you_mean
+from ..errors import ScenarioError, SweepError, did_you_mean
 from ..fmu.archive import fmu_archive_problem
 from ..quantities import format_range
-from ..scenario.definition import builtin_names, load, resolve_path
+from ..scenario.definition import builtin_names, load, nominal, resolve_path
+from ..study.expansion import expand
+from ..study.spec import builtin_specs, load_spec, resolve_spec
 
 
 def _value(value):
@@ -39,7 +42,7 @@ def describe_block(block, variant=None):
 
 
 def describe_scenario(name):
-    scenario = load(name)
+    scenario = nominal(load(name))
     lines = [f"scenario {scenario.name} ({scenario.path}): {scenario.description}",
              f"  parameter set {scenario.parameter_set}, stop {scenario.stop_time:g} s, "
              f"step {scenario.step_size:g} s, {scenario.algorithm}",
@@ -50,9 +53,42 @@ def describe_scenario(name):
         lines.append(f"  at t = {change.time:g} s set {change.component}.{change.variable} = "
                      f"{_value(change.value)}{ramp}")
     for metric in scenario.metrics:
-        arguments = ", ".join(f"{k} = {_value(v) if not isinstance(v, list) else v}" for k, v in metric.items()
-                              if k not in ("name", "kind", "signal", "unit"))
+        arguments = ", ".join(f"{k} = {_value(v) if not isinstance(v, list) else v}"
+                              + (f" (start value of {metric[k + '_follows']})" if k + "_follows" in metric else "")
+                              for k, v in metric.items()
+                              if k not in ("name", "kind", "signal", "unit") and not k.endswith("_follows"))
         lines.append(f"  metric {metric['name']!r}: {metric['kind']} of {metric['signal']} ({arguments})")
+    return "\n".join(lines)
+
+
+def sweep_description(spec):
+    """What a sweep spec says of itself: its leading comment lines, joined."""
+    lines = []
+    for line in spec.text.splitlines():
+        if not line.startswith("#"):
+            break
+        lines.append(line.lstrip("#").strip())
+    return " ".join(lines) or f"a sweep of scenario {spec.scenario}"
+
+
+def describe_sweep(name):
+    """What a sweep spec runs: its scenario, its axes or draws, how many runs, which metrics."""
+    spec = load_spec(name)
+    lines = [f"sweep {spec.path.stem} ({spec.path}): {sweep_description(spec)}",
+             f"  scenario {spec.scenario}" + (f", stop {spec.stop_time:g} s" if spec.stop_time else "")
+             + f", {len(expand(spec))} runs (uuv-cosim sweep {spec.path.stem} --out DIR)"]
+    lines += [f"  start value {key} = {_value(value)} in every run" for key, value in spec.parameters.items()]
+    lines += [f"  grid {key} = {', '.join(_value(v) for v in values)}" for key, values in spec.grid.items()]
+    if spec.random:
+        lines.append(f"  {spec.n_random} random draws ({spec.sampling}, seed {spec.random_seed}):")
+        lines += [f"    {key} {draw.kind} {draw.arguments}{' (a factor on the value)' if draw.relative else ''}"
+                  for key, draw in spec.random.items()]
+    if spec.seeds:
+        lines.append(f"  seeds {', '.join(str(s) for s in spec.seeds)}")
+    if spec.use != [{}]:
+        lines.append("  variants " + "; ".join(" ".join(f"{b}={v}" for b, v in u.items()) or "default"
+                                               for u in spec.use))
+    lines.append(f"  metrics: {', '.join(spec.metrics) if spec.metrics else 'every metric of the scenario'}")
     return "\n".join(lines)
 
 
@@ -85,21 +121,33 @@ def describe(name):
             raise ScenarioError(f"show {name}: no {block} variant {variant!r}{did_you_mean(variant, VARIANTS[block])}"
                                 f"; {block} variants: {', '.join(VARIANTS[block])}")
         return describe_block(block, variant or None)
+    if name in builtin_specs() or (name.endswith(".toml") and Path(name).is_file() and _is_sweep(name)):
+        return describe_sweep(name)
     try:
         resolve_path(name)
     except ScenarioError:
-        raise ScenarioError(f"show {name}: not a block ({', '.join(VARIANTS)}) nor a scenario"
-                            f"{did_you_mean(name, list(VARIANTS) + builtin_names())} "
-                            f"(scenarios: {', '.join(builtin_names())})") from None
+        known = list(VARIANTS) + builtin_names() + builtin_specs()
+        raise ScenarioError(f"show {name}: not a block ({', '.join(VARIANTS)}), a scenario nor a sweep"
+                            f"{did_you_mean(name, known)} (scenarios: {', '.join(builtin_names())}; "
+                            f"sweeps: {', '.join(builtin_specs())})") from None
     return describe_scenario(name)
 
 
-HELP = "a block's parameters, inputs and outputs, an FMU's, or a scenario"
+def _is_sweep(path):
+    """A .toml file that names a scenario is a sweep spec (a scenario file has a stop_time and no scenario)."""
+    try:
+        resolve_spec(path)
+        return "scenario" in readers.read_toml(Path(path))[0]
+    except (ScenarioError, SweepError):
+        return False
+
+
+HELP = "a block's parameters, inputs and outputs, an FMU's, a scenario or a sweep"
 
 
 def add_arguments(parser):
     parser.add_argument("name", help="vehicle, fins, sensors, controller, environment, BLOCK=VARIANT, FILE.fmu, "
-                                     "or a scenario")
+                                     "a scenario or a sweep")
 
 
 def run(args):

@@ -57,7 +57,7 @@ ROWS = (
     Row("Gen2 yaw gait net surge speed (III.B: near zero)", "yaw_gen2", "mean surge speed",
         "m/s", 0.0, None, "abs:0.01", "by construction",
         "the thrust law passes through -0.7 N and +0.7 N for the yaw gait's two curvatures"),
-    Row("40 cm dive, K_z = 3: time to 90 % (Fig. 10)", "dive", "dive: time to 90 % of 40 cm",
+    Row("40 cm dive, K_z = 3: time to 90 % (Fig. 10)", "dive", "dive: time to 90 % of z_com",
         "s", 14.0, 14.0, "abs:2", "prediction"),
     Row("40 cm dive: overshoot", "dive", "dive: overshoot", "%", None, None, "max:15", "prediction"),
     Row("40 cm dive: largest depth error 25-30 s", "dive", "dive: depth error 25-30 s",

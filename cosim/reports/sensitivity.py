@@ -19,6 +19,7 @@ import math
 from dataclasses import dataclass, field
 from typing import Dict, Optional, Tuple
 
+from ..scenario import definition as scenario_files
 from ..scenario.definition import load
 from ..scenario.metrics import evaluate_metrics
 from ..study.workers import map_in_processes
@@ -85,7 +86,7 @@ class Prediction:
 
 
 PREDICTIONS = (
-    Prediction("40 cm dive: time to 90 % (Fig. 10)", "dive", "dive: time to 90 % of 40 cm", "s", 14.0),
+    Prediction("40 cm dive: time to 90 % (Fig. 10)", "dive", "dive: time to 90 % of z_com", "s", 14.0),
     Prediction("40 cm dive: overshoot", "dive", "dive: overshoot", "%", None),
     Prediction("180 deg turn: time to 90 % (Fig. 11)", "turn", "turn: time to 90 % of 180 deg", "s", 6.0),
     Prediction("180 deg turn: overshoot, K_psi only (Fig. 11/12)", "turn", "turn: overshoot", "%", None),
@@ -112,7 +113,7 @@ def run_case(case, scenarios=tuple(RUNS)):
     found = {}
     for name in scenarios:
         stop_time, vehicle = RUNS[name]
-        scenario = load(name)
+        scenario = scenario_files.nominal(load(name))  # metric targets as the parameter set has them
         scenario.stop_time = stop_time
         signals = sorted({m["signal"] for m in scenario.metrics})
         results = pure_loop.run(dict(parameters, **scenario.parameters), stop_time, scenario.step_size,
@@ -126,7 +127,7 @@ def with_fraction(results, fraction):
     """{(scenario, metric): value} recomputed from recorded runs with another completion fraction."""
     found = {}
     for name in RUNS:
-        scenario = load(name)
+        scenario = scenario_files.nominal(load(name))
         for metric in scenario.metrics:
             if metric["kind"] == "completion_time":
                 metric["fraction"] = fraction
@@ -212,7 +213,7 @@ def saturated_bounds():
     """(dive, turn) times (s) to 90 % at the open-loop saturated heave and yaw rates (the
     shortest the loop can do, whatever the mass and inertia), and the depth error (m) below
     which the dive's stroke bias leaves saturation."""
-    dive = load("dive").metrics[0]
+    dive = scenario_files.nominal(load("dive")).metrics[0]  # its target follows the set's z_com
     turn = load("turn").metrics[0]
     P = derivation.PAPER
     controller = derivation.derive_all()[derivation.GEN2]["controller"]

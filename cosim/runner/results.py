@@ -63,13 +63,16 @@ def recorded_units(system, variables):
 
 
 def variants_of(system):
-    """{block: variant name} of a loaded system, from its FMUs' model identifiers
-    (a user's FMU by its file name)."""
+    """{block: variant name} of a loaded system, from its FMUs' model identifiers and
+    file names (ours are ``<identifier>.fmu``); a user's FMU by its file name, even a
+    copy of one of ours under another name (``--use sensors=my_imu.fmu``)."""
     chosen = {}
     for name, component in system.components.items():
         identifier = component.model_description.coSimulation.modelIdentifier
-        known = [variant for variant, recipe in VARIANTS.get(name, {}).items() if recipe.identifier == identifier]
-        chosen[name] = known[0] if known else Path(component.fmu_path).name
+        file_name = Path(component.fmu_path).name
+        known = [variant for variant, recipe in VARIANTS.get(name, {}).items()
+                 if recipe.identifier == identifier and file_name == f"{identifier}.fmu"]
+        chosen[name] = known[0] if known else file_name
     return chosen
 
 

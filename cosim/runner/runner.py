@@ -24,7 +24,7 @@ from ..master.manipulators import Schedule
 from ..master.observers import Recorder
 from ..progress import progress_reporter
 from ..readers import check_times, variable_name
-from ..scenario.definition import ALGORITHMS, Scenario, load
+from ..scenario.definition import ALGORITHMS, Scenario, for_run, load, start_value_lookup
 from ..scenario.metrics import evaluate_metrics
 from ..system.packaging import build
 from ..system.ssd import load_system
@@ -177,6 +177,9 @@ def execute(execution, scenario, progress=False):
     started, clock = now(), time.perf_counter()
     parameters, applied = start_values(system, scenario.parameter_set, scenario.parameters, scenario.sources)
     check_targets(system, scenario)
+    # the description and the metrics' targets follow the values this run starts from
+    scenario = for_run(scenario, start_value_lookup(
+        parameters, lambda component, variable: system.components[component].variables[variable].unit or ""))
     variables = record_list(system, scenario)
     recorder = Recorder(variables, scenario.record_interval)
     execution.observers[:] = [recorder]

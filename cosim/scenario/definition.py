@@ -4,7 +4,7 @@ into a :class:`Scenario`; checking it against a loaded system is the runner's jo
 
 Keys (all optional except ``stop_time``)::
 
-    description = "text"
+    description = "text"              # {controller.K_z:deg/cm} quotes the run's start value in deg/cm
     parameter_set = "gen2"            # which .ssv set of the .ssp (gen2, gen1)
     stop_time = 60.0                  # s
     step_size = 0.01                  # s, communication step
@@ -26,18 +26,23 @@ Keys (all optional except ``stop_time``)::
     signal = "vehicle.depth"
     ...                               # the kind's arguments (its row of KINDS): t_command, target,
                                       #   window, fraction, t_end, either_way; start documents the
-                                      #   nominal start (the value at t_command counts)
+                                      #   nominal start (the value at t_command counts); target and
+                                      #   start may name a variable ("controller.z_com"): its start
+                                      #   value in the run is taken
     unit = "s"
     scale = 1.0                       # factor applied to the value for display (e.g. 100 for cm)
 """
+import dataclasses
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Dict, List, Optional
 
 from .. import readers
-from ..catalog import PARAMETER_SETS
+from ..catalog import DEFAULT_VARIANTS, PARAMETER_SETS, VARIANTS
 from ..errors import ScenarioError, did_you_mean
 from ..master.manipulators import Change
+from ..quantities import convert, pint_expression
 from . import metrics
 
 BUILTIN_DIR = Path(__file__).resolve().parent / "builtins"
@@ -177,3 +182,62 @@ def apply_overrides(scenario, assignments, flag="--set"):
         scenario.parameters[key] = value
         scenario.sources[key] = f"{flag} {text}"
     return scenario
+
+
+# {component.variable} or {component.variable:unit} in a description
+PLACEHOLDER = re.compile(r"\{(\w+\.\w+)(?::([^{}]+))?\}")
+
+
+def fill_in(text, lookup, where):
+    """``text`` with each placeholder replaced by the variable's value in the run,
+    ``lookup(key, where) -> (value, unit)``, written in the placeholder's unit if it has one."""
+    def replace(match):
+        key, unit = match.group(1), match.group(2)
+        value, declared = lookup(key, f"{where}: {match.group(0)}")
+        if unit is None or isinstance(value, (bool, str)):
+            return f"{value:g} {declared}".rstrip() if isinstance(value, float) else str(value)
+        shown = convert(f"{value!r} {pint_expression(declared)}", unit.strip(), f"{where}: {match.group(0)}")
+        return f"{shown:.4g} {unit.strip()}"
+    return PLACEHOLDER.sub(replace, text)
+
+
+def for_run(scenario, lookup):
+    """The scenario as run: its description's placeholders and its metrics' targets and
+    starts that name a variable filled in from the run's start values (``lookup(key, where)
+    -> (value, unit)``; it raises ScenarioError for a key it does not know)."""
+    where = str(scenario.path) if scenario.path else scenario.name
+    return dataclasses.replace(
+        scenario, description=fill_in(scenario.description, lookup, f"{where}: description"),
+        metrics=[metrics.for_run(m, lambda key, said: lookup(key, f"{where}: {said}")[0]) for m in scenario.metrics])
+
+
+def start_value_lookup(values, unit_of):
+    """A ``lookup`` for :func:`for_run` over a run's start values ``{component: {variable:
+    value}}``; ``unit_of(component, variable)`` gives the variable's declared unit."""
+    def lookup(key, where):
+        component, variable = key.split(".")
+        if variable not in values.get(component, {}):
+            raise ScenarioError(f"{where}: {key} has no start value in this run (not a parameter or "
+                                "input of any component)")
+        return values[component][variable], unit_of(component, variable)
+    return lookup
+
+
+def nominal_value(scenario, key, where):
+    """(value, unit) of ``key`` as the scenario starts it on its parameter set's blocks, read off
+    the catalog's FMU sources (no system built): the scenario's [parameters] over the set's value."""
+    component, variable = key.split(".")
+    variant = scenario.use.get(component, DEFAULT_VARIANTS.get(component))
+    recipe = VARIANTS.get(component, {}).get(variant)
+    spec = recipe.slave_class().specs.get(variable) if recipe is not None else None
+    if spec is None:
+        raise ScenarioError(f"{where}: {key} is not a parameter of the {component} block's {variant} variant")
+    value = scenario.parameters.get(key, spec.values.get(scenario.parameter_set, spec.default))
+    if isinstance(value, str) and spec.type not in ("String", "Boolean"):
+        value = convert(value, spec.unit, where)
+    return value, spec.unit or ""
+
+
+def nominal(scenario):
+    """The scenario with its description and metric targets filled in with its own start values."""
+    return for_run(scenario, lambda key, where: nominal_value(scenario, key, where))

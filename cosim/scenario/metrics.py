@@ -142,10 +142,33 @@ def _true_or_false(where, value):
     return value
 
 
+def _number_or_variable(where, value):
+    """A number, or the ``"component.variable"`` whose start value in the run it follows."""
+    if isinstance(value, str):
+        readers.variable_name(where, value)
+        return value
+    return readers.number(where, value)
+
+
+# the arguments that may name a variable instead of a number: the run's start value is taken
+FOLLOWING = ("target", "start")
+
 # every argument of any kind: (where, value) -> the checked value
-ARGUMENT_READERS = {"t_command": readers.number, "target": readers.number, "start": readers.number,
+ARGUMENT_READERS = {"t_command": readers.number, "target": _number_or_variable, "start": _number_or_variable,
                     "t_end": readers.number, "fraction": _fraction, "either_way": _true_or_false,
                     "window": readers.window}
+
+
+def for_run(metric, start_value):
+    """The metric with each argument that names a variable (``target = "controller.z_com"``)
+    replaced by that variable's start value in the run, ``start_value(key, where)``; the
+    name it followed is kept as ``<argument>_follows``."""
+    resolved = dict(metric)
+    for argument in FOLLOWING:
+        if isinstance(metric.get(argument), str):
+            resolved[argument] = start_value(metric[argument], f"metric {metric['name']!r}: {argument}")
+            resolved[f"{argument}_follows"] = metric[argument]
+    return resolved
 
 
 def _beyond_the_run(metric, end):

@@ -8,7 +8,7 @@ A sweep spec (TOML) names a scenario and the runs::
     parameters = { "vehicle.xg" = 0.002 }   # optional: start values of every run, over the scenario's
     seeds = [1, 2, 3]                  # optional: every component's `seed` parameter, one more axis
     use = [{}, { fins = "flapping" }]  # optional: block variants, one more axis ({} = the defaults)
-    metrics = ["dive: time to 90 % of 40 cm"]   # optional: which of the scenario's metrics (default all)
+    metrics = ["dive: time to 90 % of z_com"]   # optional: which of the scenario's metrics (default all)
     traces = ["vehicle.depth"]         # optional: signals to keep per run (DIR/traces/run_<id>.csv)
     [grid]                             # the Cartesian product of these values
     "controller.K_z" = [100.0, 300.0]

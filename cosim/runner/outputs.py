@@ -20,17 +20,9 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import OutputError
+from .plots import default_panels, plot  # noqa: F401 (default_panels: the API of outputs too)
 
 FORMATS = ("csv", "mat", "npz")
-RAD_TO_DEG = 180 / math.pi
-# the panels a plot may show (signal, label, scale); by default those that move in the run
-PLOT_PANELS = (("vehicle.depth", "depth (m)", 1.0), ("vehicle.psi", "heading (deg)", RAD_TO_DEG),
-               ("vehicle.u", "surge speed (m/s)", 1.0), ("vehicle.w", "heave rate (cm/s)", 100.0),
-               ("vehicle.r", "yaw rate (deg/s)", RAD_TO_DEG), ("vehicle.theta", "pitch (deg)", RAD_TO_DEG),
-               ("vehicle.phi", "roll (deg)", RAD_TO_DEG),
-               ("controller.Phi_bias_LF", "stroke bias LF (deg)", 1.0), ("controller.kappa_LF", "curvature LF", 1.0),
-               ("controller.kappa_RF", "curvature RF", 1.0))
-FLAT = 1e-9  # a signal whose range stays below this is shown only when asked for
 
 
 def check_output_folder(out_dir, name="out_dir"):
@@ -153,49 +145,6 @@ def write_npz(result, path):
     """numpy's .npz: one array per signal under its own name, and ``units`` (JSON text)."""
     arrays = {n: np.asarray(result.results[n]) for n in result.results.dtype.names}
     np.savez(path, **arrays, units=np.array(json.dumps({n: result.units.get(n, "") for n in arrays})))
-
-
-def default_panels(result):
-    """The PLOT_PANELS signals that change in this run, and the metrics' signals."""
-    data = result.results
-    names = [p[0] for p in PLOT_PANELS if p[0] in data.dtype.names and np.ptp(data[p[0]]) > FLAT]
-    for metric in result.scenario.metrics:
-        if metric["signal"] not in names and metric["signal"] in data.dtype.names:
-            names.append(metric["signal"])
-    return names or [n for n in ("vehicle.depth",) if n in data.dtype.names]
-
-
-def plot(result, path, panels=None):
-    """A column of recorded signals against time: ``panels`` (names), else the defaults."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    data = result.results
-    known = {p[0]: p for p in PLOT_PANELS}
-    chosen = panels or default_panels(result)
-    rows = [known.get(name, (name, f"{name} ({result.units.get(name) or '-'})", 1.0)) for name in chosen]
-    figure, axes = plt.subplots(len(rows), 1, figsize=(7, 1.4 + 1.5 * len(rows)), sharex=True, squeeze=False)
-    axes = axes[:, 0]
-    for axis, (column, label, scale) in zip(axes, rows):
-        values = data[column] * scale
-        axis.plot(data["time"], values)
-        if np.ptp(values) < 1e-6:  # a signal that stays put: show it flat, not its round-off
-            middle = float(np.mean(values))
-            axis.set_ylim(middle - 1.0, middle + 1.0)
-        axis.set_ylabel(label, fontsize=8)
-        axis.grid(True, alpha=0.3)
-        if column == "vehicle.depth":
-            axis.invert_yaxis()
-    axes[-1].set_xlabel("time (s)")
-    title = f"{result.scenario.name}: {result.scenario.description}"
-    if result.variants_label != "default":
-        title += f"\n{result.variants_label}"
-    axes[0].set_title(title, fontsize=9)
-    figure.tight_layout()
-    figure.savefig(path, dpi=110)
-    plt.close(figure)
-    return path
 
 
 def _format_value(value, unit):

@@ -25,9 +25,17 @@ class RunResult:
     variants: Dict[str, str] = field(default_factory=dict)       # block -> variant (or FMU file)
     overrides: Dict[str, dict] = field(default_factory=dict)     # key -> {value, unit, source}
     units: Dict[str, str] = field(default_factory=dict)          # recorded column -> unit
+    descriptions: Dict[str, str] = field(default_factory=dict)   # recorded column -> what it is
     fmus: Dict[str, dict] = field(default_factory=dict)          # component -> {file, sha256, fmi_version}
     started: str = ""
     wall_time_s: float = 0.0
+
+    def label(self, column):
+        """``north position (m)``: what a recorded column is and its unit, for an axis;
+        the column's name when its FMU does not describe it."""
+        unit = self.units.get(column) or "1"
+        described = self.descriptions.get(column, "").split(" (")[0].split(";")[0].strip()
+        return f"{described or column} ({unit})"
 
     @property
     def chosen_variants(self):
@@ -60,6 +68,16 @@ def recorded_units(system, variables):
         if declared is not None and declared.unit:
             units[f"{component}.{name}"] = declared.unit
     return units
+
+
+def recorded_descriptions(system, variables):
+    """{column: description} of the recorded ``(component, variable)`` pairs that have one."""
+    described = {"time": "time"}
+    for component, name in variables:
+        declared = system.components[component].variables.get(name)
+        if declared is not None and getattr(declared, "description", None):
+            described[f"{component}.{name}"] = declared.description
+    return described
 
 
 def variants_of(system):

@@ -30,7 +30,7 @@ from ..system.packaging import build
 from ..system.ssd import load_system
 from .checks import check_plot_panels, check_targets, late_changes, record_list
 from .outputs import check_format, check_output_folder, now, write_outputs
-from .results import RunResult, fmu_checksums, recorded_units, variants_of
+from .results import RunResult, fmu_checksums, recorded_descriptions, recorded_units, variants_of
 from .start_values import check_parameter_set, start_values
 
 # what run()'s messages call its arguments unless the caller names them (the CLI gives its flags);
@@ -193,6 +193,7 @@ def execute(execution, scenario, progress=False):
     warnings = [message for slave in execution.slaves.values() for status, message in slave.log if status == 1]
     result = RunResult(scenario, recorder.results(), error=None if failure is None else str(failure),
                        warnings=warnings, overrides=applied, units=recorded_units(system, variables),
+                       descriptions=recorded_descriptions(system, variables),
                        variants=variants_of(system), fmus=fmu_checksums(system), started=started)
     if len(result.results) > 1:  # after a stop too: what the recorded rows cover is valid
         result.metrics, result.metric_notes = evaluate_metrics(scenario, result.results)

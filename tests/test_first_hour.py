@@ -7,10 +7,13 @@ import numpy as np
 import pytest
 
 import cosim
+import cosim.study.spec
+from cosim import progress
 from cosim.cli import listing, show
-from cosim.errors import ScenarioError
+from cosim.errors import ScenarioError, ScenarioWarning
 from cosim.runner.outputs import summary
 from cosim.scenario import definition, metrics
+from cosim.study import plots as plots_of_a_sweep
 
 
 def test_a_dive_to_20_cm_is_measured_against_20_cm():
@@ -79,3 +82,30 @@ def test_a_user_fmu_is_reported_as_the_users_even_a_copy_of_ours(tmp_path, built
     assert "variants: sensors=my_imu.fmu" in summary(result)
     manifest = json.loads(result.files["manifest"].read_text(encoding="utf-8"))
     assert manifest["variants"]["sensors"] == "my_imu.fmu" and manifest["variants"]["fins"] == "quasi_steady"
+
+
+def test_a_sweep_says_why_its_metrics_are_nan_and_reports_progress_into_a_log(tmp_path, capsys, monkeypatch):
+    monkeypatch.setattr(progress, "LINES_PER_TOTAL", 2)
+    spec = {"scenario": "dive", "stop_time": 2.0, "metrics": ["dive: time to 90 % of z_com"],
+            "grid": {"controller.K_z": [150.0, 300.0, 450.0, 600.0]}}
+    with pytest.warns(ScenarioWarning) as caught:
+        result = cosim.sweep(spec, workers=1, out_dir=tmp_path, progress=True)
+    said = [str(w.message) for w in caught]
+    # the resurfacing command at 30 s lies past the sweep's 2 s stop time, as a run warns
+    assert any("[[schedule]] #1 sets controller.z_com at t = 30 s, at or after the stop time 2 s" in m
+               for m in said)
+    reason = "never reached 90 % of the change within 2 s of the command"
+    assert all(row["status"] == "ok" and row["notes"] == f"dive: time to 90 % of z_com: {reason}"
+               for row in result.rows)
+    assert f"sweep: dive: time to 90 % of z_com is NaN in all 4 finished runs ({reason}): no plot of it" in said
+    assert not [kind for kind in result.files if kind.startswith("plot")]
+    # stderr is no terminal here: a plain line at every half of the runs, and the last
+    lines = [line for line in capsys.readouterr().err.splitlines() if line.startswith("run ")]
+    assert [line.split(" (")[0] for line in lines] == ["run 2/4", "run 4/4"]
+
+
+def test_the_sweep_plots_label_the_metrics_with_their_units():
+    spec = {"scenario": "dive", "grid": {"controller.K_z": [150.0, 300.0]}}
+    labelled = plots_of_a_sweep._with_metric_units(cosim.study.spec.load_spec(spec))
+    assert plots_of_a_sweep._label(labelled, "dive: overshoot") == "dive: overshoot (%)"
+    assert plots_of_a_sweep._label(labelled, "dive: depth error 25-30 s") == "dive: depth error 25-30 s (cm)"

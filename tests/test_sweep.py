@@ -142,7 +142,7 @@ def test_the_sweep_table_has_a_row_per_run_and_its_files(in_process):
     with open(out / "sweep.csv", newline="") as file:
         rows = list(csv.DictReader(file))
     assert list(rows[0]) == ["run_id", "controller.K_z", "controller.K_theta", "depth at 1.5-2 s",
-                             "status", "error", "wall_time_s"]
+                             "status", "error", "notes", "wall_time_s"]
     assert [float(r["controller.K_z"]) for r in rows] == [150.0, 150.0, 300.0, 300.0]
     manifest = (out / "manifest.json").read_text()
     assert '"spec_sha256"' in manifest and "UuvVehicle.fmu" in manifest and '"package_version"' in manifest

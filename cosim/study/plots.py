@@ -7,11 +7,20 @@
   median and 5-95 % band) and its scatter against each drawn variable.
 
 The swept values are numbers in their variables' declared units (the spec as
-checked by ``cosim.study.validation.check_values``), which the axes name.
+checked by ``cosim.study.validation.check_values``), and the metrics in the units
+their scenario gives them: every axis, colour bar and histogram names its unit. A
+metric that is NaN in every run gets no plot and a warning that says why.
 """
+import dataclasses
 import re
+import warnings
 
 import numpy as np
+
+from ..errors import ScenarioWarning
+from ..scenario.definition import load as load_scenario
+
+NOT_METRICS = ("run_id", "use", "seed", "status", "error", "notes", "wall_time_s")
 
 
 def _slug(text):
@@ -29,9 +38,24 @@ def _numeric(rows, name):
 
 
 def _label(spec, variable):
-    """``controller.K_z (deg/m)``: a swept variable with its declared unit."""
+    """``controller.K_z (deg/m)``: a swept variable (or a metric) with its unit."""
     unit = spec.units.get(variable)
     return f"{variable} ({unit})" if unit else variable
+
+
+def _with_metric_units(spec):
+    """A copy of the spec whose units name its scenario's metrics' units too (for the labels)."""
+    units = {m["name"]: m["unit"] for m in load_scenario(spec.scenario).metrics if m.get("unit")}
+    return dataclasses.replace(spec, units={**units, **spec.units})
+
+
+def _why_all_nan(rows, metric):
+    """The reason the first row gives for ``metric`` being NaN, or a plain statement."""
+    for row in rows:
+        for note in str(row.get("notes") or "").split("; "):
+            if note.startswith(f"{metric}: "):
+                return note[len(metric) + 2:]
+    return "no reason recorded"
 
 
 def plot_sweep(result, out_dir):
@@ -40,14 +64,16 @@ def plot_sweep(result, out_dir):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    spec = result.spec
+    spec = _with_metric_units(result.spec)
     rows = [row for row in result.rows if row.get("status") == "ok"]
-    metrics = [c for c in result.columns if c not in ("run_id", "use", "seed", "status", "error", "wall_time_s")
-               and c not in spec.variables]
+    metrics = [c for c in result.columns if c not in NOT_METRICS and c not in spec.variables]
     files = {}
     for metric in metrics:
         y = _numeric(rows, metric)
         if not np.isfinite(y).any():
+            if rows:
+                warnings.warn(f"sweep: {metric} is NaN in all {len(rows)} finished runs "
+                              f"({_why_all_nan(rows, metric)}): no plot of it", ScenarioWarning, stacklevel=2)
             continue
         grid = list(spec.grid)
         if len(grid) == 2:
@@ -78,7 +104,7 @@ def _against_one(plt, rows, variable, metric, y, spec):
     else:
         axis.plot(levels, [g[0] if len(g) else np.nan for g in groups], "o-")
     axis.set_xlabel(_label(spec, variable))
-    axis.set_ylabel(metric, fontsize=8)
+    axis.set_ylabel(_label(spec, metric), fontsize=8)
     axis.grid(True, alpha=0.3)
     axis.set_title(f"{metric} against {variable} ({len(rows)} runs)", fontsize=9)
     return figure
@@ -104,8 +130,8 @@ def _heat_map(plt, rows, grid, metric, y, spec):
                       color="w" if np.isfinite(table[i, j]) else "k")
     axis.set_xlabel(_label(spec, grid[0]))
     axis.set_ylabel(_label(spec, grid[1]))
-    figure.colorbar(image, ax=axis, label=metric)
-    axis.set_title(metric, fontsize=9)
+    figure.colorbar(image, ax=axis, label=_label(spec, metric))
+    axis.set_title(f"{metric}: mean over the other axes", fontsize=9)
     return figure
 
 
@@ -116,13 +142,15 @@ def _spread(plt, rows, variables, metric, y, spec):
     axes[0].hist(y[finite], bins=min(30, max(5, finite.sum() // 5)), color="tab:blue", alpha=0.7)
     low, median, high = np.percentile(y[finite], [5, 50, 95])
     axes[0].axvspan(low, high, color="tab:orange", alpha=0.2, label="5-95 %")
-    axes[0].axvline(median, color="tab:orange", label=f"median {median:.3g}")
-    axes[0].set_xlabel(metric, fontsize=8)
+    unit = spec.units.get(metric, "")
+    axes[0].axvline(median, color="tab:orange", label=f"median {median:.3g} {unit}".rstrip())
+    axes[0].set_xlabel(_label(spec, metric), fontsize=8)
     axes[0].set_ylabel("runs")
     axes[0].legend(fontsize=7)
     for axis, variable in zip(axes[1:], variables):
         axis.scatter(_numeric(rows, variable)[finite], y[finite], s=8, alpha=0.6)
         axis.set_xlabel(_label(spec, variable), fontsize=8)
+        axis.set_ylabel(_label(spec, metric), fontsize=8)
         axis.grid(True, alpha=0.3)
     figure.suptitle(f"{metric}: {finite.sum()} runs", fontsize=9)
     return figure

@@ -23,7 +23,7 @@ from .plots import plot_sweep
 from .spec import SweepSpec
 
 FIXED_COLUMNS = ("run_id",)
-TAIL_COLUMNS = ("status", "error", "wall_time_s")
+TAIL_COLUMNS = ("status", "error", "notes", "wall_time_s")  # notes: why a metric of the row is NaN
 CSV_NAME = "sweep.csv"
 MANIFEST_NAME = "manifest.json"
 

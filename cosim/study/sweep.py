@@ -11,12 +11,14 @@
     plots.py       the plots next to sweep.csv
 """
 import tempfile
+import warnings as python_warnings
 from contextlib import closing
 from pathlib import Path
 
 from .. import readers
-from ..errors import SweepError, SweepInterrupted
+from ..errors import ScenarioWarning, SweepError, SweepInterrupted
 from ..progress import progress_reporter
+from ..runner.checks import late_changes
 from ..runner.outputs import check_output_folder
 from ..scenario.definition import load as load_scenario
 from ..system import packaging
@@ -62,6 +64,8 @@ def sweep(spec, workers=None, client=None, out_dir=None, resume=False, overwrite
     """
     spec = load_spec(spec)
     scenario = _scenario(spec)
+    for message in late_changes(scenario):  # as a run warns of them
+        python_warnings.warn(message, ScenarioWarning, stacklevel=2)
     if workers is not None:
         readers.whole_number(names[1], workers, 1, SweepError)
     done_rows = []
@@ -134,7 +138,7 @@ def _start_output(out_dir, out_name, result, ssps, digests, units):
 
 def _collect(rows, result, writer, progress):
     """Each finished row into the result, sweep.csv and its trace file, with a progress bar."""
-    report = progress_reporter("run", enabled=progress, initial=len(result.rows))
+    report = progress_reporter("run", enabled=progress, initial=len(result.rows), lines_when_piped=True)
     try:
         for row in rows:
             trace = row.pop("_trace", None)

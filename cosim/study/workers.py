@@ -82,9 +82,12 @@ class Runner:
             row.update(status="ok", error="")
         else:
             row.update(status="failed", error=str(failure))
-        for metric in self.scenario.metrics:
-            if self.spec.metrics is None or metric["name"] in self.spec.metrics:
-                row[metric["name"]] = result.metrics.get(metric["name"], float("nan"))
+        picked = [m["name"] for m in self.scenario.metrics
+                  if self.spec.metrics is None or m["name"] in self.spec.metrics]
+        for name in picked:
+            row[name] = result.metrics.get(name, float("nan"))
+        row["notes"] = "; ".join(f"{name}: {result.metric_notes[name]}" for name in picked
+                                 if name in result.metric_notes)
         if self.spec.traces:
             row["_trace"] = {name: result.results[name] for name in ["time"] + self.spec.traces
                              if name in result.results.dtype.names}

@@ -94,3 +94,13 @@ def test_the_other_tools_examples_run_and_agree(tmp_path):
         assert depth == pytest.approx(0.4002, abs=2e-4)  # 40 cm, settled (our Jacobi run: 0.400187 m)
         ran += 1
     assert ran >= 1
+
+
+def test_the_fmi3_c_host_runs_as_printed(tmp_path):
+    hosts = section("## FMI 3.0").split("**Hosts.**")[1]
+    commands = [line for line in command_lines(hosts) if not line.startswith("$ECOS")]  # ecos: test_fmi3.py
+    (tmp_path / "tests").symlink_to(ROOT / "tests")  # the commands name the clone's tests/hosts
+    done = run(" && ".join(commands), tmp_path)
+    assert done.returncode == 0, done.stderr
+    printed = re.search(r"`(value = [0-9.]+)` m", hosts).group(1)
+    assert "status = 0" in done.stdout and printed in done.stdout

@@ -26,9 +26,17 @@ class RunResult:
     variants: Dict[str, str] = field(default_factory=dict)       # block -> variant (or FMU file)
     overrides: Dict[str, dict] = field(default_factory=dict)     # key -> {value, unit, source}
     units: Dict[str, str] = field(default_factory=dict)          # recorded column -> unit
+    descriptions: Dict[str, str] = field(default_factory=dict)   # recorded column -> what it is
     fmus: Dict[str, dict] = field(default_factory=dict)          # component -> {file, sha256, fmi_version}
     started: str = ""
     wall_time_s: float = 0.0
+
+    def label(self, column):
+        """``north position (m)``: what a recorded column is and its unit, for an axis;
+        the column's name when its FMU does not describe it."""
+        unit = self.units.get(column) or "1"
+        described = self.descriptions.get(column, "").split(" (")[0].split(";")[0].strip()
+        return f"{described or column} ({unit})"
 
     @property
     def chosen_variants(self):
@@ -63,14 +71,27 @@ def recorded_units(system, variables):
     return units
 
 
+def recorded_descriptions(system, variables):
+    """{column: description} of the recorded ``(component, variable)`` pairs that have one."""
+    described = {"time": "time"}
+    for component, name in variables:
+        declared = system.components[component].variables.get(name)
+        if declared is not None and getattr(declared, "description", None):
+            described[f"{component}.{name}"] = declared.description
+    return described
+
+
 def variants_of(system):
-    """{block: variant name} of a loaded system, from its FMUs' model identifiers
-    (a user's FMU by its file name)."""
+    """{block: variant name} of a loaded system, from its FMUs' model identifiers and
+    file names (ours are ``<identifier>.fmu``); a user's FMU by its file name, even a
+    copy of one of ours under another name (``--use sensors=my_imu.fmu``)."""
     chosen = {}
     for name, component in system.components.items():
         identifier = component.model_description.coSimulation.modelIdentifier
-        known = [variant for variant, recipe in VARIANTS.get(name, {}).items() if recipe.identifier == identifier]
-        chosen[name] = known[0] if known else Path(component.fmu_path).name
+        file_name = Path(component.fmu_path).name
+        known = [variant for variant, recipe in VARIANTS.get(name, {}).items()
+                 if recipe.identifier == identifier and file_name == f"{identifier}.fmu"]
+        chosen[name] = known[0] if known else file_name
     return chosen
 
 

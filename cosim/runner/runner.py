@@ -24,14 +24,14 @@ from ..master.manipulators import Schedule
 from ..master.observers import Recorder
 from ..progress import progress_reporter
 from ..readers import check_times, variable_name
-from ..scenario.definition import ALGORITHMS, Scenario, load
+from ..scenario.definition import ALGORITHMS, Scenario, for_run, load, start_value_lookup
 from ..scenario.metrics import evaluate_metrics
 from ..system.packaging import build
 from ..system.ssd import load_system
 from .budget import check_disk_space, record_interval_steps
 from .checks import check_plot_panels, check_targets, late_changes, record_list
 from .outputs import check_format, check_output_folder, now, refuse_links, write_outputs
-from .results import RunResult, fmu_checksums, recorded_units, variants_of
+from .results import RunResult, fmu_checksums, recorded_descriptions, recorded_units, variants_of
 from .start_values import check_parameter_set, start_values
 
 # what run()'s messages call its arguments unless the caller names them (the CLI gives its flags);
@@ -194,6 +194,9 @@ def execute(execution, scenario, progress=False, space=None):
     started, clock = now(), time.perf_counter()
     parameters, applied = start_values(system, scenario.parameter_set, scenario.parameters, scenario.sources)
     check_targets(system, scenario)
+    # the description and the metrics' targets follow the values this run starts from
+    scenario = for_run(scenario, start_value_lookup(
+        parameters, lambda component, variable: system.components[component].variables[variable].unit or ""))
     variables = record_list(system, scenario)
     if space is not None:  # {out_dir, data_format, names}: the rows checked against the free disk space
         check_disk_space(scenario, 1 + len(variables), **space)
@@ -210,6 +213,7 @@ def execute(execution, scenario, progress=False, space=None):
     warnings = [message for slave in execution.slaves.values() for status, message in slave.log if status == 1]
     result = RunResult(scenario, recorder.results(), error=None if failure is None else str(failure),
                        warnings=warnings, overrides=applied, units=recorded_units(system, variables),
+                       descriptions=recorded_descriptions(system, variables),
                        variants=variants_of(system), fmus=fmu_checksums(system), started=started)
     if len(result.results) > 1:  # after a stop too: what the recorded rows cover is valid
         result.metrics, result.metric_notes = evaluate_metrics(scenario, result.results)

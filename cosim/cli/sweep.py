@@ -1,5 +1,7 @@
 """``uuv-cosim sweep``: a sweep or Monte Carlo study from a spec."""
+import signal
 import sys
+from contextlib import contextmanager
 from pathlib import Path
 
 from ..errors import SweepInterrupted
@@ -9,6 +11,7 @@ from ..study.sweep import sweep
 from .console import EXIT_INTERRUPTED
 
 HELP = "run a sweep or Monte Carlo study (built-in name or .toml spec)"
+STOP_SIGNALS = tuple(getattr(signal, name) for name in ("SIGTERM", "SIGHUP") if hasattr(signal, name))
 
 
 def add_arguments(parser):
@@ -23,13 +26,44 @@ def add_arguments(parser):
 def run(args):
     spec = load_spec(args.spec)
     out = Path(args.out) if args.out else Path("out") / (spec.path.stem if spec.path else "sweep")
-    try:
-        result = sweep(spec, workers=args.workers, client=args.dask, out_dir=out, resume=args.resume,
-                       overwrite=args.overwrite, progress=True, names=("--out", "--workers", "--dask"))
-    except SweepInterrupted as stopped:
-        print(f"{stopped}; the finished rows are in {out / CSV_NAME}", file=sys.stderr)
-        return EXIT_INTERRUPTED
+    with stop_signals_as_ctrl_c() as received:
+        try:
+            result = sweep(spec, workers=args.workers, client=args.dask, out_dir=out, resume=args.resume,
+                           overwrite=args.overwrite, progress=True, names=("--out", "--workers", "--dask"))
+        except SweepInterrupted as stopped:
+            print(f"{stopped}{_by(received)}; the finished rows are in {out / CSV_NAME}", file=sys.stderr)
+            return _interrupted_status(received)
+        except KeyboardInterrupt:
+            print(f"interrupted{_by(received)} before any run finished", file=sys.stderr)
+            return _interrupted_status(received)
     print(f"sweep {spec.path.stem if spec.path else ''}: {len(result.rows)} runs, {len(result.failed)} failed")
     for kind, path in result.files.items():
         print(f"  {kind}: {path}")
     return 0
+
+
+@contextmanager
+def stop_signals_as_ctrl_c():
+    """SIGTERM and SIGHUP handled as Ctrl-C (SIGINT) is, while the sweep runs; yields
+    the list of the stop signals received."""
+    received = []
+
+    def as_ctrl_c(number, frame):
+        received.append(number)
+        signal.raise_signal(signal.SIGINT)
+
+    previous = {number: signal.signal(number, as_ctrl_c) for number in STOP_SIGNALS}
+    try:
+        yield received
+    finally:
+        for number, handler in previous.items():
+            signal.signal(number, handler)
+
+
+def _by(received):
+    return f" by {signal.Signals(received[-1]).name}" if received else ""
+
+
+def _interrupted_status(received):
+    """128 + the signal's number (130 for Ctrl-C)."""
+    return 128 + received[-1] if received else EXIT_INTERRUPTED

@@ -16,7 +16,7 @@ from typing import Optional
 from ..catalog import use_table
 from ..runner.runner import run
 from ..scenario.definition import load
-from ..study.workers import map_in_processes
+from ..study.pool import map_in_processes
 from . import sensitivity
 
 RAD_TO_DEG = 180.0 / math.pi

@@ -21,7 +21,7 @@ from typing import Dict, Optional, Tuple
 
 from ..scenario.definition import load
 from ..scenario.metrics import evaluate_metrics
-from ..study.workers import map_in_processes
+from ..study.pool import map_in_processes
 from . import derivation, pure_loop
 
 L_GEN2 = derivation.PAPER["L_gen2"]

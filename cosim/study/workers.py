@@ -1,10 +1,7 @@
 """Where a sweep's runs execute: the :class:`Runner` of each worker, and the
 process pool and Dask plumbing that feed it.
 
-``in_processes`` is the project's one process-pool helper: the sweep's pool,
-:func:`map_in_processes` (which the paper report and the sensitivity study use
-for their runs) and anything else that wants local worker processes go
-through it, so the start method and the Ctrl-C rule are decided here only.
+The local worker processes are :mod:`cosim.study.pool`'s.
 
 Each worker loads each built .ssp once and reuses its FMU instances from run
 to run (fmi2Reset), which gives the same rows as fresh instances; a failed run
@@ -12,19 +9,16 @@ is a row with status ``failed`` and its message, and the sweep goes on.
 """
 import os
 import shutil
-import signal
-import sys
 import tempfile
 import threading
 import time
-from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from contextlib import closing
-from multiprocessing import get_context
 from pathlib import Path
 
 from ..errors import Interrupted, RunError, ScenarioError, SweepError, SystemDescriptionError, VariantError
 from ..runner.runner import execute, new_execution
 from ..system.ssd import load_system
+from .pool import in_processes
 from .run_setup import run_scenario
 
 DASK_TIMEOUT = 10.0  # s, to connect to a scheduler
@@ -171,64 +165,3 @@ def _dask_task(task, scenario, spec, ssp_bytes):
     if runner is None:
         runner = _worker.runners[task["sweep"]] = Runner(scenario, spec)
     return runner.run(task, ssp_bytes)
-
-
-# -- the process pool --------------------------------------------------------------------------------
-def pool_context():
-    """forkserver: workers start from a clean process, not a copy of one that may
-    hold FMUs. It re-imports the main script in each worker, which a script read
-    from stdin (``python - < study.py``) cannot give: fork then."""
-    main_file = getattr(sys.modules.get("__main__"), "__file__", None)
-    if main_file is not None and not Path(main_file).is_file():
-        return get_context("fork")
-    return get_context("forkserver")
-
-
-def _start_worker(initializer, initargs):
-    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's: it keeps what has finished
-    if initializer is not None:
-        initializer(*initargs)
-
-
-def in_processes(function, items, workers, initializer=None, initargs=()):
-    """(index, function(items[index])) as each item finishes, on ``workers`` local
-    worker processes (:func:`pool_context`; each runs ``initializer(*initargs)``
-    once and leaves Ctrl-C to this process). The items start in the order given.
-    Closing the generator (an error, Ctrl-C) cancels what has not started and
-    does not wait for what runs."""
-    pool = ProcessPoolExecutor(max_workers=workers, mp_context=pool_context(), initializer=_start_worker,
-                               initargs=(initializer, initargs))
-    futures = {pool.submit(function, item): i for i, item in enumerate(items)}
-    pending = set(futures)
-    try:
-        while pending:
-            finished, pending = wait(pending, return_when=FIRST_COMPLETED)
-            for future in finished:
-                yield futures[future], future.result()
-    finally:
-        for future in pending:
-            future.cancel()
-        pool.shutdown(wait=not pending, cancel_futures=True)
-
-
-def map_in_processes(function, items, workers=None, costs=None, progress=None):
-    """``[function(item) for item in items]`` on local worker processes
-    (:func:`in_processes`); in this process when workers is 1.
-
-    costs     an estimate of each item's cost (any unit), or None: the items start
-              costliest first, so that the last to finish is a short one
-    progress  callable(done, total) after each item, or None
-    """
-    items = list(items)
-    workers = min(workers or os.cpu_count() or 1, len(items) or 1)
-    order = sorted(range(len(items)), key=lambda i: -costs[i]) if costs else list(range(len(items)))
-    ordered = [items[i] for i in order]
-    finished = (((k, function(item)) for k, item in enumerate(ordered)) if workers == 1
-                else in_processes(function, ordered, workers))
-    results = [None] * len(items)
-    with closing(finished):
-        for done, (k, result) in enumerate(finished, 1):
-            results[order[k]] = result
-            if progress:
-                progress(done, len(items))
-    return results

@@ -1,0 +1,143 @@
+"""Local worker processes: the project's one process pool.
+
+The sweep's pool, :func:`map_in_processes` (which the paper report and the
+sensitivity study use for their runs) and anything else that wants local
+worker processes go through :func:`in_processes`, so the start method, the
+signal rules and the clean-up are decided here only:
+
+* workers start from the forkserver, a clean process (not a copy of one that
+  may hold FMUs), and are given no main script to re-run: a user's script that
+  calls ``cosim.sweep(...)`` at its top level is not run again in each worker
+  (the function a worker runs must live in an importable module, not __main__);
+* a worker dies with the process that started it whatever ended that one (on
+  Linux: ``prctl(PR_SET_PDEATHSIG)``; the forkserver itself ends when the
+  sweep's process does), so a killed sweep leaves no process behind;
+* Ctrl-C, SIGTERM and SIGHUP are the parent's (it keeps what has finished):
+  the workers ignore them, and the parent kills the workers of the runs that
+  it gives up.
+"""
+import ctypes
+import multiprocessing
+import multiprocessing.connection
+import os
+import signal
+import sys
+import threading
+import types
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from contextlib import closing, contextmanager
+from multiprocessing.context import ForkServerContext, ForkServerProcess
+
+PR_SET_PDEATHSIG = 1      # linux/prctl.h
+PARENT_SIGNALS = tuple(getattr(signal, name) for name in ("SIGINT", "SIGTERM", "SIGHUP") if hasattr(signal, name))
+
+_main_swap = threading.Lock()
+
+
+@contextmanager
+def _no_main_script():
+    """sys.modules["__main__"] as an empty module while a worker is launched: multiprocessing
+    then sends the worker no main script to import (which would re-run a script's top level)."""
+    with _main_swap:
+        main = sys.modules["__main__"]
+        sys.modules["__main__"] = types.ModuleType("__main__")
+        try:
+            yield
+        finally:
+            sys.modules["__main__"] = main
+
+
+class _WorkerProcess(ForkServerProcess):
+    @staticmethod
+    def _Popen(process_obj):
+        with _no_main_script():
+            return ForkServerProcess._Popen(process_obj)
+
+
+class _WorkerContext(ForkServerContext):
+    """forkserver, without the main script."""
+    Process = _WorkerProcess
+
+
+def die_with_parent():
+    """End this worker when the process that started it ends, whatever ended that one.
+
+    A forkserver worker's parent in the kernel's sense is the forkserver, and the
+    forkserver lives as long as any worker does (each holds its "alive" pipe), so
+    neither dies of the other: a thread here waits on the starting process's
+    sentinel (a pipe that process holds open) and ends the worker when it closes.
+    PR_SET_PDEATHSIG (Linux) covers the forkserver's death too."""
+    if sys.platform.startswith("linux"):
+        try:
+            ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGKILL)
+        except (OSError, AttributeError):
+            pass
+    parent = multiprocessing.parent_process()
+    if parent is not None:
+        threading.Thread(target=_exit_when_ended, args=(parent.sentinel,), daemon=True,
+                         name="uuv-cosim parent watch").start()
+
+
+def _exit_when_ended(sentinel):
+    multiprocessing.connection.wait([sentinel])
+    os._exit(1)
+
+
+def _start_worker(initializer, initargs):
+    for number in PARENT_SIGNALS:
+        signal.signal(number, signal.SIG_IGN)  # the parent's: it keeps what has finished
+    die_with_parent()
+    if initializer is not None:
+        initializer(*initargs)
+
+
+def _kill_workers(pool):
+    """End the pool's workers now (their unfinished runs are given up): they ignore SIGTERM."""
+    for process in list((getattr(pool, "_processes", None) or {}).values()):
+        if process.is_alive():
+            process.kill()
+
+
+def in_processes(function, items, workers, initializer=None, initargs=()):
+    """(index, function(items[index])) as each item finishes, on ``workers`` local
+    worker processes (each runs ``initializer(*initargs)`` once). The items start in
+    the order given. Closing the generator (an error, Ctrl-C) cancels what has not
+    started and kills the workers of what runs."""
+    pool = ProcessPoolExecutor(max_workers=workers, mp_context=_WorkerContext(), initializer=_start_worker,
+                               initargs=(initializer, initargs))
+    futures = {pool.submit(function, item): i for i, item in enumerate(items)}
+    pending = set(futures)
+    try:
+        while pending:
+            finished, pending = wait(pending, return_when=FIRST_COMPLETED)
+            for future in finished:
+                yield futures[future], future.result()
+    finally:
+        for future in pending:
+            future.cancel()
+        if pending:
+            _kill_workers(pool)
+        pool.shutdown(wait=not pending, cancel_futures=True)
+
+
+def map_in_processes(function, items, workers=None, costs=None, progress=None):
+    """``[function(item) for item in items]`` on local worker processes
+    (:func:`in_processes`); in this process when workers is 1.
+
+    costs     an estimate of each item's cost (any unit), or None: the items start
+              costliest first, so that the last to finish is a short one
+    progress  callable(done, total) after each item, or None
+    """
+    items = list(items)
+    workers = min(workers or os.cpu_count() or 1, len(items) or 1)
+    order = sorted(range(len(items)), key=lambda i: -costs[i]) if costs else list(range(len(items)))
+    ordered = [items[i] for i in order]
+    finished = (((k, function(item)) for k, item in enumerate(ordered)) if workers == 1
+                else in_processes(function, ordered, workers))
+    results = [None] * len(items)
+    with closing(finished):
+        for done, (k, result) in enumerate(finished, 1):
+            results[order[k]] = result
+            if progress:
+                progress(done, len(items))
+    return results

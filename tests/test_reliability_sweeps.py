@@ -1,0 +1,133 @@
+"""Sweeps in a hostile environment, with real processes: a user's script calling
+cosim.sweep at its top level, the sweep's process killed (SIGKILL) or stopped
+(SIGTERM, SIGHUP) while its workers run, and --resume finishing it."""
+import csv
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+from pathlib import Path
+
+import psutil
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+SHORT_DIVE = str(Path(__file__).with_name("data") / "short_dive.toml")
+RUNS = 6
+SPEC = textwrap.dedent(f"""\
+    scenario = "dive"
+    stop_time = 5.0
+    metrics = ["dive: overshoot"]
+    [grid]
+    "controller.K_z" = {[150.0 + 50.0 * i for i in range(RUNS)]}
+    """)
+
+
+def environment():
+    return dict(os.environ, PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))
+
+
+def console_script():
+    return [sys.executable, "-c", "import sys; from cosim.cli.main import main; sys.exit(main())"]
+
+
+def rows(csv_path):
+    with open(csv_path, newline="", encoding="utf-8") as file:
+        return list(csv.DictReader(file))
+
+
+def wait_for_rows(csv_path, count, process, timeout=120.0):
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        assert process.poll() is None, process.communicate()
+        try:
+            if len(rows(csv_path)) >= count:
+                return
+        except (OSError, csv.Error):
+            pass
+        time.sleep(0.05)
+    raise AssertionError(f"no {count} row(s) in {csv_path} after {timeout} s")
+
+
+def processes_of_session(session):
+    found = []
+    for process in psutil.process_iter():
+        try:
+            if os.getsid(process.pid) == session and process.status() != psutil.STATUS_ZOMBIE:
+                found.append(process)
+        except (psutil.Error, ProcessLookupError, PermissionError):
+            pass
+    return found
+
+
+def wait_until_none_left(session, timeout=20.0):
+    """The processes of the sweep's session still alive after timeout (they should end at once)."""
+    deadline = time.monotonic() + timeout
+    while (left := processes_of_session(session)) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    return [" ".join(process.cmdline())[:120] for process in left]
+
+
+@pytest.fixture
+def sweep_spec(tmp_path):
+    path = tmp_path / "gains.toml"
+    path.write_text(SPEC, encoding="utf-8")
+    return path
+
+
+def start_sweep(spec, out, *flags):
+    """uuv-cosim sweep in its own session (so that what it leaves behind can be found),
+    its output on pipes as `out=$(uuv-cosim sweep ...)` has them."""
+    return subprocess.Popen(console_script() + ["sweep", str(spec), "--workers", "2", "--out", str(out), *flags],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=environment(),
+                            start_new_session=True, cwd=spec.parent)
+
+
+@pytest.mark.parametrize("number", [signal.SIGKILL, signal.SIGTERM, signal.SIGHUP])
+def test_a_stopped_sweep_leaves_no_process_keeps_its_rows_and_resumes(number, sweep_spec, tmp_path):
+    out = tmp_path / "out"
+    sweep = start_sweep(sweep_spec, out)
+    wait_for_rows(out / "sweep.csv", 1, sweep)
+    assert len(psutil.Process(sweep.pid).children(recursive=True)) >= 2  # the workers run
+    os.kill(sweep.pid, number)
+    _, stderr = sweep.communicate(timeout=30)   # every holder of the pipes is gone
+    assert wait_until_none_left(sweep.pid) == []
+    kept = rows(out / "sweep.csv")
+    assert 1 <= len(kept) < RUNS and all(row["status"] == "ok" for row in kept)
+    if number == signal.SIGKILL:
+        assert sweep.returncode == -signal.SIGKILL
+    else:
+        assert sweep.returncode == 128 + number
+        assert f"by {signal.Signals(number).name}; the finished rows are in" in stderr.decode()
+        assert "Traceback" not in stderr.decode()
+
+    resumed = subprocess.run(console_script() + ["sweep", str(sweep_spec), "--workers", "2", "--out", str(out),
+                                                 "--resume"], capture_output=True, text=True, env=environment())
+    assert resumed.returncode == 0, resumed.stderr
+    finished = rows(out / "sweep.csv")
+    assert [int(row["run_id"]) for row in finished] == list(range(RUNS))
+    assert {row["run_id"]: row for row in finished}.items() >= {row["run_id"]: row for row in kept}.items()
+
+
+SCRIPT = textwrap.dedent(f"""\
+    import cosim
+    table = cosim.sweep({{"scenario": {SHORT_DIVE!r}, "metrics": ["depth at 1.5-2 s"],
+                          "grid": {{"controller.K_z": [150.0, 300.0, 450.0]}}}}, workers=2, out_dir="study")
+    print("rows", len(table.rows), sorted(row["status"] for row in table.rows))
+    """)
+
+
+@pytest.mark.parametrize("how", ["file", "stdin"])
+def test_the_readme_sweep_runs_at_a_scripts_top_level(how, tmp_path):
+    """The README's example as a user types it: no `if __name__ == "__main__":` guard,
+    in a script file and piped to python (the workers must not run the script again)."""
+    script = tmp_path / "study.py"
+    script.write_text(SCRIPT, encoding="utf-8")
+    command = [sys.executable, str(script)] if how == "file" else [sys.executable, "-"]
+    done = subprocess.run(command, capture_output=True, text=True, env=environment(), cwd=tmp_path, timeout=300,
+                          input=SCRIPT if how == "stdin" else None)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.count("rows 3 ['ok', 'ok', 'ok']") == 1   # printed once: the script ran once
+    assert [int(row["run_id"]) for row in rows(tmp_path / "study" / "sweep.csv")] == [0, 1, 2]

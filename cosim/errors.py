@@ -69,6 +69,16 @@ class SweepInterrupted(RuntimeError):
         self.result = result
 
 
+class SweepWriteError(RuntimeError):
+    """A sweep's file could not be written (a full disk, a vanished folder): the
+    message names the file and why; ``result`` holds every finished row, those
+    already on disk in sweep.csv, which --resume finishes."""
+
+    def __init__(self, message, result):
+        super().__init__(message)
+        self.result = result
+
+
 class AlgebraicLoopError(ValueError):
     """A cycle of direct feedthrough between connected variables."""
 

@@ -131,3 +131,71 @@ def test_the_readme_sweep_runs_at_a_scripts_top_level(how, tmp_path):
     assert done.returncode == 0, done.stderr
     assert done.stdout.count("rows 3 ['ok', 'ok', 'ok']") == 1   # printed once: the script ran once
     assert [int(row["run_id"]) for row in rows(tmp_path / "study" / "sweep.csv")] == [0, 1, 2]
+
+
+# -- a full disk ------------------------------------------------------------------------------------
+@pytest.fixture
+def small_disk(tmp_path):
+    """A real 64 KiB file system (tmpfs; needs root, as in CI)."""
+    mount_point = tmp_path / "small"
+    mount_point.mkdir()
+    if os.geteuid() != 0 or subprocess.run(["mount", "-t", "tmpfs", "-o", "size=64k", "tmpfs", str(mount_point)],
+                                           capture_output=True).returncode != 0:
+        pytest.skip("mounting a small tmpfs needs root")
+    yield mount_point
+    subprocess.run(["umount", str(mount_point)], check=True)
+
+
+TRACES = ["vehicle.depth", "vehicle.theta", "vehicle.w", "vehicle.q", "vehicle.x"]
+
+
+def test_a_full_disk_while_writing_traces_is_one_line_and_keeps_whole_rows(small_disk, tmp_path, capsys):
+    from cosim.cli import main as cli
+    spec = tmp_path / "traces.toml"
+    spec.write_text(textwrap.dedent(f"""\
+        scenario = {SHORT_DIVE!r}
+        metrics = ["depth at 1.5-2 s"]
+        traces = {TRACES}
+        [grid]
+        "controller.K_z" = [150.0, 200.0, 250.0, 300.0, 350.0, 400.0, 450.0, 500.0]
+        """), encoding="utf-8")
+    out = small_disk / "study"
+    status = cli.main(["sweep", str(spec), "--workers", "1", "--out", str(out)])
+    stderr = capsys.readouterr().err
+    assert status == 1
+    lines = [line for line in stderr.splitlines() if line.startswith("error:")]
+    assert len(lines) == 1 and "Traceback" not in stderr
+    assert "/traces/run_" in lines[0] and "No space left on device" in lines[0] and "--resume" in lines[0]
+    kept = rows(out / "sweep.csv")
+    assert 1 <= len(kept) < 8
+    assert [int(row["run_id"]) for row in kept] == list(range(len(kept)))  # whole rows, none lost
+    traces = sorted(p.name for p in (out / "traces").iterdir())
+    assert traces == [f"run_{i:04d}.csv" for i in range(len(kept))]   # no torn or partial trace left
+    for name in traces:
+        assert len(rows(out / "traces" / name)) == 201    # every trace whole: 0 to 2 s in 0.01 s
+
+
+# -- --resume against the spec ----------------------------------------------------------------------
+@pytest.fixture
+def finished_sweep(tmp_path):
+    import cosim
+    spec = {"scenario": SHORT_DIVE, "metrics": ["depth at 1.5-2 s"], "grid": {"controller.K_z": [150.0, 300.0]}}
+    out = tmp_path / "study"
+    cosim.sweep(spec, workers=1, out_dir=out)
+    return spec, out
+
+
+@pytest.mark.parametrize("edit, message", [
+    (lambda lines: lines[:2] + ["x" + lines[2][1:]], "line 3: run_id 'x' is not a run of this spec (0 to 1)"),
+    (lambda lines: lines + [lines[1]], "lines 2 and 4: run_id 0 twice"),
+    (lambda lines: lines + ["7" + lines[1][1:]], "line 4: run_id '7' is not a run of this spec"),
+    (lambda lines: lines + [lines[1][:12]], "line 4: not a whole row"),
+])
+def test_resume_refuses_run_ids_the_spec_does_not_have(finished_sweep, edit, message):
+    import cosim
+    spec, out = finished_sweep
+    csv_path = out / "sweep.csv"
+    csv_path.write_text("\n".join(edit(csv_path.read_text(encoding="utf-8").splitlines())) + "\n", encoding="utf-8")
+    with pytest.raises(cosim.SweepError) as refused:
+        cosim.sweep(spec, workers=1, out_dir=out, resume=True)
+    assert message in str(refused.value) and str(csv_path) in str(refused.value)

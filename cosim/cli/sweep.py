@@ -4,11 +4,11 @@ import sys
 from contextlib import contextmanager
 from pathlib import Path
 
-from ..errors import SweepInterrupted
+from ..errors import SweepInterrupted, SweepWriteError
 from ..study.results import CSV_NAME
 from ..study.spec import builtin_specs, load_spec
 from ..study.sweep import sweep
-from .console import EXIT_INTERRUPTED
+from .console import EXIT_INTERRUPTED, EXIT_RUN_FAILED
 
 HELP = "run a sweep or Monte Carlo study (built-in name or .toml spec)"
 STOP_SIGNALS = tuple(getattr(signal, name) for name in ("SIGTERM", "SIGHUP") if hasattr(signal, name))
@@ -36,6 +36,9 @@ def run(args):
         except KeyboardInterrupt:
             print(f"interrupted{_by(received)} before any run finished", file=sys.stderr)
             return _interrupted_status(received)
+        except SweepWriteError as failed:
+            print(f"error: {failed}", file=sys.stderr)
+            return EXIT_RUN_FAILED
     print(f"sweep {spec.path.stem if spec.path else ''}: {len(result.rows)} runs, {len(result.failed)} failed")
     for kind, path in result.files.items():
         print(f"  {kind}: {path}")

@@ -13,6 +13,8 @@ import re
 
 import numpy as np
 
+from .files import written_aside
+
 
 def _slug(text):
     return re.sub(r"[^A-Za-z0-9]+", "_", text).strip("_").lower()[:60]
@@ -60,7 +62,8 @@ def plot_sweep(result, out_dir):
             continue
         path = out_dir / f"sweep_{_slug(metric)}.png"
         figure.tight_layout()
-        figure.savefig(path, dpi=110)
+        with written_aside(path) as aside:
+            figure.savefig(aside, dpi=110, format="png")
         plt.close(figure)
         files[f"plot {metric}"] = path
     return files

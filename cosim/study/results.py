@@ -19,6 +19,7 @@ import numpy as np
 
 from ..errors import SweepError
 from ..runner.outputs import now, package_version
+from .files import RowAppender, csv_text, write_text
 from .plots import plot_sweep
 from .spec import SweepSpec
 
@@ -58,10 +59,10 @@ def sweep_columns(spec, metric_names):
     return list(FIXED_COLUMNS) + spec.variables + extra + list(metric_names) + list(TAIL_COLUMNS)
 
 
-def previous_rows(out_dir, spec, resume, overwrite):
+def previous_rows(out_dir, spec, total, resume, overwrite):
     """The finished rows of an earlier sweep in out_dir that --resume continues
     ([] without one); an earlier sweep's files are refused unless resumed (same
-    spec only) or overwritten."""
+    spec only, every run id one of its ``total`` runs, once) or overwritten."""
     csv_path, manifest = out_dir / CSV_NAME, out_dir / MANIFEST_NAME
     if not csv_path.exists():
         return []
@@ -74,7 +75,8 @@ def previous_rows(out_dir, spec, resume, overwrite):
         if recorded.get("spec_sha256") != spec.digest:
             raise SweepError(f"--resume: {csv_path} comes from another spec (manifest {manifest}); "
                              "use another --out, or --overwrite to start afresh")
-        return [row for row in _read_rows(csv_path) if row.get("status") in ("ok", "failed")]
+        numbered = [(line, row) for line, row in _read_rows(csv_path) if row.get("status") in ("ok", "failed")]
+        return _checked_run_ids(csv_path, numbered, total)
     if not overwrite:
         raise SweepError(f"{csv_path} exists (an earlier sweep): use --resume to finish it, "
                          "--overwrite to replace it, or another --out")
@@ -96,24 +98,19 @@ def finish(result, writer, plots=False):
 
 
 class RowWriter:
-    """Appends each finished row to sweep.csv at once, so an interrupt loses none."""
+    """Appends each finished row to sweep.csv at once (whole rows only, see
+    :class:`~cosim.study.files.RowAppender`), so an interrupt or a kill loses none."""
 
     def __init__(self, path, columns, append):
         self.path = path
         self.columns = columns
-        self.file = open(path, "a" if append else "w", newline="", encoding="utf-8")
-        self.writer = csv.DictWriter(self.file, fieldnames=columns, extrasaction="ignore")
-        if not append:
-            self.writer.writeheader()
-            self.file.flush()
+        self.file = RowAppender(path, header=None if append else csv_text(columns, []))
 
     def write(self, row):
-        self.writer.writerow({k: _cell(v) for k, v in row.items()})
-        self.file.flush()
+        self.file.append(csv_text(None, [_line(self.columns, row)]))
 
     def close(self):
-        if not self.file.closed:
-            self.file.close()
+        self.file.close()
 
 
 def _cell(value):
@@ -122,16 +119,42 @@ def _cell(value):
     return value
 
 
+def _line(columns, row):
+    return [_cell(row.get(name, "")) for name in columns]
+
+
 def _write_rows(path, columns, rows):
-    with open(path, "w", newline="", encoding="utf-8") as file:
-        writer = csv.DictWriter(file, fieldnames=columns, extrasaction="ignore")
-        writer.writeheader()
-        writer.writerows({k: _cell(v) for k, v in row.items()} for row in rows)
+    write_text(path, csv_text(columns, [_line(columns, row) for row in rows]))
 
 
 def _read_rows(path):
-    with open(path, newline="", encoding="utf-8") as file:
-        return list(csv.DictReader(file))
+    """[(line number, row)] of a sweep.csv, each row checked whole."""
+    with open(path, newline="", encoding="utf-8", errors="replace") as file:
+        reader = csv.DictReader(file)
+        found = []
+        for row in reader:
+            if None in row or None in row.values():
+                raise SweepError(f"--resume: {path} line {reader.line_num}: not a whole row of "
+                                 f"{len(reader.fieldnames)} columns (a torn file): remove the line, or --overwrite")
+            found.append((reader.line_num, row))
+        return found
+
+
+def _checked_run_ids(path, numbered_rows, total):
+    """The rows of an earlier sweep whose run ids are runs of this spec, each once;
+    anything else refused naming the line."""
+    seen = {}
+    for line, row in numbered_rows:
+        text = row.get("run_id", "")
+        run_id = int(text) if text.strip().isdigit() else None
+        if run_id is None or run_id >= total:
+            raise SweepError(f"--resume: {path} line {line}: run_id {text!r} is not a run of this spec "
+                             f"(0 to {total - 1}): remove the line, or --overwrite")
+        if run_id in seen:
+            raise SweepError(f"--resume: {path} lines {seen[run_id]} and {line}: run_id {run_id} twice: "
+                             "remove one, or --overwrite")
+        seen[run_id] = line
+    return [row for _, row in numbered_rows]
 
 
 def write_trace(out_dir, run_id, trace):
@@ -139,10 +162,7 @@ def write_trace(out_dir, run_id, trace):
     folder = out_dir / "traces"
     folder.mkdir(exist_ok=True)
     names = list(trace)
-    with open(folder / f"run_{run_id:04d}.csv", "w", newline="", encoding="utf-8") as file:
-        writer = csv.writer(file)
-        writer.writerow(names)
-        writer.writerows(zip(*(trace[n].tolist() for n in names)))
+    write_text(folder / f"run_{run_id:04d}.csv", csv_text(names, zip(*(trace[n].tolist() for n in names))))
 
 
 def ssp_digest(path):
@@ -170,4 +190,4 @@ def write_manifest(out_dir, spec, ssps, digests, total, units):
         "systems": [{"use": dict(key), "ssp_sha256_16": digests[key], "fmus": _fmu_checksums(path)}
                     for key, path in ssps.items()],
     }
-    (out_dir / MANIFEST_NAME).write_text(json.dumps(manifest, indent=2) + "\n", encoding="utf-8")
+    write_text(out_dir / MANIFEST_NAME, json.dumps(manifest, indent=2) + "\n")

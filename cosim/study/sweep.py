@@ -15,7 +15,7 @@ from contextlib import closing
 from pathlib import Path
 
 from .. import readers
-from ..errors import SweepError, SweepInterrupted
+from ..errors import SweepError, SweepInterrupted, SweepWriteError
 from ..progress import progress_reporter
 from ..runner.outputs import check_output_folder
 from ..scenario.definition import load as load_scenario
@@ -58,7 +58,9 @@ def sweep(spec, workers=None, client=None, out_dir=None, resume=False, overwrite
     arguments, the output folder, the Dask scheduler (connected to), and the
     spec's names and values against the built systems (:func:`check_values`).
     A failed run is a row with status "failed"; Ctrl-C raises SweepInterrupted
-    with every finished row (already on disk when out_dir is given).
+    with every finished row (already on disk when out_dir is given); a file that
+    cannot be written (a full disk) stops the sweep with SweepWriteError, which
+    names the file and holds the finished rows (on disk, whole).
     """
     spec = load_spec(spec)
     scenario = _scenario(spec)
@@ -68,7 +70,7 @@ def sweep(spec, workers=None, client=None, out_dir=None, resume=False, overwrite
     if out_dir is not None:
         out_dir = Path(out_dir)
         check_output_folder(out_dir, names[0])
-        done_rows = previous_rows(out_dir, spec, resume, overwrite)
+        done_rows = previous_rows(out_dir, spec, len(expand(spec)), resume, overwrite)
     client, own_client = connect_dask(client, names[2])
     try:
         with tempfile.TemporaryDirectory(prefix="uuv_cosim_sweep_") as tmp:
@@ -117,8 +119,24 @@ def _run_all(spec, scenario, ssps, workers, client, out_dir, done_rows, progress
         with closing(run_tasks(tasks, scenario, spec, workers, client, ssps)) as rows:
             _collect(rows, result, writer, progress)
     except KeyboardInterrupt:
-        raise SweepInterrupted(finish(result, writer)) from None
+        raise SweepInterrupted(_finish_stopped(result, writer)) from None
+    except OSError as error:
+        if out_dir is None:
+            raise
+        _finish_stopped(result, writer)
+        raise SweepWriteError(f"{error.filename or out_dir}: cannot write ({error.strerror or error}); "
+                              f"the sweep stopped after {len(result.rows)} of {result.total} runs, kept in "
+                              f"{out_dir / CSV_NAME} (--resume finishes it)", result) from None
     return finish(result, writer, plots=True)
+
+
+def _finish_stopped(result, writer):
+    """finish() of a sweep that stops early: when sorting sweep.csv cannot be written
+    either (a full disk), the file as appended (whole rows) stays."""
+    try:
+        return finish(result, writer)
+    except OSError:
+        return result
 
 
 def _start_output(out_dir, out_name, result, ssps, digests, units):

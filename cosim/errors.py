@@ -69,10 +69,11 @@ class SweepInterrupted(RuntimeError):
         self.result = result
 
 
-class SweepWriteError(RuntimeError):
-    """A sweep's file could not be written (a full disk, a vanished folder): the
-    message names the file and why; ``result`` holds every finished row, those
-    already on disk in sweep.csv, which --resume finishes."""
+class SweepStopped(RuntimeError):
+    """A sweep stopped by what it runs on: a file that cannot be written (a full
+    disk), a lost Dask scheduler. The message names the file or address and why;
+    ``result`` holds every finished row, those already on disk in sweep.csv,
+    which --resume finishes."""
 
     def __init__(self, message, result):
         super().__init__(message)

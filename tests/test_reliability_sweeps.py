@@ -2,6 +2,7 @@
 cosim.sweep at its top level, the sweep's process killed (SIGKILL) or stopped
 (SIGTERM, SIGHUP) while its workers run, and --resume finishing it."""
 import csv
+import json
 import os
 import signal
 import subprocess
@@ -199,3 +200,49 @@ def test_resume_refuses_run_ids_the_spec_does_not_have(finished_sweep, edit, mes
     with pytest.raises(cosim.SweepError) as refused:
         cosim.sweep(spec, workers=1, out_dir=out, resume=True)
     assert message in str(refused.value) and str(csv_path) in str(refused.value)
+
+
+# -- a Dask cluster that goes away ------------------------------------------------------------------
+def dask_process(*arguments, session=True):
+    return subprocess.Popen([sys.executable, "-m", *arguments], stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL, env=environment(), start_new_session=session)
+
+
+@pytest.fixture
+def dask_cluster(tmp_path):
+    """A real scheduler process and one worker process (distributed's command lines)."""
+    pytest.importorskip("distributed", reason="installed with the test extra")
+    address_file = tmp_path / "scheduler.json"
+    scheduler = dask_process("distributed.cli.dask_scheduler", "--host", "127.0.0.1", "--port", "0",
+                             "--no-dashboard", "--scheduler-file", str(address_file))
+    worker = None
+    try:
+        deadline = time.monotonic() + 60
+        while not address_file.exists() and time.monotonic() < deadline:
+            time.sleep(0.05)
+        address = json.loads(address_file.read_text(encoding="utf-8"))["address"]
+        worker = dask_process("distributed.cli.dask_worker", address, "--nthreads", "1", "--no-nanny",
+                              "--no-dashboard")
+        yield address, scheduler
+    finally:
+        for process in (worker, scheduler):
+            if process is not None and process.poll() is None:
+                process.kill()
+                process.wait()
+
+
+def test_a_lost_dask_scheduler_is_one_line_naming_it_and_the_rows_kept(dask_cluster, sweep_spec, tmp_path):
+    address, scheduler = dask_cluster
+    out = tmp_path / "out"
+    sweep = subprocess.Popen(console_script() + ["sweep", str(sweep_spec), "--dask", address, "--out", str(out)],
+                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=environment(), text=True)
+    wait_for_rows(out / "sweep.csv", 1, sweep, timeout=180)
+    scheduler.kill()
+    _, stderr = sweep.communicate(timeout=120)
+    assert sweep.returncode == 1, stderr
+    errors = [line for line in stderr.splitlines() if line.startswith("error:")]
+    assert "Traceback" not in stderr and len(errors) == 1, stderr
+    assert f"the Dask scheduler {address}: lost" in errors[0]
+    kept = rows(out / "sweep.csv")
+    assert 1 <= len(kept) < RUNS and f"stopped after {len(kept)} of {RUNS} runs" in errors[0]
+    assert "--resume" in errors[0]

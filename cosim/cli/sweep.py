@@ -4,7 +4,7 @@ import sys
 from contextlib import contextmanager
 from pathlib import Path
 
-from ..errors import SweepInterrupted, SweepWriteError
+from ..errors import SweepInterrupted, SweepStopped
 from ..study.results import CSV_NAME
 from ..study.spec import builtin_specs, load_spec
 from ..study.sweep import sweep
@@ -36,7 +36,7 @@ def run(args):
         except KeyboardInterrupt:
             print(f"interrupted{_by(received)} before any run finished", file=sys.stderr)
             return _interrupted_status(received)
-        except SweepWriteError as failed:
+        except SweepStopped as failed:
             print(f"error: {failed}", file=sys.stderr)
             return EXIT_RUN_FAILED
     print(f"sweep {spec.path.stem if spec.path else ''}: {len(result.rows)} runs, {len(result.failed)} failed")

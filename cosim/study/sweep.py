@@ -15,7 +15,7 @@ from contextlib import closing
 from pathlib import Path
 
 from .. import readers
-from ..errors import SweepError, SweepInterrupted, SweepWriteError
+from ..errors import SweepError, SweepInterrupted, SweepStopped
 from ..progress import progress_reporter
 from ..runner.outputs import check_output_folder
 from ..scenario.definition import load as load_scenario
@@ -35,7 +35,7 @@ from .results import (
 )
 from .spec import load_spec
 from .validation import check_values
-from .workers import connect_dask, run_tasks
+from .workers import ClusterLost, dask_connection, run_tasks
 
 
 def sweep(spec, workers=None, client=None, out_dir=None, resume=False, overwrite=False, progress=False,
@@ -59,7 +59,7 @@ def sweep(spec, workers=None, client=None, out_dir=None, resume=False, overwrite
     spec's names and values against the built systems (:func:`check_values`).
     A failed run is a row with status "failed"; Ctrl-C raises SweepInterrupted
     with every finished row (already on disk when out_dir is given); a file that
-    cannot be written (a full disk) stops the sweep with SweepWriteError, which
+    cannot be written (a full disk) stops the sweep with SweepStopped, which
     names the file and holds the finished rows (on disk, whole).
     """
     spec = load_spec(spec)
@@ -71,16 +71,12 @@ def sweep(spec, workers=None, client=None, out_dir=None, resume=False, overwrite
         out_dir = Path(out_dir)
         check_output_folder(out_dir, names[0])
         done_rows = previous_rows(out_dir, spec, len(expand(spec)), resume, overwrite)
-    client, own_client = connect_dask(client, names[2])
-    try:
-        with tempfile.TemporaryDirectory(prefix="uuv_cosim_sweep_") as tmp:
-            ssps = _build_systems(spec, Path(tmp))
-            spec = check_values(spec, scenario, [load_system(path, extract_dir=Path(tmp) / f"check_{i}")
-                                                 for i, path in enumerate(ssps.values())])
-            return _run_all(spec, scenario, ssps, workers, client, out_dir, done_rows, progress, names[0])
-    finally:
-        if own_client:
-            client.close()
+    with dask_connection(client, names[2]) as client, \
+            tempfile.TemporaryDirectory(prefix="uuv_cosim_sweep_") as tmp:
+        ssps = _build_systems(spec, Path(tmp))
+        spec = check_values(spec, scenario, [load_system(path, extract_dir=Path(tmp) / f"check_{i}")
+                                             for i, path in enumerate(ssps.values())])
+        return _run_all(spec, scenario, ssps, workers, client, out_dir, done_rows, progress, names[0])
 
 
 def _scenario(spec):
@@ -120,14 +116,20 @@ def _run_all(spec, scenario, ssps, workers, client, out_dir, done_rows, progress
             _collect(rows, result, writer, progress)
     except KeyboardInterrupt:
         raise SweepInterrupted(_finish_stopped(result, writer)) from None
+    except ClusterLost as lost:
+        raise SweepStopped(f"{lost}; {_kept(_finish_stopped(result, writer))}", result) from None
     except OSError as error:
         if out_dir is None:
             raise
         _finish_stopped(result, writer)
-        raise SweepWriteError(f"{error.filename or out_dir}: cannot write ({error.strerror or error}); "
-                              f"the sweep stopped after {len(result.rows)} of {result.total} runs, kept in "
-                              f"{out_dir / CSV_NAME} (--resume finishes it)", result) from None
+        raise SweepStopped(f"{error.filename or out_dir}: cannot write ({error.strerror or error}); "
+                           f"{_kept(result)}", result) from None
     return finish(result, writer, plots=True)
+
+
+def _kept(result):
+    where = f", kept in {result.out_dir / CSV_NAME} (--resume finishes it)" if result.out_dir is not None else ""
+    return f"the sweep stopped after {len(result.rows)} of {result.total} runs{where}"
 
 
 def _finish_stopped(result, writer):

@@ -7,12 +7,13 @@ Each worker loads each built .ssp once and reuses its FMU instances from run
 to run (fmi2Reset), which gives the same rows as fresh instances; a failed run
 is a row with status ``failed`` and its message, and the sweep goes on.
 """
+import logging
 import os
 import shutil
 import tempfile
 import threading
 import time
-from contextlib import closing
+from contextlib import closing, contextmanager
 from pathlib import Path
 
 from ..errors import Interrupted, RunError, ScenarioError, SweepError, SystemDescriptionError, VariantError
@@ -129,32 +130,67 @@ def _pool_task(task):
     return _worker.runner.run(task, task["ssp"])
 
 
-def connect_dask(client, name):
-    """(a dask.distributed Client or None, whether this sweep opened it): a scheduler
-    address is connected to here, before anything is written."""
+@contextmanager
+def dask_connection(client, name):
+    """The dask.distributed Client to run on (or None): a scheduler address is connected
+    to here, before anything is written, and closed at the end; the log of a client
+    opened here is kept quiet (its reconnection tracebacks), as a lost scheduler is
+    said in one line (:class:`ClusterLost`)."""
     if not isinstance(client, str):
-        return client, False
+        yield client
+        return
     try:
         from distributed import Client
     except ImportError:
         raise SweepError(f"{name}: a Dask cluster needs dask.distributed: pip install \"uuv-cosim[dask]\"") from None
+    log = logging.getLogger("distributed.client")
+    level = log.level
     try:
-        return Client(client, timeout=DASK_TIMEOUT), True
+        opened = Client(client, timeout=DASK_TIMEOUT)
     except (OSError, ValueError, TypeError) as error:
         raise SweepError(f"{name} {client}: cannot reach the scheduler ({error})") from None
+    log.setLevel(logging.CRITICAL)
+    try:
+        yield opened
+    finally:
+        opened.close()
+        log.setLevel(level)
+
+
+class ClusterLost(Exception):
+    """The Dask scheduler went away mid-sweep (the message names its address)."""
 
 
 def _run_on_dask(tasks, scenario, spec, client, ssps):
+    """Rows as the runs finish on the cluster. A lost worker's runs are retried on the
+    others by the scheduler; a run that took several workers down with it is a failed
+    row; a lost scheduler is :class:`ClusterLost`."""
     from distributed import as_completed
-    # the .ssp travels as bytes: the workers need not share a file system with us
-    data = {key: client.scatter(Path(path).read_bytes(), broadcast=True) for key, path in ssps.items()}
-    futures = [client.submit(_dask_task, task, scenario, spec, data[task["run"].use], pure=False)
-               for task in tasks]
+    from distributed.client import FutureCancelledError
+    from distributed.scheduler import KilledWorker
+    address = getattr(client.scheduler, "address", None) or "(unknown address)"
+    try:
+        # the .ssp travels as bytes: the workers need not share a file system with us
+        data = {key: client.scatter(Path(path).read_bytes(), broadcast=True) for key, path in ssps.items()}
+        futures = {client.submit(_dask_task, task, scenario, spec, data[task["run"].use], pure=False): task
+                   for task in tasks}
+    except OSError as error:
+        raise ClusterLost(f"the Dask scheduler {address}: lost before the runs started ({error})") from None
     try:
         for future in as_completed(futures):
-            yield future.result()
+            try:
+                yield future.result()
+            except KilledWorker as killed:
+                yield {"run_id": futures[future]["run"].run_id, "status": "failed",
+                       "error": f"the run ended every Dask worker it was given ({killed})"}
+    except (FutureCancelledError, OSError) as error:
+        reason = " ".join(str(error).split()[:12])  # its first words, on one line
+        raise ClusterLost(f"the Dask scheduler {address}: lost ({type(error).__name__}: {reason})") from None
     finally:
-        client.cancel(futures)
+        try:
+            client.cancel(list(futures))
+        except (OSError, RuntimeError):
+            pass  # nothing to cancel on a scheduler that is gone
 
 
 def _dask_task(task, scenario, spec, ssp_bytes):

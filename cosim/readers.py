@@ -6,12 +6,19 @@ is the caller's (a scenario's problems are :class:`ScenarioError`, a sweep
 spec's :class:`SweepError`).
 """
 import math
+import os
 import zipfile
 from pathlib import Path
 
 import tomllib
 
 from .errors import ScenarioError, did_you_mean
+
+
+def display_name(name):
+    """A file name (a str or Path) as text that prints and plots whatever its bytes:
+    bytes that are not UTF-8 (held by Python as surrogate escapes) shown as \\xNN."""
+    return os.fsencode(os.fspath(name)).decode("utf-8", "backslashreplace")
 
 
 def builtin_names(folder):

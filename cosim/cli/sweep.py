@@ -5,6 +5,7 @@ from contextlib import contextmanager
 from pathlib import Path
 
 from ..errors import SweepInterrupted, SweepStopped
+from ..readers import display_name
 from ..study.results import CSV_NAME
 from ..study.spec import builtin_specs, load_spec
 from ..study.sweep import sweep
@@ -31,17 +32,19 @@ def run(args):
             result = sweep(spec, workers=args.workers, client=args.dask, out_dir=out, resume=args.resume,
                            overwrite=args.overwrite, progress=True, names=("--out", "--workers", "--dask"))
         except SweepInterrupted as stopped:
-            print(f"{stopped}{_by(received)}; the finished rows are in {out / CSV_NAME}", file=sys.stderr)
+            print(f"{stopped}{_by(received)}; the finished rows are in {display_name(out / CSV_NAME)}",
+                  file=sys.stderr)
             return _interrupted_status(received)
         except KeyboardInterrupt:
             print(f"interrupted{_by(received)} before any run finished", file=sys.stderr)
             return _interrupted_status(received)
         except SweepStopped as failed:
-            print(f"error: {failed}", file=sys.stderr)
+            print(f"error: {display_name(str(failed))}", file=sys.stderr)
             return EXIT_RUN_FAILED
-    print(f"sweep {spec.path.stem if spec.path else ''}: {len(result.rows)} runs, {len(result.failed)} failed")
+    name = display_name(spec.path.stem) if spec.path else ""
+    print(f"sweep {name}: {len(result.rows)} runs, {len(result.failed)} failed")
     for kind, path in result.files.items():
-        print(f"  {kind}: {path}")
+        print(f"  {kind}: {display_name(path)}")
     return 0
 
 

@@ -132,7 +132,8 @@ def load(name_or_path):
     if "stop_time" not in data:
         raise ScenarioError(f"{path}: stop_time is required")
     # a key left out takes the Scenario's own default, written once there
-    scenario = Scenario(name=path.stem, path=path, stop_time=readers.number(f"{path}: stop_time", data["stop_time"]),
+    scenario = Scenario(name=readers.display_name(path.stem), path=path,
+                        stop_time=readers.number(f"{path}: stop_time", data["stop_time"]),
                         description=readers.text(f"{path}: description", data.get("description", "")),
                         parameter_set=readers.text(f"{path}: parameter_set",
                                                    data.get("parameter_set", Scenario.parameter_set)),

@@ -31,6 +31,11 @@ NS = {"ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
       "ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues"}
 SCHEMA_DIR = Path(fmpy_ssd.__file__).parent / "schema"
 SSP_NAME = "gen2_uuv.ssp"
+# what a .ssp may unpack to (the Gen2 system: about 4 MiB), and how much more than its compressed
+# size an entry above 1 MiB may unpack to (FMUs are zips already; XML deflates about 10 times)
+MAX_UNPACKED_BYTES = 512 * 2**20
+MAX_COMPRESSION_RATIO = 100
+RATIO_CHECKED_ABOVE = 2**20
 
 
 @dataclass
@@ -99,15 +104,36 @@ def parse_valid(path, schema, what):
     return tree
 
 
+def refuse_duplicate_names(path, nodes, what):
+    """Refuse (SystemDescriptionError) XML elements of one kind that share a name,
+    naming both occurrences by line; ``what`` says what they are ("component")."""
+    first = {}
+    problems = []
+    for node in nodes:
+        name = node.get("name")
+        if name in first:
+            problems.append(f"{path}: line {node.sourceline}: {what} {name!r} named twice "
+                            f"(first on line {first[name].sourceline})")
+        else:
+            first[name] = node
+    if problems:
+        raise SystemDescriptionError(problems)
+
+
 def parse_ssd(path):
-    """Parse (and schema-validate) an SSD file into a :class:`System` (FMUs not opened)."""
+    """Parse (and schema-validate) an SSD file into a :class:`System` (FMUs not opened);
+    a component, or a connector of one component, named twice is refused."""
     path = Path(path)
     root = parse_valid(path, "SystemStructureDescription.xsd", "XML file").getroot()
     system_node = root.find("ssd:System", NS)
     components = {}
-    for node in system_node.findall("ssd:Elements/ssd:Component", NS):
+    component_nodes = system_node.findall("ssd:Elements/ssd:Component", NS)
+    refuse_duplicate_names(path, component_nodes, "component")
+    for node in component_nodes:
         connectors = {}
-        for c in node.findall("ssd:Connectors/ssd:Connector", NS):
+        connector_nodes = node.findall("ssd:Connectors/ssd:Connector", NS)
+        refuse_duplicate_names(path, connector_nodes, f"component {node.get('name')!r}: connector")
+        for c in connector_nodes:
             typed = c[0] if len(c) else None
             type_name = etree.QName(typed).localname if typed is not None else "Real"
             connectors[c.get("name")] = Connector(c.get("name"), c.get("kind"), type_name,
@@ -166,6 +192,23 @@ def _connection_problems(system, where):
     return problems
 
 
+def _refuse_bomb(path, archive):
+    """Refuse an archive that would unpack to more than MAX_UNPACKED_BYTES, or holds an
+    entry compressed more than MAX_COMPRESSION_RATIO times (a zip bomb), before extracting.
+    zipfile stops every entry at its declared size, so these sizes bound what is written."""
+    entries = archive.infolist()
+    total = sum(entry.file_size for entry in entries)
+    if total > MAX_UNPACKED_BYTES:
+        raise SystemDescriptionError([f"{path}: unpacks to {total / 2**20:.0f} MiB, more than the "
+                                      f"{MAX_UNPACKED_BYTES / 2**20:.0f} MiB a system may take"])
+    for entry in entries:
+        ratio = entry.file_size / max(entry.compress_size, 1)
+        if entry.file_size > RATIO_CHECKED_ABOVE and ratio > MAX_COMPRESSION_RATIO:
+            raise SystemDescriptionError([f"{path}: entry {entry.filename!r} unpacks to {entry.file_size / 2**20:.0f} "
+                                          f"MiB from {entry.compress_size / 2**10:.0f} KiB (compressed {ratio:.0f} "
+                                          f"times, more than {MAX_COMPRESSION_RATIO}): not extracted"])
+
+
 def load_system(path, extract_dir=None):
     """Read an SSD, or a .ssp archive, and check it completely.
 
@@ -194,6 +237,7 @@ def load_system(path, extract_dir=None):
                 unsafe = [n for n in names if n.startswith("/") or ".." in Path(n).parts]
                 if unsafe:
                     raise SystemDescriptionError([f"{path}: entry {unsafe[0]!r} points outside the archive"])
+                _refuse_bomb(path, archive)
                 if "SystemStructure.ssd" not in names:
                     raise SystemDescriptionError([f"{path}: no SystemStructure.ssd in the archive (entries: "
                                         + ", ".join(names[:8]) + ("..." if len(names) > 8 else "") + ")"])

@@ -10,7 +10,7 @@ from pathlib import Path
 from lxml import etree
 
 from ..errors import SystemDescriptionError
-from .ssd import NS, parse_valid
+from .ssd import NS, parse_valid, refuse_duplicate_names
 
 
 def ssv_file_name(set_name, component_name):
@@ -44,10 +44,13 @@ def write_ssv(path, name, values, specs):
 
 def read_ssv(path, units=None):
     """{name: value} of a parameter set file (values typed: float, int, bool or str);
-    ``units``, a dict, receives {name: unit} of the Real values that declare one."""
+    ``units``, a dict, receives {name: unit} of the Real values that declare one.
+    A parameter named twice is refused, naming both lines."""
     tree = parse_valid(Path(path), "SystemStructureParameterValues.xsd", "parameter set")
+    nodes = tree.getroot().findall("ssv:Parameters/ssv:Parameter", NS)
+    refuse_duplicate_names(path, nodes, "parameter")
     values = {}
-    for node in tree.getroot().findall("ssv:Parameters/ssv:Parameter", NS):
+    for node in nodes:
         typed = node[0]
         kind = etree.QName(typed).localname
         text = typed.get("value")

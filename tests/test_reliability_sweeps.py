@@ -26,8 +26,11 @@ SPEC = textwrap.dedent(f"""\
     """)
 
 
-def environment():
-    return dict(os.environ, PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))
+def environment(tmpdir=None):
+    env = dict(os.environ, PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    if tmpdir is not None:
+        env["TMPDIR"] = str(tmpdir)
+    return env
 
 
 def console_script():
@@ -78,18 +81,20 @@ def sweep_spec(tmp_path):
     return path
 
 
-def start_sweep(spec, out, *flags):
+def start_sweep(spec, out, tmpdir):
     """uuv-cosim sweep in its own session (so that what it leaves behind can be found),
-    its output on pipes as `out=$(uuv-cosim sweep ...)` has them."""
-    return subprocess.Popen(console_script() + ["sweep", str(spec), "--workers", "2", "--out", str(out), *flags],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=environment(),
+    its output on pipes as `out=$(uuv-cosim sweep ...)` has them, its temporary
+    folders in ``tmpdir``."""
+    return subprocess.Popen(console_script() + ["sweep", str(spec), "--workers", "2", "--out", str(out)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=environment(tmpdir),
                             start_new_session=True, cwd=spec.parent)
 
 
 @pytest.mark.parametrize("number", [signal.SIGKILL, signal.SIGTERM, signal.SIGHUP])
 def test_a_stopped_sweep_leaves_no_process_keeps_its_rows_and_resumes(number, sweep_spec, tmp_path):
-    out = tmp_path / "out"
-    sweep = start_sweep(sweep_spec, out)
+    out, tmpdir = tmp_path / "out", tmp_path / "tmp"
+    tmpdir.mkdir()
+    sweep = start_sweep(sweep_spec, out, tmpdir)
     wait_for_rows(out / "sweep.csv", 1, sweep)
     assert len(psutil.Process(sweep.pid).children(recursive=True)) >= 2  # the workers run
     os.kill(sweep.pid, number)
@@ -103,6 +108,7 @@ def test_a_stopped_sweep_leaves_no_process_keeps_its_rows_and_resumes(number, sw
         assert sweep.returncode == 128 + number
         assert f"by {signal.Signals(number).name}; the finished rows are in" in stderr.decode()
         assert "Traceback" not in stderr.decode()
+        assert list(tmpdir.iterdir()) == []   # the workers' unpacked systems too
 
     resumed = subprocess.run(console_script() + ["sweep", str(sweep_spec), "--workers", "2", "--out", str(out),
                                                  "--resume"], capture_output=True, text=True, env=environment())

@@ -76,7 +76,7 @@ def sweep(spec, workers=None, client=None, out_dir=None, resume=False, overwrite
         ssps = _build_systems(spec, Path(tmp))
         spec = check_values(spec, scenario, [load_system(path, extract_dir=Path(tmp) / f"check_{i}")
                                              for i, path in enumerate(ssps.values())])
-        return _run_all(spec, scenario, ssps, workers, client, out_dir, done_rows, progress, names[0])
+        return _run_all(spec, scenario, ssps, workers, client, out_dir, done_rows, progress, names[0], Path(tmp))
 
 
 def _scenario(spec):
@@ -97,8 +97,9 @@ def _build_systems(spec, folder):
     return ssps
 
 
-def _run_all(spec, scenario, ssps, workers, client, out_dir, done_rows, progress, out_name):
-    """The runs of a checked spec not among done_rows, their rows written to out_dir as they finish."""
+def _run_all(spec, scenario, ssps, workers, client, out_dir, done_rows, progress, out_name, scratch):
+    """The runs of a checked spec not among done_rows, their rows written to out_dir as they
+    finish; local workers unpack into ``scratch`` (the sweep's temporary folder)."""
     runs = expand(spec)
     metric_names = [m["name"] for m in scenario.metrics if spec.metrics is None or m["name"] in spec.metrics]
     result = SweepResult(spec, sweep_columns(spec, metric_names), list(done_rows), len(runs), out_dir)
@@ -112,7 +113,7 @@ def _run_all(spec, scenario, ssps, workers, client, out_dir, done_rows, progress
     tasks = [{"run": run, "digest": digests[run.use], "ssp": str(ssps[run.use]), "sweep": spec.text}
              for run in runs if run.run_id not in done_ids]
     try:
-        with closing(run_tasks(tasks, scenario, spec, workers, client, ssps)) as rows:
+        with closing(run_tasks(tasks, scenario, spec, workers, client, ssps, scratch)) as rows:
             _collect(rows, result, writer, progress)
     except KeyboardInterrupt:
         raise SweepInterrupted(_finish_stopped(result, writer)) from None

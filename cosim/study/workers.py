@@ -29,12 +29,13 @@ class Runner:
     """Runs of one sweep in one process: each .ssp is loaded (extracted, FMUs
     instantiated) once, and its instances are reset between runs."""
 
-    def __init__(self, scenario, spec):
+    def __init__(self, scenario, spec, scratch=None):
         self.scenario = scenario
         self.spec = spec
         self.systems = {}       # digest -> System
         self.executions = {}    # digest -> Execution (dropped after a failure: instantiated afresh)
-        self.folder = Path(tempfile.mkdtemp(prefix="uuv_cosim_sweep_worker_"))
+        # in the sweep's own temporary folder when local: removed with it, also after a killed worker
+        self.folder = Path(tempfile.mkdtemp(prefix="uuv_cosim_sweep_worker_", dir=scratch))
 
     def system(self, digest, ssp):
         """The loaded system of a .ssp (a path, or its bytes from a Dask scheduler)."""
@@ -96,9 +97,10 @@ class Runner:
 
 
 # -- running a sweep's tasks -------------------------------------------------------------------------
-def run_tasks(tasks, scenario, spec, workers=None, client=None, ssps=None):
+def run_tasks(tasks, scenario, spec, workers=None, client=None, ssps=None, scratch=None):
     """Rows as the runs finish, from this process (workers = 1), a process pool or a
-    Dask cluster (``client``; ``ssps`` {use key: .ssp path} are sent to it as bytes)."""
+    Dask cluster (``client``; ``ssps`` {use key: .ssp path} are sent to it as bytes);
+    local workers unpack into a folder in ``scratch`` (None: the system's temporary folder)."""
     if not tasks:
         return
     if client is not None:
@@ -106,7 +108,7 @@ def run_tasks(tasks, scenario, spec, workers=None, client=None, ssps=None):
         return
     workers = workers or os.cpu_count() or 1
     if workers == 1:
-        runner = Runner(scenario, spec)
+        runner = Runner(scenario, spec, scratch)
         try:
             for task in tasks:
                 yield runner.run(task, task["ssp"])
@@ -114,7 +116,7 @@ def run_tasks(tasks, scenario, spec, workers=None, client=None, ssps=None):
             runner.close()
         return
     with closing(in_processes(_pool_task, tasks, min(workers, len(tasks)),
-                              initializer=_start_runner, initargs=(scenario, spec))) as finished:
+                              initializer=_start_runner, initargs=(scenario, spec, scratch))) as finished:
         for _, row in finished:
             yield row
 
@@ -122,8 +124,11 @@ def run_tasks(tasks, scenario, spec, workers=None, client=None, ssps=None):
 _worker = threading.local()  # one Runner per worker thread (Dask workers may run several threads)
 
 
-def _start_runner(scenario, spec):
-    _worker.runner = Runner(scenario, spec)
+def _start_runner(scenario, spec, scratch):
+    _worker.runner = Runner(scenario, spec, scratch)
+    # everything this worker process unpacks (fmpy's FMU folders too) goes into its folder in the
+    # sweep's temporary folder, which the sweep removes even when it had to kill the worker
+    tempfile.tempdir = str(_worker.runner.folder)
 
 
 def _pool_task(task):

@@ -118,23 +118,36 @@ def test_a_stopped_sweep_leaves_no_process_keeps_its_rows_and_resumes(number, sw
     assert {row["run_id"]: row for row in finished}.items() >= {row["run_id"]: row for row in kept}.items()
 
 
-SCRIPT = textwrap.dedent(f"""\
-    import cosim
-    table = cosim.sweep({{"scenario": {SHORT_DIVE!r}, "metrics": ["depth at 1.5-2 s"],
-                          "grid": {{"controller.K_z": [150.0, 300.0, 450.0]}}}}, workers=2, out_dir="study")
-    print("rows", len(table.rows), sorted(row["status"] for row in table.rows))
-    """)
+def readme_sweep_example(spec):
+    """The README's Python sweep example, the built-in spec it names swapped for ``spec``
+    (a few short dives, so that the test takes seconds), and a line that prints the rows."""
+    readme = (ROOT / "README.md").read_text(encoding="utf-8")
+    section = readme[readme.index("## Sweeps and Monte Carlo studies"):]
+    block = section[section.index("```python\n") + len("```python\n"):]
+    block = block[:block.index("```")]
+    assert 'cosim.sweep("dive_gains", workers=2, out_dir="study")' in block
+    return block.replace('"dive_gains"', repr(str(spec))) + \
+        'print("rows", len(table.rows), sorted(row["status"] for row in table.rows))\n'
 
 
 @pytest.mark.parametrize("how", ["file", "stdin"])
 def test_the_readme_sweep_runs_at_a_scripts_top_level(how, tmp_path):
     """The README's example as a user types it: no `if __name__ == "__main__":` guard,
     in a script file and piped to python (the workers must not run the script again)."""
+    spec = tmp_path / "short_gains.toml"
+    spec.write_text(textwrap.dedent("""\
+        scenario = "dive"
+        stop_time = 2.0
+        metrics = ["dive: time to 90 % of 40 cm", "dive: overshoot"]
+        [grid]
+        "controller.K_z" = [150.0, 300.0, 450.0]
+        """), encoding="utf-8")
+    source = readme_sweep_example(spec)
     script = tmp_path / "study.py"
-    script.write_text(SCRIPT, encoding="utf-8")
+    script.write_text(source, encoding="utf-8")
     command = [sys.executable, str(script)] if how == "file" else [sys.executable, "-"]
     done = subprocess.run(command, capture_output=True, text=True, env=environment(), cwd=tmp_path, timeout=300,
-                          input=SCRIPT if how == "stdin" else None)
+                          input=source if how == "stdin" else None)
     assert done.returncode == 0, done.stderr
     assert done.stdout.count("rows 3 ['ok', 'ok', 'ok']") == 1   # printed once: the script ran once
     assert [int(row["run_id"]) for row in rows(tmp_path / "study" / "sweep.csv")] == [0, 1, 2]

@@ -229,29 +229,30 @@ def dask_process(*arguments, session=True):
 
 @pytest.fixture
 def dask_cluster(tmp_path):
-    """A real scheduler process and one worker process (distributed's command lines)."""
+    """A real scheduler process and two worker processes (distributed's command lines):
+    (address, scheduler, [workers])."""
     pytest.importorskip("distributed", reason="installed with the test extra")
     address_file = tmp_path / "scheduler.json"
     scheduler = dask_process("distributed.cli.dask_scheduler", "--host", "127.0.0.1", "--port", "0",
                              "--no-dashboard", "--scheduler-file", str(address_file))
-    worker = None
+    workers = []
     try:
         deadline = time.monotonic() + 60
         while not address_file.exists() and time.monotonic() < deadline:
             time.sleep(0.05)
         address = json.loads(address_file.read_text(encoding="utf-8"))["address"]
-        worker = dask_process("distributed.cli.dask_worker", address, "--nthreads", "1", "--no-nanny",
-                              "--no-dashboard")
-        yield address, scheduler
+        workers = [dask_process("distributed.cli.dask_worker", address, "--nthreads", "1", "--no-nanny",
+                                "--no-dashboard") for _ in range(2)]
+        yield address, scheduler, workers
     finally:
-        for process in (worker, scheduler):
-            if process is not None and process.poll() is None:
+        for process in (*workers, scheduler):
+            if process.poll() is None:
                 process.kill()
                 process.wait()
 
 
 def test_a_lost_dask_scheduler_is_one_line_naming_it_and_the_rows_kept(dask_cluster, sweep_spec, tmp_path):
-    address, scheduler = dask_cluster
+    address, scheduler, _ = dask_cluster
     out = tmp_path / "out"
     sweep = subprocess.Popen(console_script() + ["sweep", str(sweep_spec), "--dask", address, "--out", str(out)],
                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=environment(), text=True)
@@ -265,3 +266,17 @@ def test_a_lost_dask_scheduler_is_one_line_naming_it_and_the_rows_kept(dask_clus
     kept = rows(out / "sweep.csv")
     assert 1 <= len(kept) < RUNS and f"stopped after {len(kept)} of {RUNS} runs" in errors[0]
     assert "--resume" in errors[0]
+
+
+def test_a_lost_dask_workers_runs_are_retried_on_the_others(dask_cluster, sweep_spec, tmp_path):
+    address, _, (doomed, _) = dask_cluster
+    out = tmp_path / "out"
+    sweep = subprocess.Popen(console_script() + ["sweep", str(sweep_spec), "--dask", address, "--out", str(out)],
+                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=environment(), text=True)
+    wait_for_rows(out / "sweep.csv", 1, sweep, timeout=180)
+    doomed.kill()
+    _, stderr = sweep.communicate(timeout=300)
+    assert sweep.returncode == 0, stderr
+    finished = rows(out / "sweep.csv")
+    assert [int(row["run_id"]) for row in finished] == list(range(RUNS))
+    assert all(row["status"] == "ok" for row in finished)

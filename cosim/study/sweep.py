@@ -59,8 +59,9 @@ def sweep(spec, workers=None, client=None, out_dir=None, resume=False, overwrite
     spec's names and values against the built systems (:func:`check_values`).
     A failed run is a row with status "failed"; Ctrl-C raises SweepInterrupted
     with every finished row (already on disk when out_dir is given); a file that
-    cannot be written (a full disk) stops the sweep with SweepStopped, which
-    names the file and holds the finished rows (on disk, whole).
+    cannot be written (a full disk) or a lost Dask scheduler stops the sweep with
+    SweepStopped, which names the file or the address and holds the finished
+    rows (on disk, whole).
     """
     spec = load_spec(spec)
     scenario = _scenario(spec)

@@ -81,22 +81,31 @@ def sweep_spec(tmp_path):
     return path
 
 
-def start_sweep(spec, out, tmpdir):
+def start_sweep(spec, out, tmpdir, workers=2, ignore_ctrl_c=False):
     """uuv-cosim sweep in its own session (so that what it leaves behind can be found),
     its output on pipes as `out=$(uuv-cosim sweep ...)` has them, its temporary
-    folders in ``tmpdir``."""
-    return subprocess.Popen(console_script() + ["sweep", str(spec), "--workers", "2", "--out", str(out)],
+    folders in ``tmpdir``; with Ctrl-C ignored as a script's background job has it."""
+    def ignoring_ctrl_c():
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+    return subprocess.Popen(console_script() + ["sweep", str(spec), "--workers", str(workers), "--out", str(out)],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=environment(tmpdir),
-                            start_new_session=True, cwd=spec.parent)
+                            start_new_session=True, cwd=spec.parent,
+                            preexec_fn=ignoring_ctrl_c if ignore_ctrl_c else None)
 
 
-@pytest.mark.parametrize("number", [signal.SIGKILL, signal.SIGTERM, signal.SIGHUP])
-def test_a_stopped_sweep_leaves_no_process_keeps_its_rows_and_resumes(number, sweep_spec, tmp_path):
+@pytest.mark.parametrize("number, workers, ignore_ctrl_c", [
+    (signal.SIGKILL, 2, False), (signal.SIGTERM, 2, False), (signal.SIGHUP, 2, False),
+    (signal.SIGTERM, 2, True),    # a background job of a script: SIGINT ignored, SIGTERM still stops it
+    (signal.SIGHUP, 1, False),    # in the sweep's own process: the run stops at its next step
+])
+def test_a_stopped_sweep_leaves_no_process_keeps_its_rows_and_resumes(number, workers, ignore_ctrl_c, sweep_spec,
+                                                                       tmp_path):
     out, tmpdir = tmp_path / "out", tmp_path / "tmp"
     tmpdir.mkdir()
-    sweep = start_sweep(sweep_spec, out, tmpdir)
+    sweep = start_sweep(sweep_spec, out, tmpdir, workers, ignore_ctrl_c)
     wait_for_rows(out / "sweep.csv", 1, sweep)
-    assert len(psutil.Process(sweep.pid).children(recursive=True)) >= 2  # the workers run
+    if workers > 1:
+        assert len(psutil.Process(sweep.pid).children(recursive=True)) >= 2  # the workers run
     os.kill(sweep.pid, number)
     _, stderr = sweep.communicate(timeout=30)   # every holder of the pipes is gone
     assert wait_until_none_left(sweep.pid) == []
@@ -108,7 +117,8 @@ def test_a_stopped_sweep_leaves_no_process_keeps_its_rows_and_resumes(number, sw
         assert sweep.returncode == 128 + number
         assert f"by {signal.Signals(number).name}; the finished rows are in" in stderr.decode()
         assert "Traceback" not in stderr.decode()
-        assert list(tmpdir.iterdir()) == []   # the workers' unpacked systems too
+        if workers > 1:   # (in the sweep's own process the FMUs fmpy unpacks are the run's to remove)
+            assert list(tmpdir.iterdir()) == []   # the workers' unpacked systems and FMUs too
 
     resumed = subprocess.run(console_script() + ["sweep", str(sweep_spec), "--workers", "2", "--out", str(out),
                                                  "--resume"], capture_output=True, text=True, env=environment())
@@ -193,6 +203,22 @@ def test_a_full_disk_while_writing_traces_is_one_line_and_keeps_whole_rows(small
     assert traces == [f"run_{i:04d}.csv" for i in range(len(kept))]   # no torn or partial trace left
     for name in traces:
         assert len(rows(out / "traces" / name)) == 201    # every trace whole: 0 to 2 s in 0.01 s
+
+
+def test_a_row_that_does_not_fit_on_the_disk_is_cut_back_to_whole_rows(small_disk):
+    from cosim.study.files import RowAppender
+    path = small_disk / "sweep.csv"
+    appender = RowAppender(path, header="run_id,value\n")
+    line = "7," + "9" * 997 + "\n"      # 1000 bytes: the disk fills part-way through one of them
+    with pytest.raises(OSError) as full:
+        for _ in range(1000):
+            appender.append(line)
+    appender.close()
+    assert full.value.filename == str(path) and "No space left on device" in str(full.value)
+    text = path.read_text(encoding="utf-8")
+    body = text[len("run_id,value\n"):]
+    assert text.startswith("run_id,value\n") and body and len(body) % len(line) == 0
+    assert set(body.splitlines()) == {line.rstrip()}
 
 
 # -- --resume against the spec ----------------------------------------------------------------------

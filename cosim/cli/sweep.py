@@ -56,7 +56,11 @@ def stop_signals_as_ctrl_c():
 
     def as_ctrl_c(number, frame):
         received.append(number)
-        signal.raise_signal(signal.SIGINT)
+        ctrl_c = signal.getsignal(signal.SIGINT)
+        if callable(ctrl_c):        # Python's (KeyboardInterrupt), or a run's stop at its next step
+            ctrl_c(signal.SIGINT, frame)
+        else:                       # SIGINT ignored (a background job of a script): stop all the same
+            raise KeyboardInterrupt
 
     previous = {number: signal.signal(number, as_ctrl_c) for number in STOP_SIGNALS}
     try:

@@ -92,7 +92,12 @@ def _start_worker(initializer, initargs):
 
 
 def _kill_workers(pool):
-    """End the pool's workers now (their unfinished runs are given up): they ignore SIGTERM."""
+    """End the pool's workers now (their unfinished runs are given up): they ignore SIGTERM.
+    Python 3.14 has ProcessPoolExecutor.kill_workers(); before it, the pool's processes
+    are only in its _processes."""
+    if hasattr(pool, "kill_workers"):
+        pool.kill_workers()
+        return
     for process in list((getattr(pool, "_processes", None) or {}).values()):
         if process.is_alive():
             process.kill()

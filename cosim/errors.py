@@ -79,6 +79,17 @@ class SweepInterrupted(RuntimeError):
         self.result = result
 
 
+class SweepStopped(RuntimeError):
+    """A sweep stopped by what it runs on: a file that cannot be written (a full
+    disk), a lost Dask scheduler. The message names the file or address and why;
+    ``result`` holds every finished row, those already on disk in sweep.csv,
+    which --resume finishes."""
+
+    def __init__(self, message, result):
+        super().__init__(message)
+        self.result = result
+
+
 class AlgebraicLoopError(ValueError):
     """A cycle of direct feedthrough between connected variables."""
 

@@ -19,6 +19,7 @@ import numpy as np
 
 from ..errors import ScenarioWarning
 from ..scenario.definition import load as load_scenario
+from .files import written_aside
 
 NOT_METRICS = ("run_id", "use", "seed", "status", "error", "notes", "wall_time_s")
 
@@ -86,7 +87,8 @@ def plot_sweep(result, out_dir):
             continue
         path = out_dir / f"sweep_{_slug(metric)}.png"
         figure.tight_layout()
-        figure.savefig(path, dpi=110)
+        with written_aside(path) as aside:
+            figure.savefig(aside, dpi=110, format="png")
         plt.close(figure)
         files[f"plot {metric}"] = path
     return files

@@ -16,7 +16,7 @@ from contextlib import closing
 from pathlib import Path
 
 from .. import readers
-from ..errors import ScenarioWarning, SweepError, SweepInterrupted
+from ..errors import ScenarioWarning, SweepError, SweepInterrupted, SweepStopped
 from ..progress import progress_reporter
 from ..runner.checks import late_changes
 from ..runner.outputs import check_output_folder
@@ -37,7 +37,7 @@ from .results import (
 )
 from .spec import load_spec
 from .validation import check_values
-from .workers import connect_dask, run_tasks
+from .workers import ClusterLost, dask_connection, run_tasks
 
 
 def sweep(spec, workers=None, client=None, out_dir=None, resume=False, overwrite=False, progress=False,
@@ -60,7 +60,10 @@ def sweep(spec, workers=None, client=None, out_dir=None, resume=False, overwrite
     arguments, the output folder, the Dask scheduler (connected to), and the
     spec's names and values against the built systems (:func:`check_values`).
     A failed run is a row with status "failed"; Ctrl-C raises SweepInterrupted
-    with every finished row (already on disk when out_dir is given).
+    with every finished row (already on disk when out_dir is given); a file that
+    cannot be written (a full disk) or a lost Dask scheduler stops the sweep with
+    SweepStopped, which names the file or the address and holds the finished
+    rows (on disk, whole).
     """
     spec = load_spec(spec)
     scenario = _scenario(spec)
@@ -72,17 +75,13 @@ def sweep(spec, workers=None, client=None, out_dir=None, resume=False, overwrite
     if out_dir is not None:
         out_dir = Path(out_dir)
         check_output_folder(out_dir, names[0])
-        done_rows = previous_rows(out_dir, spec, resume, overwrite)
-    client, own_client = connect_dask(client, names[2])
-    try:
-        with tempfile.TemporaryDirectory(prefix="uuv_cosim_sweep_") as tmp:
-            ssps = _build_systems(spec, Path(tmp))
-            spec = check_values(spec, scenario, [load_system(path, extract_dir=Path(tmp) / f"check_{i}")
-                                                 for i, path in enumerate(ssps.values())])
-            return _run_all(spec, scenario, ssps, workers, client, out_dir, done_rows, progress, names[0])
-    finally:
-        if own_client:
-            client.close()
+        done_rows = previous_rows(out_dir, spec, len(expand(spec)), resume, overwrite)
+    with dask_connection(client, names[2]) as client, \
+            tempfile.TemporaryDirectory(prefix="uuv_cosim_sweep_") as tmp:
+        ssps = _build_systems(spec, Path(tmp))
+        spec = check_values(spec, scenario, [load_system(path, extract_dir=Path(tmp) / f"check_{i}")
+                                             for i, path in enumerate(ssps.values())])
+        return _run_all(spec, scenario, ssps, workers, client, out_dir, done_rows, progress, names[0], Path(tmp))
 
 
 def _scenario(spec):
@@ -103,8 +102,9 @@ def _build_systems(spec, folder):
     return ssps
 
 
-def _run_all(spec, scenario, ssps, workers, client, out_dir, done_rows, progress, out_name):
-    """The runs of a checked spec not among done_rows, their rows written to out_dir as they finish."""
+def _run_all(spec, scenario, ssps, workers, client, out_dir, done_rows, progress, out_name, scratch):
+    """The runs of a checked spec not among done_rows, their rows written to out_dir as they
+    finish; local workers unpack into ``scratch`` (the sweep's temporary folder)."""
     runs = expand(spec)
     metric_names = [m["name"] for m in scenario.metrics if spec.metrics is None or m["name"] in spec.metrics]
     result = SweepResult(spec, sweep_columns(spec, metric_names), list(done_rows), len(runs), out_dir)
@@ -118,11 +118,33 @@ def _run_all(spec, scenario, ssps, workers, client, out_dir, done_rows, progress
     tasks = [{"run": run, "digest": digests[run.use], "ssp": str(ssps[run.use]), "sweep": spec.text}
              for run in runs if run.run_id not in done_ids]
     try:
-        with closing(run_tasks(tasks, scenario, spec, workers, client, ssps)) as rows:
+        with closing(run_tasks(tasks, scenario, spec, workers, client, ssps, scratch)) as rows:
             _collect(rows, result, writer, progress)
     except KeyboardInterrupt:
-        raise SweepInterrupted(finish(result, writer)) from None
+        raise SweepInterrupted(_finish_stopped(result, writer)) from None
+    except ClusterLost as lost:
+        raise SweepStopped(f"{lost}; {_kept(_finish_stopped(result, writer))}", result) from None
+    except OSError as error:
+        if out_dir is None:
+            raise
+        _finish_stopped(result, writer)
+        raise SweepStopped(f"{error.filename or out_dir}: cannot write ({error.strerror or error}); "
+                           f"{_kept(result)}", result) from None
     return finish(result, writer, plots=True)
+
+
+def _kept(result):
+    where = f", kept in {result.out_dir / CSV_NAME} (--resume finishes it)" if result.out_dir is not None else ""
+    return f"the sweep stopped after {len(result.rows)} of {result.total} runs{where}"
+
+
+def _finish_stopped(result, writer):
+    """finish() of a sweep that stops early: when sorting sweep.csv cannot be written
+    either (a full disk), the file as appended (whole rows) stays."""
+    try:
+        return finish(result, writer)
+    except OSError:
+        return result
 
 
 def _start_output(out_dir, out_name, result, ssps, digests, units):

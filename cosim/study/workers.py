@@ -1,30 +1,25 @@
 """Where a sweep's runs execute: the :class:`Runner` of each worker, and the
 process pool and Dask plumbing that feed it.
 
-``in_processes`` is the project's one process-pool helper: the sweep's pool,
-:func:`map_in_processes` (which the paper report and the sensitivity study use
-for their runs) and anything else that wants local worker processes go
-through it, so the start method and the Ctrl-C rule are decided here only.
+The local worker processes are :mod:`cosim.study.pool`'s.
 
 Each worker loads each built .ssp once and reuses its FMU instances from run
 to run (fmi2Reset), which gives the same rows as fresh instances; a failed run
 is a row with status ``failed`` and its message, and the sweep goes on.
 """
+import logging
 import os
 import shutil
-import signal
-import sys
 import tempfile
 import threading
 import time
-from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
-from contextlib import closing
-from multiprocessing import get_context
+from contextlib import closing, contextmanager
 from pathlib import Path
 
 from ..errors import Interrupted, RunError, ScenarioError, SweepError, SystemDescriptionError, VariantError
 from ..runner.runner import execute, new_execution
 from ..system.ssd import load_system
+from .pool import in_processes
 from .run_setup import run_scenario
 
 DASK_TIMEOUT = 10.0  # s, to connect to a scheduler
@@ -34,12 +29,13 @@ class Runner:
     """Runs of one sweep in one process: each .ssp is loaded (extracted, FMUs
     instantiated) once, and its instances are reset between runs."""
 
-    def __init__(self, scenario, spec):
+    def __init__(self, scenario, spec, scratch=None):
         self.scenario = scenario
         self.spec = spec
         self.systems = {}       # digest -> System
         self.executions = {}    # digest -> Execution (dropped after a failure: instantiated afresh)
-        self.folder = Path(tempfile.mkdtemp(prefix="uuv_cosim_sweep_worker_"))
+        # in the sweep's own temporary folder when local: removed with it, also after a killed worker
+        self.folder = Path(tempfile.mkdtemp(prefix="uuv_cosim_sweep_worker_", dir=scratch))
 
     def system(self, digest, ssp):
         """The loaded system of a .ssp (a path, or its bytes from a Dask scheduler)."""
@@ -104,9 +100,10 @@ class Runner:
 
 
 # -- running a sweep's tasks -------------------------------------------------------------------------
-def run_tasks(tasks, scenario, spec, workers=None, client=None, ssps=None):
+def run_tasks(tasks, scenario, spec, workers=None, client=None, ssps=None, scratch=None):
     """Rows as the runs finish, from this process (workers = 1), a process pool or a
-    Dask cluster (``client``; ``ssps`` {use key: .ssp path} are sent to it as bytes)."""
+    Dask cluster (``client``; ``ssps`` {use key: .ssp path} are sent to it as bytes);
+    local workers unpack into a folder in ``scratch`` (None: the system's temporary folder)."""
     if not tasks:
         return
     if client is not None:
@@ -114,7 +111,7 @@ def run_tasks(tasks, scenario, spec, workers=None, client=None, ssps=None):
         return
     workers = workers or os.cpu_count() or 1
     if workers == 1:
-        runner = Runner(scenario, spec)
+        runner = Runner(scenario, spec, scratch)
         try:
             for task in tasks:
                 yield runner.run(task, task["ssp"])
@@ -122,7 +119,7 @@ def run_tasks(tasks, scenario, spec, workers=None, client=None, ssps=None):
             runner.close()
         return
     with closing(in_processes(_pool_task, tasks, min(workers, len(tasks)),
-                              initializer=_start_runner, initargs=(scenario, spec))) as finished:
+                              initializer=_start_runner, initargs=(scenario, spec, scratch))) as finished:
         for _, row in finished:
             yield row
 
@@ -130,40 +127,78 @@ def run_tasks(tasks, scenario, spec, workers=None, client=None, ssps=None):
 _worker = threading.local()  # one Runner per worker thread (Dask workers may run several threads)
 
 
-def _start_runner(scenario, spec):
-    _worker.runner = Runner(scenario, spec)
+def _start_runner(scenario, spec, scratch):
+    _worker.runner = Runner(scenario, spec, scratch)
+    # everything this worker process unpacks (fmpy's FMU folders too) goes into its folder in the
+    # sweep's temporary folder, which the sweep removes even when it had to kill the worker
+    tempfile.tempdir = str(_worker.runner.folder)
 
 
 def _pool_task(task):
     return _worker.runner.run(task, task["ssp"])
 
 
-def connect_dask(client, name):
-    """(a dask.distributed Client or None, whether this sweep opened it): a scheduler
-    address is connected to here, before anything is written."""
+@contextmanager
+def dask_connection(client, name):
+    """The dask.distributed Client to run on (or None): a scheduler address is connected
+    to here, before anything is written, and closed at the end; the log of a client
+    opened here is kept quiet (its reconnection tracebacks), as a lost scheduler is
+    said in one line (:class:`ClusterLost`)."""
     if not isinstance(client, str):
-        return client, False
+        yield client
+        return
     try:
         from distributed import Client
     except ImportError:
         raise SweepError(f"{name}: a Dask cluster needs dask.distributed: pip install \"uuv-cosim[dask]\"") from None
+    log = logging.getLogger("distributed.client")
+    level = log.level
     try:
-        return Client(client, timeout=DASK_TIMEOUT), True
+        opened = Client(client, timeout=DASK_TIMEOUT)
     except (OSError, ValueError, TypeError) as error:
         raise SweepError(f"{name} {client}: cannot reach the scheduler ({error})") from None
+    log.setLevel(logging.CRITICAL)
+    try:
+        yield opened
+    finally:
+        opened.close()
+        log.setLevel(level)
+
+
+class ClusterLost(Exception):
+    """The Dask scheduler went away mid-sweep (the message names its address)."""
 
 
 def _run_on_dask(tasks, scenario, spec, client, ssps):
+    """Rows as the runs finish on the cluster. A lost worker's runs are retried on the
+    others by the scheduler; a run that took several workers down with it is a failed
+    row; a lost scheduler is :class:`ClusterLost`."""
     from distributed import as_completed
-    # the .ssp travels as bytes: the workers need not share a file system with us
-    data = {key: client.scatter(Path(path).read_bytes(), broadcast=True) for key, path in ssps.items()}
-    futures = [client.submit(_dask_task, task, scenario, spec, data[task["run"].use], pure=False)
-               for task in tasks]
+    from distributed.client import FutureCancelledError
+    from distributed.scheduler import KilledWorker
+    address = getattr(client.scheduler, "address", None) or "(unknown address)"
+    try:
+        # the .ssp travels as bytes: the workers need not share a file system with us
+        data = {key: client.scatter(Path(path).read_bytes(), broadcast=True) for key, path in ssps.items()}
+        futures = {client.submit(_dask_task, task, scenario, spec, data[task["run"].use], pure=False): task
+                   for task in tasks}
+    except OSError as error:
+        raise ClusterLost(f"the Dask scheduler {address}: lost before the runs started ({error})") from None
     try:
         for future in as_completed(futures):
-            yield future.result()
+            try:
+                yield future.result()
+            except KilledWorker as killed:
+                yield {"run_id": futures[future]["run"].run_id, "status": "failed",
+                       "error": f"the run ended every Dask worker it was given ({killed})"}
+    except (FutureCancelledError, OSError) as error:
+        reason = " ".join(str(error).split()[:12])  # its first words, on one line
+        raise ClusterLost(f"the Dask scheduler {address}: lost ({type(error).__name__}: {reason})") from None
     finally:
-        client.cancel(futures)
+        try:
+            client.cancel(list(futures))
+        except (OSError, RuntimeError):
+            pass  # nothing to cancel on a scheduler that is gone
 
 
 def _dask_task(task, scenario, spec, ssp_bytes):
@@ -174,64 +209,3 @@ def _dask_task(task, scenario, spec, ssp_bytes):
     if runner is None:
         runner = _worker.runners[task["sweep"]] = Runner(scenario, spec)
     return runner.run(task, ssp_bytes)
-
-
-# -- the process pool --------------------------------------------------------------------------------
-def pool_context():
-    """forkserver: workers start from a clean process, not a copy of one that may
-    hold FMUs. It re-imports the main script in each worker, which a script read
-    from stdin (``python - < study.py``) cannot give: fork then."""
-    main_file = getattr(sys.modules.get("__main__"), "__file__", None)
-    if main_file is not None and not Path(main_file).is_file():
-        return get_context("fork")
-    return get_context("forkserver")
-
-
-def _start_worker(initializer, initargs):
-    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's: it keeps what has finished
-    if initializer is not None:
-        initializer(*initargs)
-
-
-def in_processes(function, items, workers, initializer=None, initargs=()):
-    """(index, function(items[index])) as each item finishes, on ``workers`` local
-    worker processes (:func:`pool_context`; each runs ``initializer(*initargs)``
-    once and leaves Ctrl-C to this process). The items start in the order given.
-    Closing the generator (an error, Ctrl-C) cancels what has not started and
-    does not wait for what runs."""
-    pool = ProcessPoolExecutor(max_workers=workers, mp_context=pool_context(), initializer=_start_worker,
-                               initargs=(initializer, initargs))
-    futures = {pool.submit(function, item): i for i, item in enumerate(items)}
-    pending = set(futures)
-    try:
-        while pending:
-            finished, pending = wait(pending, return_when=FIRST_COMPLETED)
-            for future in finished:
-                yield futures[future], future.result()
-    finally:
-        for future in pending:
-            future.cancel()
-        pool.shutdown(wait=not pending, cancel_futures=True)
-
-
-def map_in_processes(function, items, workers=None, costs=None, progress=None):
-    """``[function(item) for item in items]`` on local worker processes
-    (:func:`in_processes`); in this process when workers is 1.
-
-    costs     an estimate of each item's cost (any unit), or None: the items start
-              costliest first, so that the last to finish is a short one
-    progress  callable(done, total) after each item, or None
-    """
-    items = list(items)
-    workers = min(workers or os.cpu_count() or 1, len(items) or 1)
-    order = sorted(range(len(items)), key=lambda i: -costs[i]) if costs else list(range(len(items)))
-    ordered = [items[i] for i in order]
-    finished = (((k, function(item)) for k, item in enumerate(ordered)) if workers == 1
-                else in_processes(function, ordered, workers))
-    results = [None] * len(items)
-    with closing(finished):
-        for done, (k, result) in enumerate(finished, 1):
-            results[order[k]] = result
-            if progress:
-                progress(done, len(items))
-    return results

@@ -155,7 +155,7 @@ def test_ideal_sensors_hold_exact_values_between_sample_instants():
                                         (170 * DEG, -60 * DEG), (5 * DEG, -85 * DEG)])
 def test_tilt_from_accelerometer_at_rest(phi, theta):
     g = 9.81
-    f = -marine.gravity_in_body(phi, theta, g)      # at rest the specific force is -g in body axes
+    f = -np.array(marine.gravity_in_body(phi, theta, g))    # at rest the specific force is -g in body axes
     out = Sensors().sample(0.0, dict(p=0, q=0, r=0, fx=f[0], fy=f[1], fz=f[2], psi=0.0, depth=0.0))
     assert out["roll"] == pytest.approx(phi, abs=1e-12)
     assert out["pitch"] == pytest.approx(theta, abs=1e-12)
@@ -224,7 +224,8 @@ def test_depth_quantization_gives_multiples_of_the_resolution():
 
 
 def test_quantize_clips_to_range_and_bias_adds():
-    assert np.array_equal(quantize([-30.0, 3.0, 30.0], 0.0, 20.0), [-20.0, 3.0, 20.0])
+    assert [quantize(x, 0.0, 20.0) for x in (-30.0, 3.0, 30.0)] == [-20.0, 3.0, 20.0]
+    assert [quantize(x, 0.5, 0.0) for x in (-0.75, 0.25, 1.25, 1.3)] == [-1.0, 0.0, 1.0, 1.5]  # half to even
     s = Sensors(gyro_bias=0.01, gyro_range=1.0)
     out = s.sample(0.0, dict(truth_at(0.0), p=0.2, q=5.0, r=-5.0))
     assert (out["gyro_p"], out["gyro_q"], out["gyro_r"]) == pytest.approx((0.21, 1.0, -1.0), abs=1e-15)
@@ -290,13 +291,13 @@ def test_hover_with_no_heading_error_is_zero_thrust():
 
 
 def test_saturated_turn_is_the_yaw_test_gait():
-    _, kappa = CTRL.compute(inputs(heading=CP["psi_com"] - 1.0))   # heading error +1 rad
+    kappa = np.array(CTRL.compute(inputs(heading=CP["psi_com"] - 1.0))[1])   # heading error +1 rad
     assert kappa[[LF, LB]] == pytest.approx(FIN_P["kappa_balance"], abs=1e-9)
     assert np.array_equal(kappa[[RF, RB]], [0.0, 0.0])
     tau = tau_of(np.zeros(4), kappa)
     assert tau[X] == pytest.approx(0.0, abs=1e-8)
     assert tau[N] == pytest.approx(4 * 0.7 * 0.15, rel=1e-8)       # nose to starboard: psi grows
-    _, kappa = CTRL.compute(inputs(heading=CP["psi_com"] + 1.0))   # the other way
+    kappa = np.array(CTRL.compute(inputs(heading=CP["psi_com"] + 1.0))[1])   # the other way
     assert np.array_equal(kappa[[LF, LB]], [0.0, 0.0])
     assert tau_of(np.zeros(4), kappa)[N] < 0
 

@@ -191,7 +191,7 @@ def test_uniform_current_is_galilean_invariant():
     nu0 = np.array([0.6, -0.1, 0.05, 0.3, -0.2, 0.4])
     initial = {f"{n}0": float(x) for n, x in zip(("x", "y", "z", "phi", "theta", "psi"), eta0)}
     still = FullVehicle(h_max=0.005, **initial, **{f"{n}0": float(x) for n, x in zip("uvwpqr", nu0)})
-    R0 = marine.rotation_body_to_ned(*eta0[3:])
+    R0 = np.array(marine.rotation_body_to_ned(*eta0[3:]))
     moving = nu0 + np.concatenate([R0.T @ current, np.zeros(3)])
     flowing = FullVehicle(h_max=0.005, **initial, **{f"{n}0": float(x) for n, x in zip("uvwpqr", moving)})
     for k in range(1, 5):

@@ -95,7 +95,8 @@ def test_gen2_default_at_rest_drifts_only_by_its_rounding_imbalance():
 def fossen_rigid_body_coriolis_force(m, I_o, r_g, nu):
     """C_RB(nu) nu in Fossen's (2011) eq. 3.60 form:
     [m S(w) v - m S(w) S(r_g) w ; m S(r_g) S(w) v - S(I_o w) w]."""
-    S = marine.skew
+    def S(a):
+        return np.array(marine.skew(a))
     lin, ang = nu[:3], nu[3:]
     return np.concatenate([m * S(ang) @ lin - m * S(ang) @ S(r_g) @ ang,
                            m * S(r_g) @ S(ang) @ lin - S(I_o @ ang) @ ang])
@@ -138,7 +139,7 @@ def test_vehicle_coriolis_forces_are_fossens_explicit_forms(r_g, munk_factor):
     r_g = np.array(r_g)
     v = Vehicle(**NO_DAMPING, **EXACTLY_NEUTRAL, munk_factor=munk_factor,
                 xg=r_g[0], yg=r_g[1], zg=r_g[2], xb=r_g[0], yb=r_g[1], zb=r_g[2])
-    m, I_o = GEN2["m"], v.M_RB[3:, 3:]
+    m, I_o = GEN2["m"], np.array(v.M_RB)[3:, 3:]
     for _ in range(20):
         nu = rng.normal(size=6)
         eta = np.concatenate([rng.normal(size=3), rng.uniform(-1.0, 1.0, 3)])
@@ -154,9 +155,10 @@ def test_rigid_body_inertia_obeys_parallel_axis_theorem():
     v = Vehicle(xg=r_g[0], yg=r_g[1], zg=r_g[2])
     m = GEN2["m"]
     expected = np.diag([GEN2["Ix"], GEN2["Iy"], GEN2["Iz"]]) + m * (r_g @ r_g * np.eye(3) - np.outer(r_g, r_g))
-    assert np.allclose(v.M_RB[3:, 3:], expected, rtol=1e-14, atol=0)
-    assert np.allclose(v.M, v.M.T, rtol=0, atol=1e-15 * np.max(np.abs(v.M)))
-    assert np.all(np.linalg.eigvalsh(v.M) > 0)
+    M = np.array(v.M)
+    assert np.allclose(np.array(v.M_RB)[3:, 3:], expected, rtol=1e-14, atol=0)
+    assert np.allclose(M, M.T, rtol=0, atol=1e-15 * np.max(np.abs(M)))
+    assert np.all(np.linalg.eigvalsh(M) > 0)
 
 
 @pytest.mark.parametrize("c_a", C_A_CASES)
@@ -165,8 +167,7 @@ def test_kinetic_energy_conserved_without_damping_and_restoring(r_g, c_a):
     # restoring neutral: W = B and CB at the CG, so g(eta) = 0 for every attitude
     v = Vehicle(**NO_DAMPING, **EXACTLY_NEUTRAL, **initial(nu=GENERIC_NU), **c_a,
                 xg=r_g[0], yg=r_g[1], zg=r_g[2], xb=r_g[0], yb=r_g[1], zb=r_g[2])
-    assert np.all(marine.restoring_forces(np.array([0, 0, 0, 0.3, -0.4, 1.0]),
-                                          v.W, v.B, v.r_g, v.r_b) == 0.0)
+    assert np.all(np.array(marine.restoring_forces([0, 0, 0, 0.3, -0.4, 1.0], v.W, v.B, v.r_g, v.r_b)) == 0.0)
     assert np.all(GENERIC_NU != 0)
     energy0 = v.kinetic_energy()
     assert energy0 == pytest.approx(0.5 * GENERIC_NU @ v.M @ GENERIC_NU, rel=1e-15)
@@ -188,9 +189,9 @@ TORQUE_FREE = dict(NO_DAMPING, **EXACTLY_NEUTRAL, zb=0.0, h_max=0.005)  # tolera
 def inertial_impulse(v):
     """(linear, angular about the earth origin) impulse of body and water in earth axes:
     R [M11 v + M12 w], R [M21 v + M22 w] + p x R [M11 v + M12 w] (Kirchhoff)."""
-    R = marine.rotation_body_to_ned(*v.eta[3:])
-    P_b = v.M[:3] @ v.nu
-    H_b = v.M[3:] @ v.nu
+    R, M = np.array(marine.rotation_body_to_ned(*v.eta[3:])), np.array(v.M)
+    P_b = M[:3] @ v.nu
+    H_b = M[3:] @ v.nu
     linear = R @ P_b
     return linear, R @ H_b + np.cross(v.eta[:3], linear)
 
@@ -203,13 +204,13 @@ def test_torque_free_rotation_conserves_angular_momentum_and_energy():
     v = Vehicle(**TORQUE_FREE, **TUMBLE)
     _, h0 = inertial_impulse(v)
     energy0 = v.kinetic_energy()
-    nu0 = v.nu.copy()
+    nu0 = np.array(v.nu)
     for _ in range(40):
         v.step(0.25, np.zeros(6))
         _, h = inertial_impulse(v)
         assert np.allclose(h, h0, rtol=0, atol=1e-8 * np.linalg.norm(h0))
         assert v.kinetic_energy() == pytest.approx(energy0, rel=1e-9)
-        assert np.all(v.nu[:3] == 0.0)                     # no translation is excited
+        assert v.nu[:3] == (0.0, 0.0, 0.0)                   # no translation is excited
     assert np.max(np.abs(v.nu[3:] - nu0[3:])) > 0.1        # the body rates did change
     assert np.ptp([v.eta[4], TUMBLE["theta0"]]) > 1e-3     # and the pitch with them
 
@@ -259,12 +260,12 @@ def test_euler_angle_rates_turn_the_rotation_matrix_as_the_body_rates_do(attitud
     h = 1e-6
     for _ in range(10):
         nu = np.concatenate([np.zeros(3), rng.normal(size=3)])
-        R = marine.rotation_body_to_ned(*eta[3:])
-        expected = R @ marine.skew(nu[3:])
+        R = np.array(marine.rotation_body_to_ned(*eta[3:]))
+        expected = R @ np.array(marine.skew(nu[3:]))
         for angle_rates in (np.array(v._rhs(list(eta) + list(nu), [0.0] * 6, [0.0] * 3)[3:6]),
-                            v.kinematics(eta, nu)[3:]):
-            R_plus = marine.rotation_body_to_ned(*(eta[3:] + h * angle_rates))
-            R_minus = marine.rotation_body_to_ned(*(eta[3:] - h * angle_rates))
+                            np.array(v.kinematics(eta, nu)[3:])):
+            R_plus = np.array(marine.rotation_body_to_ned(*(eta[3:] + h * angle_rates)))
+            R_minus = np.array(marine.rotation_body_to_ned(*(eta[3:] - h * angle_rates)))
             assert np.allclose((R_plus - R_minus) / (2 * h), expected, rtol=0, atol=1e-8)
 
 
@@ -274,7 +275,7 @@ def test_spin_about_the_earth_vertical_changes_only_the_heading():
     v = Vehicle()
     omega = 0.7
     for phi, theta in ((0.3, 0.6), (-0.5, -1.0), (0.0, 1.3)):
-        R = marine.rotation_body_to_ned(phi, theta, 0.2)
+        R = np.array(marine.rotation_body_to_ned(phi, theta, 0.2))
         nu = np.concatenate([np.zeros(3), R.T @ [0.0, 0.0, omega]])
         x = [0.0, 0.0, 0.0, phi, theta, 0.2] + list(nu)
         assert np.allclose(v._rhs(x, [0.0] * 6, [0.0] * 3)[3:6], [0.0, 0.0, omega], rtol=0, atol=1e-14)
@@ -462,8 +463,8 @@ def test_mirrored_fin_commands_give_mirrored_body_forces_and_motion():
     kappa = np.array([0.1, 0.9, 0.5, 0.3])
     swap = [2, 3, 0, 1]                           # LF<->RF, LB<->RB
     for U in (0.0, 0.2):
-        tau = fins.body_forces(*fins.fin_forces(phi, kappa, U))
-        tau_m = fins.body_forces(*fins.fin_forces(phi[swap], kappa[swap], U))
+        tau = np.array(fins.body_forces(*fins.fin_forces(phi, kappa, U)))
+        tau_m = np.array(fins.body_forces(*fins.fin_forces(phi[swap], kappa[swap], U)))
         assert np.allclose(tau_m, FORCE_MIRROR * tau, rtol=0, atol=1e-12)
         assert np.max(np.abs(tau[[1, 3, 5]])) > 1e-2
     a = simulate(Vehicle(h_max=0.02), tau, 5.0, 0.5)
@@ -586,7 +587,7 @@ def test_vehicle_at_rest_in_current_ends_up_drifting_with_it(psi0):
     # linear surge and sway drag so that the relative velocity decays exponentially
     v = Vehicle(h_max=0.05, Xu=-10.0, Yv=-10.0, psi0=psi0, **EXACTLY_NEUTRAL)
     v.step(60.0, np.zeros(6), current)
-    R = marine.rotation_body_to_ned(*v.eta[3:])
+    R = np.array(marine.rotation_body_to_ned(*v.eta[3:]))
     assert np.allclose(R @ v.nu[:3], current, rtol=0, atol=1e-6)      # earth-fixed velocity -> current
     assert np.allclose(v.nu[:3], R.T @ current, rtol=0, atol=1e-6)    # relative velocity -> 0
     if psi0 == 0.0:
@@ -614,7 +615,7 @@ def test_uniform_current_is_galilean_invariant(c_a):
     nu0 = np.array([0.2, -0.1, 0.05, 0.3, -0.2, 0.4])
     r_g = dict(xg=0.02, yg=-0.01, zg=0.01, h_max=0.005, **c_a)   # an off-origin CG exercises C_RB fully
     still = Vehicle(**r_g, **initial(nu=nu0, eta=eta0))
-    R0 = marine.rotation_body_to_ned(*eta0[3:])
+    R0 = np.array(marine.rotation_body_to_ned(*eta0[3:]))
     moving0 = nu0 + np.concatenate([R0.T @ current, np.zeros(3)])
     flowing = Vehicle(**r_g, **initial(nu=moving0, eta=eta0))
     # The two runs integrate different coordinates, so they differ by RK4's truncation
@@ -625,7 +626,7 @@ def test_uniform_current_is_galilean_invariant(c_a):
         t = 0.5 * k
         assert np.allclose(flowing.eta[:3] - current * t, still.eta[:3], rtol=0, atol=1e-7)
         assert np.allclose(flowing.eta[3:], still.eta[3:], rtol=0, atol=1e-7)
-        R = marine.rotation_body_to_ned(*flowing.eta[3:])
+        R = np.array(marine.rotation_body_to_ned(*flowing.eta[3:]))
         assert np.allclose(flowing.nu[:3] - R.T @ current, still.nu[:3], rtol=0, atol=1e-7)
         assert np.allclose(flowing.nu[3:], still.nu[3:], rtol=0, atol=1e-7)
     assert np.max(np.abs(still.nu - nu0)) > 1e-2

@@ -28,7 +28,7 @@ def test_planar_trajectory_equals_the_6dof_trajectory():
         planar.step(0.01, tau, current)
     np.testing.assert_allclose(planar.eta, full.eta, rtol=0, atol=1e-12)
     np.testing.assert_allclose(planar.nu, full.nu, rtol=0, atol=1e-12)
-    assert np.max(np.abs(full.nu[[2, 3, 4]])) < 1e-12  # the 6-DOF motion did stay in the plane (round-off)
+    assert np.max(np.abs(np.array(full.nu)[[2, 3, 4]])) < 1e-12  # the 6-DOF motion did stay in the plane (round-off)
 
 
 def test_planar_default_substep_is_accurate():

@@ -52,7 +52,7 @@ def trim(vehicle, speed):
     state = np.zeros(12)
     state[INDEX["u"]] = speed
     tau = np.zeros(6)
-    tau = vehicle.M @ -vehicle.accelerations(state[:6], state[6:], tau)   # the force that makes nu' = 0
+    tau = np.array(vehicle.M) @ -np.array(vehicle.accelerations(state[:6], state[6:], tau))  # makes nu' = 0
     if np.max(np.abs(tau[1:])) > 1e-9 * max(1.0, abs(tau[0])):
         raise ValueError(f"the straight run at u = {speed} m/s needs more than a surge force: tau = {tau}")
     return state, tau
@@ -73,8 +73,8 @@ def jacobian(vehicle, speed):
         for i in range(12):
             dx = np.zeros(12)
             dx[i] = step
-            A[:, i] = (vehicle.derivatives(state + dx, tau, current)
-                       - vehicle.derivatives(state - dx, tau, current)) / (2 * step)
+            A[:, i] = (np.array(vehicle.derivatives(state + dx, tau, current))
+                       - np.array(vehicle.derivatives(state - dx, tau, current))) / (2 * step)
         return A
 
     return 2.0 * central(STEP) - central(2.0 * STEP)

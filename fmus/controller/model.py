@@ -26,8 +26,6 @@ the *_cmd inputs, saturated the same way.
 import math
 from pathlib import Path
 
-import numpy as np
-
 from ..common.parameters import DEFAULT_SET, load_specs, resolve
 from ..common.sampling import SampleClock
 
@@ -35,7 +33,12 @@ PARAMETER_FILE = Path(__file__).with_name("parameters.json")
 SPECS = load_specs(PARAMETER_FILE)
 
 FIN_NAMES = ("LF", "LB", "RF", "RB")
-LEFT = np.array([True, True, False, False])
+LEFT = (True, True, False, False)
+
+
+def clip(value, low, high):
+    """value limited to [low, high]."""
+    return min(high, max(low, value))
 
 
 def wrap_angle(angle):
@@ -51,8 +54,8 @@ class Controller:
     def __init__(self, parameter_set=DEFAULT_SET, **overrides):
         self.params = resolve(self.specs, overrides, parameter_set)
         self.clock = SampleClock()
-        self.stroke_bias = np.zeros(4)
-        self.curvature = np.full(4, self.params["kappa_hover"])
+        self.stroke_bias = (0.0,) * len(FIN_NAMES)
+        self.curvature = (float(self.params["kappa_hover"]),) * len(FIN_NAMES)
 
     def retune(self, values):
         """Change tunable parameters (gains, set points) during a run."""
@@ -64,25 +67,24 @@ class Controller:
         base = k["K_z"] * (z_com - z)
         pitch = k["K_q"] * q + k["K_theta"] * theta
         roll = k["K_p"] * p + k["K_phi"] * phi
-        phi_bias = np.array([base + pitch + roll,    # LF
-                             base - pitch + roll,    # LB
-                             base + pitch - roll,    # RF
-                             base - pitch - roll])   # RB
-        return np.clip(phi_bias, -k["Phi_max"], k["Phi_max"])
+        phi_bias = (base + pitch + roll,    # LF
+                    base - pitch + roll,    # LB
+                    base + pitch - roll,    # RF
+                    base - pitch - roll)    # RB
+        return tuple(clip(phi, -k["Phi_max"], k["Phi_max"]) for phi in phi_bias)
 
     def heading_law(self, psi, r, psi_com, u_com):
         """Law (8): curvatures for LF LB RF RB in [0, 1]."""
         k = self.params
-        delta = np.clip(k["K_psi"] * wrap_angle(psi_com - psi) - k["K_r"] * r,
-                        -k["kappa_turn"], k["kappa_turn"])
-        kappa0 = k["kappa_hover"] + (1.0 - k["kappa_hover"]) * np.clip(u_com / k["u_max"], 0.0, 1.0)
-        return np.clip(np.where(LEFT, kappa0 + delta, kappa0 - delta), 0.0, 1.0)
+        delta = clip(k["K_psi"] * wrap_angle(psi_com - psi) - k["K_r"] * r, -k["kappa_turn"], k["kappa_turn"])
+        kappa0 = k["kappa_hover"] + (1.0 - k["kappa_hover"]) * clip(u_com / k["u_max"], 0.0, 1.0)
+        return tuple(clip(kappa0 + delta if left else kappa0 - delta, 0.0, 1.0) for left in LEFT)
 
     def open_loop(self, stroke_bias_cmd, curvature_cmd):
         """Open-loop mode: the commands, saturated as the closed loop's."""
         limit = self.params["Phi_max"]
-        return (np.clip(np.asarray(stroke_bias_cmd, float), -limit, limit),
-                np.clip(np.asarray(curvature_cmd, float), 0.0, 1.0))
+        return (tuple(clip(float(phi), -limit, limit) for phi in stroke_bias_cmd),
+                tuple(clip(float(kappa), 0.0, 1.0) for kappa in curvature_cmd))
 
     def compute(self, u):
         """Fin commands from the input dict ``u`` (sensor readings, open-loop

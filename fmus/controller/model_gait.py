@@ -31,8 +31,6 @@ import bisect
 import math
 from pathlib import Path
 
-import numpy as np
-
 from ..common.parameters import DEFAULT_SET, load_specs
 from .model import FIN_NAMES, Controller
 from .model import SPECS as PAPER_SPECS
@@ -151,9 +149,9 @@ class GaitSchedule:
         return min(high, max(low, raw))
 
     def commands(self, t):
-        """(Phi_bias, kappa) arrays for LF LB RF RB at time t."""
-        return (np.array([self.value(f, "Phi", t) for f in range(len(FIN_NAMES))]),
-                np.array([self.value(f, "kappa", t) for f in range(len(FIN_NAMES))]))
+        """(Phi_bias, kappa) tuples for LF LB RF RB at time t."""
+        return (tuple(self.value(f, "Phi", t) for f in range(len(FIN_NAMES))),
+                tuple(self.value(f, "kappa", t) for f in range(len(FIN_NAMES))))
 
 
 class GaitController(Controller):

@@ -16,7 +16,8 @@ discretisation of that equation,
 
 so the samples have the process's variance and correlation exactly, and
 x_0 ~ N(0, sigma_a^2): the current is stationary from the start. Each axis
-draws from its own numpy PCG64 stream seeded by ``seed``, and every sample
+draws from its own stream of the standard library's ``random.Random`` (Mersenne
+Twister, Box-Muller ``gauss``) seeded by ``seed`` and the axis, and every sample
 instant is drawn whatever the communication step: the same seed gives the
 same current at any step. With every sigma_a = 0 the current is exactly the
 mean, and with the means at 0 (the default) the water is still and the block
@@ -24,9 +25,8 @@ outputs exact zeros. The means are tunable: a scenario can change the mean
 current during a run (the fluctuation carries on).
 """
 import math
+import random
 from pathlib import Path
-
-import numpy as np
 
 from ..common.parameters import DEFAULT_SET, load_specs, resolve
 
@@ -51,9 +51,9 @@ class Current:
         # the correlation of successive samples and the innovation's standard deviation
         self.correlation = math.exp(-p["T_sample"] / p["tau_c"])
         self.innovation = [s * math.sqrt(1.0 - self.correlation ** 2) for s in self.sigma]
-        streams = np.random.SeedSequence(int(p["seed"])).spawn(len(AXES))
-        self.rng = [np.random.Generator(np.random.PCG64(s)) for s in streams]
-        self.fluctuation = [s * float(g.standard_normal()) for s, g in zip(self.sigma, self.rng)]
+        # a str seed is hashed by SHA-512: the same stream on every platform and run
+        self.rng = [random.Random(f"{int(p['seed'])}:{axis}") for axis in AXES]
+        self.fluctuation = [s * g.gauss(0.0, 1.0) for s, g in zip(self.sigma, self.rng)]
         self.start = None      # t0 of the sample grid: the time of the first advance
         self.samples = 0       # samples drawn after x_0
 
@@ -71,7 +71,7 @@ class Current:
         r = self.correlation
         while self.samples < due:
             self.samples += 1
-            self.fluctuation = [r * x + s * float(g.standard_normal())
+            self.fluctuation = [r * x + s * g.gauss(0.0, 1.0)
                                 for x, s, g in zip(self.fluctuation, self.innovation, self.rng)]
 
     def velocity(self):

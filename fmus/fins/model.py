@@ -19,9 +19,8 @@ pressure r_i = [x_i, y_i, z_P]; the body force and moment are the sums of F_i
 and r_i x F_i. Commands outside the hardware's range saturate: kappa to [0, 1],
 |Phi| to Phi_max.
 """
+import math
 from pathlib import Path
-
-import numpy as np
 
 from ..common.parameters import DEFAULT_SET, load_specs, resolve
 
@@ -42,11 +41,24 @@ def thrust_law_coefficients(T_rev, T_balance, kappa_balance, T_fwd):
 
 def zero_thrust_curvature(a, b, c):
     """The curvature in [0, 1] at which the still-water thrust a + b k + c k^2 vanishes."""
-    roots = np.roots([c, b, a]) if c != 0 else np.array([-a / b])
-    real = [float(r.real) for r in roots if abs(r.imag) < 1e-12 and -1e-12 <= r.real <= 1 + 1e-12]
+    if c == 0:
+        roots = [-a / b]
+    else:
+        discriminant = b * b - 4.0 * a * c
+        if discriminant < 0:
+            roots = []
+        else:  # the root pair without cancellation: q = -(b + sign(b) sqrt(D)) / 2, k = q / c and a / q
+            q = -0.5 * (b + math.copysign(math.sqrt(discriminant), b))
+            roots = [q / c, a / q] if q != 0 else [0.0]
+    real = [r for r in roots if -1e-12 <= r <= 1 + 1e-12]
     if not real:
         raise ValueError("the thrust-curvature law has no zero-thrust curvature in [0, 1]")
     return min(real)
+
+
+def clip(value, low, high):
+    """value limited to [low, high]."""
+    return min(high, max(low, value))
 
 
 class QuasiSteadyFins:
@@ -71,21 +83,20 @@ class QuasiSteadyFins:
     def saturate(self, stroke_bias, curvature):
         """Commands clipped to the hardware range: |Phi| <= Phi_max (deg), kappa in [0, 1]."""
         limit = self.params["Phi_max"]
-        return (np.clip(np.asarray(stroke_bias, float), -limit, limit),
-                np.clip(np.asarray(curvature, float), 0.0, 1.0))
+        return (tuple(clip(float(phi), -limit, limit) for phi in stroke_bias),
+                tuple(clip(float(kappa), 0.0, 1.0) for kappa in curvature))
 
     def still_water_thrust(self, curvature):
-        """f_T0(kappa), N per fin (the rebuilt eq. 6)."""
+        """f_T0(kappa), N, of one fin at curvature kappa (the rebuilt eq. 6)."""
         a, b, c = self.coefficients
-        k = np.asarray(curvature, float)
-        return a + b * k + c * k * k
+        return a + b * curvature + c * curvature * curvature
 
     def fin_forces(self, stroke_bias, curvature, U):
-        """Per-fin (thrust, lift) in N for the saturated commands; arrays of 4."""
+        """Per-fin (thrust, lift) in N for the saturated commands; tuples of 4."""
         phi, kappa = self.saturate(stroke_bias, curvature)
-        thrust = self.still_water_thrust(kappa) + self.params["thrust_flow_slope"] * U
-        lift = self.params["k_lift"] * phi
-        return thrust, lift
+        flow = self.params["thrust_flow_slope"] * U
+        k_lift = self.params["k_lift"]
+        return tuple(self.still_water_thrust(k) + flow for k in kappa), tuple(k_lift * f for f in phi)
 
     def body_forces(self, thrust, lift):
         """tau = [X Y Z K M N] about the body origin from per-fin thrust and lift:
@@ -98,7 +109,7 @@ class QuasiSteadyFins:
             K += y * Fz              # (r x F)_x = y Fz - z Fy, Fy = 0
             M += z * f_T - x * Fz    # (r x F)_y = z Fx - x Fz
             N += -y * f_T            # (r x F)_z = x Fy - y Fx
-        return np.array([X, 0.0, Z, K, M, N])
+        return (X, 0.0, Z, K, M, N)
 
     def outputs(self, stroke_bias, curvature, U):
         """Everything the FMU outputs, as a dict of floats (SI)."""

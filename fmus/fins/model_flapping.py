@@ -23,8 +23,6 @@ that harmonic) shows the stroke shape; longer steps still give the right mean.
 import math
 from pathlib import Path
 
-import numpy as np
-
 from ..common.parameters import DEFAULT_SET, load_specs
 from .model import FIN_NAMES, QuasiSteadyFins
 from .model import SPECS as QUASI_STEADY_SPECS
@@ -43,31 +41,34 @@ class FlappingFins(QuasiSteadyFins):
         super().__init__(parameter_set, **overrides)
         p = self.params
         self.omega = 2.0 * math.pi * p["f_gait"]
-        self.phases = np.array([p[f"phase_{fin}"] for fin in FIN_NAMES])
+        self.phases = tuple(p[f"phase_{fin}"] for fin in FIN_NAMES)
 
     def ripple_means(self, t0, h):
         """Mean over [t0, t0 + h] of the thrust and lift ripple shapes (unit amplitude), per fin."""
         p = self.params
-        a = self.omega * t0 + self.phases
-        thrust = np.zeros(4)
-        for k, name in HARMONICS:
-            if h > 0:
-                thrust += p[name] * (np.sin(k * (a + self.omega * h)) - np.sin(k * a)) / (k * self.omega * h)
-            else:
-                thrust += p[name] * np.cos(k * a)
-        if h > 0:
-            lift = -(np.cos(a + self.omega * h) - np.cos(a)) / (self.omega * h)
-        else:
-            lift = np.sin(a)
-        return thrust, lift
+        angles = [self.omega * t0 + phase for phase in self.phases]
+        wh = self.omega * h
+        thrust, lift = [], []
+        for a in angles:
+            total = 0.0
+            for k, name in HARMONICS:
+                if h > 0:
+                    total = total + p[name] * (math.sin(k * (a + wh)) - math.sin(k * a)) / (k * self.omega * h)
+                else:
+                    total = total + p[name] * math.cos(k * a)
+            thrust.append(total)
+            lift.append(-(math.cos(a + wh) - math.cos(a)) / wh if h > 0 else math.sin(a))
+        return tuple(thrust), tuple(lift)
 
     def fin_forces_over(self, stroke_bias, curvature, U, t0, h):
         """Per-fin (thrust, lift), N, averaged over [t0, t0 + h] (h = 0: the instantaneous values)."""
         thrust, lift = self.fin_forces(stroke_bias, curvature, U)
         thrust_shape, lift_shape = self.ripple_means(t0, h)
         p = self.params
-        return (thrust + p["thrust_ripple"] * p["thrust_forward"] * thrust_shape,
-                lift + p["lift_ripple"] * abs(p["k_lift"]) * p["Phi_max"] * lift_shape)
+        thrust_ripple = p["thrust_ripple"] * p["thrust_forward"]
+        lift_ripple = p["lift_ripple"] * abs(p["k_lift"]) * p["Phi_max"]
+        return (tuple(f + thrust_ripple * s for f, s in zip(thrust, thrust_shape)),
+                tuple(f + lift_ripple * s for f, s in zip(lift, lift_shape)))
 
     def outputs_over(self, stroke_bias, curvature, U, t0, h):
         """The FMU outputs averaged over [t0, t0 + h], as a dict of floats (SI)."""

@@ -11,14 +11,15 @@ Measurement models (body axes, SI):
 
 Q rounds to the resolution (0 = none) and clips to the range (0 = none); n
 is white noise of standard deviation density * sqrt(1 / (2 T)) (the sampled
-band up to Nyquist), drawn from a numpy PCG64 generator seeded by ``seed``.
+band up to Nyquist), drawn by the standard library's ``random.Random`` (Mersenne
+Twister, Box-Muller ``gauss``), one generator per channel seeded by ``seed`` and
+the channel's name.
 With every noise, bias, resolution and hard-iron parameter at 0 (the default)
 the sensors are ideal: exact values, sampled and held.
 """
 import math
+import random
 from pathlib import Path
-
-import numpy as np
 
 from ..common.parameters import DEFAULT_SET, load_specs, resolve
 from ..common.sampling import SampleClock
@@ -33,12 +34,18 @@ OUTPUT_NAMES = ("gyro_p", "gyro_q", "gyro_r", "acc_x", "acc_y", "acc_z",
 
 def quantize(value, resolution, full_range):
     """Round to ``resolution`` and clip to +-``full_range`` (0 disables either)."""
-    value = np.asarray(value, float)
+    value = float(value)
     if resolution > 0:
-        value = np.round(value / resolution) * resolution
+        value = round(value / resolution) * resolution  # half to even, as numpy's round
     if full_range > 0:
-        value = np.clip(value, -full_range, full_range)
+        value = min(full_range, max(-full_range, value))
     return value
+
+
+def channel_generator(seed, channel):
+    """The noise generator of one channel: Mersenne Twister seeded by the seed and the channel's
+    name (a str seed is hashed by SHA-512: the same stream on every platform and run)."""
+    return random.Random(f"{int(seed)}:{channel}")
 
 
 class Sensors:
@@ -53,16 +60,17 @@ class Sensors:
 
     def __init__(self, parameter_set=DEFAULT_SET, **overrides):
         self.params = p = resolve(self.specs, overrides, parameter_set)
-        streams = np.random.SeedSequence(int(p["seed"])).spawn(len(CHANNELS))
-        self.rng = {name: np.random.Generator(np.random.PCG64(s)) for name, s in zip(CHANNELS, streams)}
+        self.rng = {name: channel_generator(p["seed"], name) for name in CHANNELS}
         self.clocks = {name: SampleClock() for name in CHANNELS}
         self.held = dict.fromkeys(OUTPUT_NAMES, 0.0)
 
-    def _noise(self, channel, density, shape=()):
+    def _noise(self, channel, density, count=1):
+        """``count`` white-noise samples of the channel (no draw at all when density is 0)."""
         if density <= 0:
-            return np.zeros(shape)
+            return (0.0,) * count
         sigma = density * math.sqrt(1.0 / (2.0 * self.params[f"T_{channel}"]))
-        return self.rng[channel].normal(0.0, sigma, shape)
+        gauss = self.rng[channel].gauss
+        return tuple(gauss(0.0, sigma) for _ in range(count))
 
     def _due(self, channel, t):
         """True when ``t`` is at or past the channel's next sample instant."""
@@ -70,37 +78,38 @@ class Sensors:
 
     def measure_gyro(self, omega):
         p = self.params
-        return quantize(omega + p["gyro_bias"] + self._noise("gyro", p["gyro_noise_density"], 3),
-                        p["gyro_resolution"], p["gyro_range"])
+        noise = self._noise("gyro", p["gyro_noise_density"], 3)
+        return tuple(quantize(x + p["gyro_bias"] + n, p["gyro_resolution"], p["gyro_range"])
+                     for x, n in zip(omega, noise))
 
     def measure_accel(self, specific_force):
         p = self.params
-        return quantize(specific_force + p["accel_bias"] + self._noise("accel", p["accel_noise_density"], 3),
-                        p["accel_resolution"], p["accel_range"])
+        noise = self._noise("accel", p["accel_noise_density"], 3)
+        return tuple(quantize(x + p["accel_bias"] + n, p["accel_resolution"], p["accel_range"])
+                     for x, n in zip(specific_force, noise))
 
     def measure_heading(self, psi):
         p = self.params
         # horizontal Earth field (unit) in the levelled body frame plus a body-fixed hard-iron offset
         field_x = math.cos(psi) + p["compass_hard_iron_x"]
         field_y = -math.sin(psi) + p["compass_hard_iron_y"]
-        heading = math.atan2(-field_y, field_x) + float(self._noise("compass", p["compass_noise_density"]))
-        heading = float(quantize(heading, p["compass_resolution"], 0.0))
+        heading = math.atan2(-field_y, field_x) + self._noise("compass", p["compass_noise_density"])[0]
+        heading = quantize(heading, p["compass_resolution"], 0.0)
         heading %= 2.0 * math.pi
         # a tiny negative angle (e.g. psi = 2 pi, atan2 -> -2.4e-16) rounds up to exactly 2 pi
         return heading if heading < 2.0 * math.pi else 0.0
 
     def measure_depth(self, depth):
         p = self.params
-        return float(quantize(depth + self._noise("depth", p["depth_noise_density"]),
-                              p["depth_resolution"], 0.0))
+        return quantize(depth + self._noise("depth", p["depth_noise_density"])[0], p["depth_resolution"], 0.0)
 
     def sample(self, t, truth):
         """Update the held outputs for the channels due at time t (s); returns them."""
         if self._due("gyro", t):
-            omega = self.measure_gyro(np.array([truth["p"], truth["q"], truth["r"]]))
+            omega = self.measure_gyro((truth["p"], truth["q"], truth["r"]))
             self.held.update(gyro_p=omega[0], gyro_q=omega[1], gyro_r=omega[2])
         if self._due("accel", t):
-            f = self.measure_accel(np.array([truth["fx"], truth["fy"], truth["fz"]]))
+            f = self.measure_accel((truth["fx"], truth["fy"], truth["fz"]))
             self.held.update(acc_x=f[0], acc_y=f[1], acc_z=f[2],
                              roll=math.atan2(-f[1], -f[2]),
                              pitch=math.atan2(f[0], math.hypot(f[1], f[2])))

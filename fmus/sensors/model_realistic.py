@@ -1,7 +1,7 @@
 """Realistic sensors: the Gen2 suite with the data-sheet characteristics of its parts.
 
 The same measurement models as ``model.py`` (bias, white noise from a seeded
-PCG64 stream per channel, quantization, range, hard iron, sample and hold);
+Mersenne Twister stream per channel, quantization, range, hard iron, sample and hold);
 only the parameter values differ. ``parameters_realistic.json`` is an overlay of the
 block's ``parameters.json``: for each parameter it names, its values and
 sources replace the ideal ones, while unit, description, type and valid range

@@ -5,15 +5,13 @@
 with M = M_RB + M_A, C = C_RB(nu) + C_A(nu_r), nu_r = nu - nu_c the velocity
 relative to an earth-fixed, constant water current. The linear-velocity blocks
 of C_A (Munk moment, added-mass Coriolis forces) are scaled by munk_factor
-(default 0, argued in docs/model.md); C_A stays skew-symmetric for any factor. The pure numpy model; the
-FMU slave in ``slave.py`` only exposes it. Body axes x forward, y starboard,
-z down; NED earth axes; SI units throughout.
+(default 0, argued in docs/model.md); C_A stays skew-symmetric for any factor. The model
+runs on the standard library only (floats, tuples, ``math``); the FMU slave in ``slave.py``
+only exposes it. Body axes x forward, y starboard, z down; NED earth axes; SI units throughout.
 """
 import math
 import operator
 from pathlib import Path
-
-import numpy as np
 
 from ..common import marine
 from ..common.parameters import DEFAULT_SET, load_specs, resolve
@@ -23,14 +21,14 @@ SPECS = load_specs(PARAMETER_FILE)
 
 STATE_NAMES = ("x", "y", "z", "phi", "theta", "psi", "u", "v", "w", "p", "q", "r")
 FORCE_NAMES = ("X", "Y", "Z", "K", "M", "N")
+STILL_WATER = (0.0, 0.0, 0.0)
 
 
 def _product(matrix):
     """v -> matrix @ v on plain floats, as a function: entrywise for a diagonal matrix (the
     paper's M_RB and M, whose origin is the CG), over each row's non-zero entries otherwise."""
-    matrix = np.asarray(matrix, dtype=float)
-    if not np.count_nonzero(matrix - np.diag(np.diag(matrix))):
-        diagonal = np.diag(matrix).tolist()
+    if all(value == 0.0 for i, row in enumerate(matrix) for j, value in enumerate(row) if i != j):
+        diagonal = [float(row[i]) for i, row in enumerate(matrix)]
         return lambda v: list(map(operator.mul, diagonal, v))
     rows = [[(j, float(value)) for j, value in enumerate(row) if value != 0.0] for row in matrix]
     return lambda v: [sum(m * v[j] for j, m in row) for row in rows]
@@ -50,77 +48,78 @@ class Vehicle:
     def __init__(self, parameter_set=DEFAULT_SET, **overrides):
         self.params = resolve(self.specs, overrides, parameter_set)
         p = self.params
-        self.r_g = np.array([p["xg"], p["yg"], p["zg"]])
-        self.r_b = np.array([p["xb"], p["yb"], p["zb"]])
+        self.r_g = (p["xg"], p["yg"], p["zg"])
+        self.r_b = (p["xb"], p["yb"], p["zb"])
         self.W = p["m"] * p["g"]
         self.B = p["rho"] * p["g"] * p["volume"]
-        inertia_cg = np.diag([p["Ix"], p["Iy"], p["Iz"]])
+        inertia_cg = marine.diagonal((p["Ix"], p["Iy"], p["Iz"]))
         S = marine.skew(self.r_g)
-        inertia_origin = inertia_cg - p["m"] * S @ S  # parallel-axis theorem, Fossen eq. 3.37
+        mS = tuple(tuple(p["m"] * x for x in row) for row in S)
+        inertia_origin = marine.mat_add(inertia_cg, marine.mat_mul(mS, S), -1.0)  # parallel axes, Fossen eq. 3.37
         self.M_RB = marine.rigid_body_mass_matrix(p["m"], inertia_origin, self.r_g)
-        self.M_A = -np.diag([p["Xudot"], p["Yvdot"], p["Zwdot"],
-                             p["Kpdot"], p["Mqdot"], p["Nrdot"]])
-        self.M = self.M_RB + self.M_A
-        self.M_inv = np.linalg.inv(self.M)
-        self.D_linear = -np.array([p["Xu"], p["Yv"], p["Zw"], p["Kp"], p["Mq"], p["Nr"]])
-        self.D_quadratic = -np.array([p["Xuu"], p["Yvv"], p["Zww"],
-                                      p["Kpp"], p["Mqq"], p["Nrr"]])
+        self.M_A = marine.diagonal([-p[n] for n in ("Xudot", "Yvdot", "Zwdot", "Kpdot", "Mqdot", "Nrdot")])
+        self.M = marine.mat_add(self.M_RB, self.M_A)
+        self.M_inv = marine.inverse(self.M)
+        self.D_linear = tuple(-p[n] for n in ("Xu", "Yv", "Zw", "Kp", "Mq", "Nr"))
+        self.D_quadratic = tuple(-p[n] for n in ("Xuu", "Yvv", "Zww", "Kpp", "Mqq", "Nrr"))
         self.munk_factor = p["munk_factor"]
         self.h_max = p["h_max"]
-        # the same matrices on plain floats for the scalar right-hand side used by step()
+        # the matrices as functions on plain floats for the scalar right-hand side used by step()
         self._M_RB_times = _product(self.M_RB)
-        self._M_A = np.diag(self.M_A).tolist()
+        self._M_A = [self.M_A[i][i] for i in range(6)]
         self._M_inv_times = _product(self.M_inv)
-        self._D_linear = self.D_linear.tolist()
-        self._D_quadratic = self.D_quadratic.tolist()
-        # the restoring forces' weight and moment arms, as plain floats (numpy scalars are slow)
+        self._D_linear = list(self.D_linear)
+        self._D_quadratic = list(self.D_quadratic)
+        # the restoring forces' weight and moment arms
         W, B = self.W, self.B
-        (xg, yg, zg), (xb, yb, zb) = self.r_g.tolist(), self.r_b.tolist()
+        (xg, yg, zg), (xb, yb, zb) = self.r_g, self.r_b
         self._restoring = (W - B, yg * W - yb * B, zg * W - zb * B, xg * W - xb * B)
-        self.eta = np.array([p[n + "0"] for n in STATE_NAMES[:6]], dtype=float)
-        self.nu = np.array([p[n + "0"] for n in STATE_NAMES[6:]], dtype=float)
+        self.eta = tuple(float(p[n + "0"]) for n in STATE_NAMES[:6])
+        self.nu = tuple(float(p[n + "0"]) for n in STATE_NAMES[6:])
 
     # -- equations ---------------------------------------------------------
     def damping(self, nu_r):
         """D(nu_r) nu_r: linear plus diagonal quadratic damping force, N and N m."""
-        return (self.D_linear + self.D_quadratic * np.abs(nu_r)) * nu_r
+        return tuple((dl + dq * abs(n)) * n for dl, dq, n in zip(self.D_linear, self.D_quadratic, nu_r))
 
-    def accelerations(self, eta, nu, tau, current_ned=np.zeros(3), R=None):
-        """nu' for generalized force tau (6,) and an earth-fixed current (3,), SI.
+    def accelerations(self, eta, nu, tau, current_ned=STILL_WATER, R=None):
+        """nu' for generalized force tau (6,) and an earth-fixed current (3,), SI: the
+        matrix form of the equations (``_rhs`` is the same written out, for speed).
 
         ``R`` is R_b^n(eta) if the caller has it already (it is only needed with a current).
         """
-        forces = (tau
-                  - marine.coriolis_force(self.M_RB, nu)
-                  - marine.restoring_forces(eta, self.W, self.B, self.r_g, self.r_b))
-        if current_ned.any():
+        nu = tuple(float(x) for x in nu)
+        forces = [t - c - g for t, c, g in zip(tau, marine.coriolis_force(self.M_RB, nu),
+                                                marine.restoring_forces(eta, self.W, self.B, self.r_g, self.r_b))]
+        if any(current_ned):
             R = marine.rotation_body_to_ned(eta[3], eta[4], eta[5]) if R is None else R
-            v_c = R.T @ current_ned
-            nu_r = nu - np.concatenate([v_c, np.zeros(3)])
+            v_c = marine.mat_vec(marine.transpose(R), current_ned)
+            nu_r = tuple(a - b for a, b in zip(nu, v_c + STILL_WATER))
             # d/dt of the body-axis current for a current constant in NED: -omega x v_c
-            forces = forces + self.M_A @ np.concatenate([-marine.cross(nu[3:], v_c), np.zeros(3)])
+            current_rate = marine.mat_vec(self.M_A, tuple(-x for x in marine.cross(nu[3:], v_c)) + STILL_WATER)
+            forces = [f + c for f, c in zip(forces, current_rate)]
         else:
             nu_r = nu
-        forces = forces - marine.coriolis_force(self.M_A, nu_r, self.munk_factor) - self.damping(nu_r)
-        return self.M_inv @ forces
+        forces = [f - c - d for f, c, d in zip(forces, marine.coriolis_force(self.M_A, nu_r, self.munk_factor),
+                                                self.damping(nu_r))]
+        return marine.mat_vec(self.M_inv, forces)
 
     def kinematics(self, eta, nu, R=None):
         """eta' = J(eta) nu (Fossen eq. 2.40); GimbalLockError near theta = +-90 deg."""
         R = marine.rotation_body_to_ned(eta[3], eta[4], eta[5]) if R is None else R
         T = marine.euler_rate_matrix(eta[3], eta[4])
-        return np.concatenate([R @ nu[:3], T @ nu[3:]])
+        return marine.mat_vec(R, nu[:3]) + marine.mat_vec(T, nu[3:])
 
     def derivatives(self, state, tau, current_ned):
         """Time derivative of state = [eta, nu] (12,)."""
         eta, nu = state[:6], state[6:]
         R = marine.rotation_body_to_ned(eta[3], eta[4], eta[5])
-        return np.concatenate([self.kinematics(eta, nu, R),
-                               self.accelerations(eta, nu, tau, current_ned, R)])
+        return self.kinematics(eta, nu, R) + self.accelerations(eta, nu, tau, current_ned, R)
 
     def _rhs(self, x, tau, current):
         """derivatives() on plain floats: the same equations, written out scalar by
-        scalar because numpy's per-call overhead dominates on 3- and 6-vectors
-        (about 4x faster; tests/test_vehicle_physics.py checks both agree)."""
+        scalar, which is several times faster than the generic matrix products
+        (tests/test_vehicle_physics.py checks both agree)."""
         px, py, pz, phi, theta, psi, u, v, w, p, q, r = x
         cphi, sphi = math.cos(phi), math.sin(phi)
         cth, sth = math.cos(theta), math.sin(theta)
@@ -181,7 +180,7 @@ class Vehicle:
         return eta_dot + self._M_inv_times(forces)
 
     # -- integration -------------------------------------------------------
-    def step(self, dt, tau, current_ned=np.zeros(3), t=0.0):
+    def step(self, dt, tau, current_ned=STILL_WATER, t=0.0):
         """Advance the state by dt (s) with tau and the current held constant;
         t (s) is the step's start time, for messages only.
 
@@ -199,7 +198,7 @@ class Vehicle:
         current = [float(value) for value in current_ned]
         n = max(1, math.ceil(dt / self.h_max - 1e-9))
         h = dt / n
-        x = self.eta.tolist() + self.nu.tolist()
+        x = list(self.eta + self.nu)
         rhs = self._rhs
         for i in range(n):
             try:
@@ -218,24 +217,23 @@ class Vehicle:
                 raise marine.GimbalLockError(f"{error}, in the RK4 substep from t = {t + i * h:.6g} s to "
                                              f"{t + (i + 1) * h:.6g} s; state at its start: {state}") from None
             x = new
-        x = np.array(x)
-        self.eta, self.nu = x[:6], x[6:]
+        self.eta, self.nu = tuple(x[:6]), tuple(x[6:])
 
     # -- outputs -----------------------------------------------------------
     def kinetic_energy(self):
         """0.5 nu^T M nu, J (rigid body plus added mass)."""
-        return 0.5 * self.nu @ self.M @ self.nu
+        return 0.5 * sum(n * m for n, m in zip(self.nu, marine.mat_vec(self.M, self.nu)))
 
-    def outputs(self, tau, current_ned=np.zeros(3)):
+    def outputs(self, tau, current_ned=STILL_WATER):
         """Everything the FMU outputs, as a dict of floats (SI)."""
-        state = self.eta.tolist() + self.nu.tolist()
+        state = list(self.eta + self.nu)
         current = [float(c) for c in current_ned]
         nu_dot = self._rhs(state, [float(f) for f in tau], current)[6:]
         x, y, z, phi, theta, psi, u, v, w, p, q, r = state
         # inertial acceleration of the body origin in body axes: v' + omega x v
         a_body = (nu_dot[0] + q * w - r * v, nu_dot[1] + r * u - p * w, nu_dot[2] + p * v - q * u)
         # specific force (what an accelerometer there measures): a - R^T [0 0 g]
-        g_body = marine.gravity_in_body(phi, theta, self.params["g"]).tolist()
+        g_body = marine.gravity_in_body(phi, theta, self.params["g"])
         cth, sth, cpsi, spsi = math.cos(theta), math.sin(theta), math.cos(psi), math.sin(psi)
         u_current = cpsi * cth * current[0] + spsi * cth * current[1] - sth * current[2]  # (R^T v_c)_x
         out = dict(zip(STATE_NAMES, state))

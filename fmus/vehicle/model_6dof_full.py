@@ -40,11 +40,10 @@ communication step; the fins block's interface and forces stay as they are.
 import math
 from pathlib import Path
 
-import numpy as np
-
+from ..common import marine
 from ..common.parameters import DEFAULT_SET, load_extension
 from .model import SPECS as DEFAULT_SPECS
-from .model import Vehicle
+from .model import STILL_WATER, Vehicle
 
 EXTENSION_FILE = Path(__file__).with_name("parameters_6dof_full.json")
 SPECS = load_extension(DEFAULT_SPECS, EXTENSION_FILE)
@@ -52,13 +51,33 @@ STRIPS_PER_HALF = 10  # Gauss-Legendre points per half: pure-mode integrals to 2
 
 
 def bessel_j0(x):
-    """J0(x) by its power series (terms to 1e-17 for |x| <= 2 pi; numpy has no J0)."""
+    """J0(x) by its power series (terms to 1e-17 for |x| <= 2 pi; math has no J0)."""
     term, total, k = 1.0, 1.0, 0
     while abs(term) > 1e-17 * abs(total) and k < 60:
         k += 1
         term *= -(x / 2) ** 2 / (k * k)
         total += term
     return total
+
+
+def gauss_legendre(n):
+    """(nodes, weights) of the n-point Gauss-Legendre rule on [-1, 1]: each node the root of
+    P_n by Newton's method from Tricomi's estimate, its weight 2 / ((1 - x^2) P_n'(x)^2)."""
+    nodes, weights = [], []
+    for i in range(n):
+        x = math.cos(math.pi * (i + 0.75) / (n + 0.5))
+        for _ in range(100):
+            p_prev, p = 1.0, x  # P_0, P_1, then the three-term recurrence up to P_n
+            for k in range(2, n + 1):
+                p_prev, p = p, ((2 * k - 1) * x * p - (k - 1) * p_prev) / k
+            slope = n * (x * p - p_prev) / (x * x - 1.0)
+            dx = p / slope
+            x -= dx
+            if abs(dx) <= 1e-16:
+                break
+        nodes.append(x)
+        weights.append(2.0 / ((1.0 - x * x) * slope * slope))
+    return nodes[::-1], weights[::-1]
 
 
 def low_aspect_ratio_lift_slope(aspect_ratio):
@@ -84,11 +103,12 @@ class FullVehicle(Vehicle):
         rho = p["rho"]
         half_length = 0.5 * p["L_hull"]
         # strips: x = +-a sin(phi), 2R dx = D a cos^2(phi) dphi on phi in [0, pi/2]
-        nodes, weights = np.polynomial.legendre.leggauss(STRIPS_PER_HALF)
-        phi = 0.25 * math.pi * (nodes + 1.0)
-        width = 0.25 * math.pi * weights * p["D_hull"] * half_length * np.cos(phi) ** 2
-        x = half_length * np.sin(phi)
-        self.strips = [(float(s * xi), 0.5 * rho * p["Cd_cross"] * float(wi))
+        nodes, weights = gauss_legendre(STRIPS_PER_HALF)
+        phi = [0.25 * math.pi * (node + 1.0) for node in nodes]
+        width = [0.25 * math.pi * w * p["D_hull"] * half_length * math.cos(angle) ** 2
+                 for w, angle in zip(weights, phi)]
+        x = [half_length * math.sin(angle) for angle in phi]
+        self.strips = [(s * xi, 0.5 * rho * p["Cd_cross"] * wi)
                        for s in (1.0, -1.0) for xi, wi in zip(x, width)]
         self.hull_lift = 0.5 * rho * p["D_hull"] ** 2 * p["hull_lift_slope"]
         self.fin_area = p["fin_span"] * p["fin_chord"]
@@ -159,7 +179,7 @@ class FullVehicle(Vehicle):
             derivative[6 + i] += value
         return derivative
 
-    def accelerations(self, eta, nu, tau, current_ned=np.zeros(3), R=None):
+    def accelerations(self, eta, nu, tau, current_ned=STILL_WATER, R=None):
         nu_dot = super().accelerations(eta, nu, tau, current_ned, R)
         nu_r = self._relative_velocity(list(eta) + list(nu), list(current_ned))
-        return nu_dot + self.M_inv @ np.array(self.added_forces(nu_r))
+        return tuple(a + b for a, b in zip(nu_dot, marine.mat_vec(self.M_inv, self.added_forces(nu_r))))

@@ -22,11 +22,9 @@ The fastest planar mode is slow, so the default substep is longer.
 import math
 from pathlib import Path
 
-import numpy as np
-
 from ..common.parameters import DEFAULT_SET, load_overlay
 from .model import SPECS as FULL_SPECS
-from .model import Vehicle
+from .model import STILL_WATER, Vehicle
 
 OVERLAY_FILE = Path(__file__).with_name("parameters_planar.json")
 SPECS = load_overlay(FULL_SPECS, OVERLAY_FILE)
@@ -74,9 +72,9 @@ class PlanarVehicle(Vehicle):
         return [c * u - s * v, s * u + c * v, 0.0, 0.0, 0.0, r,
                 u_dot, v_dot, 0.0, 0.0, 0.0, r_dot]
 
-    def accelerations(self, eta, nu, tau, current_ned=np.zeros(3), R=None):
+    def accelerations(self, eta, nu, tau, current_ned=STILL_WATER, R=None):
         """nu' (6,), SI: the planar accelerations, zero out of the plane."""
-        return np.array(self._rhs(list(eta) + list(nu), list(tau), list(current_ned))[6:])
+        return tuple(self._rhs(list(eta) + list(nu), list(tau), list(current_ned))[6:])
 
     def derivatives(self, state, tau, current_ned):
-        return np.array(self._rhs(list(state), list(tau), list(current_ned)))
+        return tuple(self._rhs(list(state), list(tau), list(current_ned)))

@@ -1,0 +1,111 @@
+"""Gen2 fin controller: depth/pitch/roll law (7) to the stroke biases and the
+heading law (8) to the curvatures, sampled every Ts and held.
+
+Depth, eq. (7) of the paper, Phi in deg, z in m, angles in rad (SI gains)::
+
+    base = K_z (z_com - z),  pitch = K_q q + K_theta theta,  roll = K_p p + K_phi phi
+    Phi_LF = base + pitch + roll      Phi_RF = base + pitch - roll
+    Phi_LB = base - pitch + roll      Phi_RB = base - pitch - roll
+
+Heading, law (8), lost from the paper's text and rebuilt from its description
+(curvature as a function of forward speed, yaw rate and heading error)::
+
+    e      = wrap(psi_com - psi) in (-pi, pi]
+    delta  = clip(K_psi e - K_r r, -kappa_turn, kappa_turn)
+    kappa0 = kappa_hover + (1 - kappa_hover) clip(u_com / u_max, 0, 1)
+    kappa_L = clip(kappa0 + delta, 0, 1),  kappa_R = clip(kappa0 - delta, 0, 1)
+
+kappa0 is the forward-speed feed-forward (the vehicle has no speed sensor):
+zero net thrust in hover, full forward gait at u_max. The differential delta
+turns the vehicle: more curvature on the left pushes the nose to starboard.
+With kappa_turn = kappa_balance - kappa_hover a saturated turn in hover is the
+paper's yaw test gait (left forward at kappa_balance, right full reverse).
+Every Phi saturates at +-Phi_max. In open-loop mode the commands come from
+the *_cmd inputs, saturated the same way.
+"""
+import math
+from pathlib import Path
+
+import numpy as np
+
+import fmus
+from fmus.common.parameters import DEFAULT_SET, load_specs, resolve
+from fmus.common.sampling import SampleClock
+
+BLOCKS_DIR = Path(fmus.__file__).resolve().parent  # the live parameter files
+
+PARAMETER_FILE = BLOCKS_DIR / "controller" / "parameters.json"
+SPECS = load_specs(PARAMETER_FILE)
+
+FIN_NAMES = ("LF", "LB", "RF", "RB")
+LEFT = np.array([True, True, False, False])
+
+
+def wrap_angle(angle):
+    """Angle wrapped to (-pi, pi], rad."""
+    return math.pi - (math.pi - angle) % (2.0 * math.pi)
+
+
+class Controller:
+    """Sampled depth and heading controller; parameters in ``parameters.json``."""
+
+    specs = SPECS
+
+    def __init__(self, parameter_set=DEFAULT_SET, **overrides):
+        self.params = resolve(self.specs, overrides, parameter_set)
+        self.clock = SampleClock()
+        self.stroke_bias = np.zeros(4)
+        self.curvature = np.full(4, self.params["kappa_hover"])
+
+    def retune(self, values):
+        """Change tunable parameters (gains, set points) during a run."""
+        self.params = resolve(self.specs, dict(self.params, **values))
+
+    def depth_law(self, z, phi, theta, p, q, z_com):
+        """Eq. (7): stroke biases (deg) for LF LB RF RB, saturated at Phi_max."""
+        k = self.params
+        base = k["K_z"] * (z_com - z)
+        pitch = k["K_q"] * q + k["K_theta"] * theta
+        roll = k["K_p"] * p + k["K_phi"] * phi
+        phi_bias = np.array([base + pitch + roll,    # LF
+                             base - pitch + roll,    # LB
+                             base + pitch - roll,    # RF
+                             base - pitch - roll])   # RB
+        return np.clip(phi_bias, -k["Phi_max"], k["Phi_max"])
+
+    def heading_law(self, psi, r, psi_com, u_com):
+        """Law (8): curvatures for LF LB RF RB in [0, 1]."""
+        k = self.params
+        delta = np.clip(k["K_psi"] * wrap_angle(psi_com - psi) - k["K_r"] * r,
+                        -k["kappa_turn"], k["kappa_turn"])
+        kappa0 = k["kappa_hover"] + (1.0 - k["kappa_hover"]) * np.clip(u_com / k["u_max"], 0.0, 1.0)
+        return np.clip(np.where(LEFT, kappa0 + delta, kappa0 - delta), 0.0, 1.0)
+
+    def open_loop(self, stroke_bias_cmd, curvature_cmd):
+        """Open-loop mode: the commands, saturated as the closed loop's."""
+        limit = self.params["Phi_max"]
+        return (np.clip(np.asarray(stroke_bias_cmd, float), -limit, limit),
+                np.clip(np.asarray(curvature_cmd, float), 0.0, 1.0))
+
+    def compute(self, u):
+        """Fin commands from the input dict ``u`` (sensor readings, open-loop
+        commands); the set points z_com, psi_com, u_com are tunable parameters."""
+        k = self.params
+        if k["open_loop"]:
+            return self.open_loop([u[f"Phi_cmd_{f}"] for f in FIN_NAMES],
+                                  [u[f"kappa_cmd_{f}"] for f in FIN_NAMES])
+        return (self.depth_law(u["depth"], u["roll"], u["pitch"], u["p"], u["q"], k["z_com"]),
+                self.heading_law(u["heading"], u["r"], k["psi_com"], k["u_com"]))
+
+    def sample(self, t, u):
+        """At a sample instant (every Ts from the first call) recompute the held commands."""
+        if self.clock.due(t, self.params["Ts"]):
+            self.stroke_bias, self.curvature = self.compute(u)
+        return self.outputs()
+
+    def outputs(self):
+        out = {}
+        for i, fin in enumerate(FIN_NAMES):
+            out[f"Phi_bias_{fin}"] = float(self.stroke_bias[i])
+            out[f"kappa_{fin}"] = float(self.curvature[i])
+        return out

@@ -1,0 +1,115 @@
+"""The Gen2 sensor suite: three-axis gyro, three-axis accelerometer, compass
+and pressure depth sensor, each sampled and held at its own period.
+
+Measurement models (body axes, SI):
+
+    gyro      omega_m = Q(omega + b_g + n_g)                 rad/s
+    accel     f_m = Q(f + b_a + n_a), f = a - R^T [0 0 g] the specific force   m/s^2
+    compass   psi_m = Q(atan2 of the horizontal field with a hard-iron offset + n_c)   rad in [0, 2 pi)
+    depth     z_m = Q(z + n_z)                                m
+    tilt      phi_m = atan2(-f_y, -f_z), theta_m = atan2(f_x, hypot(f_y, f_z))  from f_m
+
+Q rounds to the resolution (0 = none) and clips to the range (0 = none); n
+is white noise of standard deviation density * sqrt(1 / (2 T)) (the sampled
+band up to Nyquist), drawn from a numpy PCG64 generator seeded by ``seed``.
+With every noise, bias, resolution and hard-iron parameter at 0 (the default)
+the sensors are ideal: exact values, sampled and held.
+"""
+import math
+from pathlib import Path
+
+import numpy as np
+
+import fmus
+from fmus.common.parameters import DEFAULT_SET, load_specs, resolve
+from fmus.common.sampling import SampleClock
+
+BLOCKS_DIR = Path(fmus.__file__).resolve().parent  # the live parameter files
+
+PARAMETER_FILE = BLOCKS_DIR / "sensors" / "parameters.json"
+SPECS = load_specs(PARAMETER_FILE)
+
+CHANNELS = ("gyro", "accel", "compass", "depth")
+OUTPUT_NAMES = ("gyro_p", "gyro_q", "gyro_r", "acc_x", "acc_y", "acc_z",
+                "heading", "depth_m", "roll", "pitch")
+
+
+def quantize(value, resolution, full_range):
+    """Round to ``resolution`` and clip to +-``full_range`` (0 disables either)."""
+    value = np.asarray(value, float)
+    if resolution > 0:
+        value = np.round(value / resolution) * resolution
+    if full_range > 0:
+        value = np.clip(value, -full_range, full_range)
+    return value
+
+
+class Sensors:
+    """Sampled sensor models; parameters in ``parameters.json``.
+
+    ``sample(t, truth)`` takes the true motion as a dict with keys
+    p q r fx fy fz psi depth and updates the held measurements of
+    every channel whose sample instant has come.
+    """
+
+    specs = SPECS
+
+    def __init__(self, parameter_set=DEFAULT_SET, **overrides):
+        self.params = p = resolve(self.specs, overrides, parameter_set)
+        streams = np.random.SeedSequence(int(p["seed"])).spawn(len(CHANNELS))
+        self.rng = {name: np.random.Generator(np.random.PCG64(s)) for name, s in zip(CHANNELS, streams)}
+        self.clocks = {name: SampleClock() for name in CHANNELS}
+        self.held = dict.fromkeys(OUTPUT_NAMES, 0.0)
+
+    def _noise(self, channel, density, shape=()):
+        if density <= 0:
+            return np.zeros(shape)
+        sigma = density * math.sqrt(1.0 / (2.0 * self.params[f"T_{channel}"]))
+        return self.rng[channel].normal(0.0, sigma, shape)
+
+    def _due(self, channel, t):
+        """True when ``t`` is at or past the channel's next sample instant."""
+        return self.clocks[channel].due(t, self.params[f"T_{channel}"])
+
+    def measure_gyro(self, omega):
+        p = self.params
+        return quantize(omega + p["gyro_bias"] + self._noise("gyro", p["gyro_noise_density"], 3),
+                        p["gyro_resolution"], p["gyro_range"])
+
+    def measure_accel(self, specific_force):
+        p = self.params
+        return quantize(specific_force + p["accel_bias"] + self._noise("accel", p["accel_noise_density"], 3),
+                        p["accel_resolution"], p["accel_range"])
+
+    def measure_heading(self, psi):
+        p = self.params
+        # horizontal Earth field (unit) in the levelled body frame plus a body-fixed hard-iron offset
+        field_x = math.cos(psi) + p["compass_hard_iron_x"]
+        field_y = -math.sin(psi) + p["compass_hard_iron_y"]
+        heading = math.atan2(-field_y, field_x) + float(self._noise("compass", p["compass_noise_density"]))
+        heading = float(quantize(heading, p["compass_resolution"], 0.0))
+        heading %= 2.0 * math.pi
+        # a tiny negative angle (e.g. psi = 2 pi, atan2 -> -2.4e-16) rounds up to exactly 2 pi
+        return heading if heading < 2.0 * math.pi else 0.0
+
+    def measure_depth(self, depth):
+        p = self.params
+        return float(quantize(depth + self._noise("depth", p["depth_noise_density"]),
+                              p["depth_resolution"], 0.0))
+
+    def sample(self, t, truth):
+        """Update the held outputs for the channels due at time t (s); returns them."""
+        if self._due("gyro", t):
+            omega = self.measure_gyro(np.array([truth["p"], truth["q"], truth["r"]]))
+            self.held.update(gyro_p=omega[0], gyro_q=omega[1], gyro_r=omega[2])
+        if self._due("accel", t):
+            f = self.measure_accel(np.array([truth["fx"], truth["fy"], truth["fz"]]))
+            self.held.update(acc_x=f[0], acc_y=f[1], acc_z=f[2],
+                             roll=math.atan2(-f[1], -f[2]),
+                             pitch=math.atan2(f[0], math.hypot(f[1], f[2])))
+        if self._due("compass", t):
+            self.held["heading"] = self.measure_heading(truth["psi"])
+        if self._due("depth", t):
+            self.held["depth_m"] = self.measure_depth(truth["depth"])
+        self.held = {k: float(v) for k, v in self.held.items()}
+        return dict(self.held)

@@ -80,6 +80,23 @@ def test_noise_std_from_density(channel, resolution, measure):
     assert np.std(values) == pytest.approx(sigma, rel=0.1)
 
 
+def test_noise_is_white_independent_per_channel_and_seeded():
+    """The Mersenne Twister streams: no correlation between successive samples or between
+    channels (within 4 standard errors of N samples), the same seed the same sequence."""
+    def gyro_and_accel(seed, count):
+        model = RealisticSensors(seed=seed, gyro_resolution=0.0, accel_resolution=0.0)
+        return np.array([model.measure_gyro((0.0, 0.0, 0.0)) + model.measure_accel((0.0, 0.0, 0.0))
+                         for _ in range(count)])
+    samples = gyro_and_accel(7, N)
+    noise = (samples - samples.mean(axis=0)) / samples.std(axis=0)
+    bound = 4.0 / math.sqrt(N)
+    assert abs(np.mean(noise[1:, 0] * noise[:-1, 0])) < bound                    # white in time
+    correlation = noise.T @ noise / N
+    assert np.max(np.abs(correlation - np.eye(6))) < bound                        # independent axes, channels
+    assert np.array_equal(gyro_and_accel(7, 100), samples[:100])                  # same seed, same sequence
+    assert not np.any(gyro_and_accel(8, 100) == samples[:100])                    # another seed, another
+
+
 def test_heading_in_range_and_on_its_own_period():
     model = RealisticSensors()
     headings = [model.measure_heading(psi) for psi in np.linspace(-1e-3, 2 * math.pi + 1e-3, 5001)]

@@ -12,7 +12,8 @@ test oracles in tests/oracles/numpy_models), both in this process on the same ra
 states: the time per call of the scalar right-hand side ``_rhs`` (what RK4 evaluates),
 of a 10 ms ``step`` (the FMU's work per default communication step) and of the
 matrix form ``derivatives`` (what the stability analysis differentiates), fastest of
-15 rounds with new and numpy interleaved, and the new/numpy ratio.
+15 rounds with new and numpy interleaved, in CPU time (the 2 cores are shared), and
+the new/numpy ratio.
 
 Usage: python benchmarks/vehicle_substeps.py [--rhs-only]
 """
@@ -66,7 +67,7 @@ def fastest_per_call(functions, calls):
     best = [math.inf] * len(functions)
     for _ in range(ROUNDS):
         for i, function in enumerate(functions):
-            best[i] = min(best[i], timeit.timeit(function, number=calls) / calls)
+            best[i] = min(best[i], timeit.timeit(function, number=calls, timer=time.process_time) / calls)
     return best
 
 
@@ -75,7 +76,7 @@ def right_hand_side_speed():
     rng = np.random.default_rng(0)
     state = np.concatenate([rng.normal(0.0, 1.0, 3), [0.2, -0.3, 1.0], rng.normal(0.0, 0.3, 6)])
     tau, current = list(rng.normal(0.0, 1.0, 6)), [0.1, -0.05, 0.0]
-    x = list(state)
+    x = state.tolist()  # Python floats: numpy scalars would make every operation numpy's
     for name, new_class, old_class in RHS_CASES:
         new, old = new_class(), old_class()
 

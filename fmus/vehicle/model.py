@@ -130,54 +130,53 @@ class Vehicle:
         R10, R11, R12 = spsi * cth, cpsi * cphi + sphi * sth * spsi, -cpsi * sphi + sth * spsi * cphi
         R20, R21, R22 = -sth, cth * sphi, cth * cphi
         tth = sth / cth
-        eta_dot = [R00 * u + R01 * v + R02 * w, R10 * u + R11 * v + R12 * w, R20 * u + R21 * v + R22 * w,
-                   p + sphi * tth * q + cphi * tth * r, cphi * q - sphi * r, (sphi * q + cphi * r) / cth]
-        # relative velocity and the current's body-axis rate (uniform current, constant in NED)
+        derivative = [R00 * u + R01 * v + R02 * w, R10 * u + R11 * v + R12 * w, R20 * u + R21 * v + R22 * w,
+                      p + sphi * tth * q + cphi * tth * r, cphi * q - sphi * r, (sphi * q + cphi * r) / cth]
+        A0, A1, A2, A3, A4, A5 = self._M_A
+        # the relative velocity (uniform current, constant in NED) and M_A nu_c_dot, nu_c_dot = [-omega x v_c, 0]
         cN, cE, cD = current
         if cN or cE or cD:
             uc = R00 * cN + R10 * cE + R20 * cD
             vc = R01 * cN + R11 * cE + R21 * cD
             wc = R02 * cN + R12 * cE + R22 * cD
+            ur, vr, wr = u - uc, v - vc, w - wc
+            rate0, rate1, rate2 = A0 * -(q * wc - r * vc), A1 * -(r * uc - p * wc), A2 * -(p * vc - q * uc)
         else:  # still water
-            uc = vc = wc = 0.0
-        ur, vr, wr = u - uc, v - vc, w - wc
-        nu = (u, v, w, p, q, r)
-        momentum = self._M_RB_times(nu)
-        a, b = momentum[:3], momentum[3:]
-        # C_RB(nu) nu = [omega x a, v x a + omega x b]
-        f = [q * a[2] - r * a[1], r * a[0] - p * a[2], p * a[1] - q * a[0],
-             v * a[2] - w * a[1] + q * b[2] - r * b[1],
-             w * a[0] - u * a[2] + r * b[0] - p * b[2],
-             u * a[1] - v * a[0] + p * b[1] - q * b[0]]
-        A = self._M_A
+            ur, vr, wr = u, v, w
+            rate0 = rate1 = rate2 = 0.0
+        a0, a1, a2, b0, b1, b2 = self._M_RB_times((u, v, w, p, q, r))
+        # C_RB(nu) nu = [omega x a, v x a + omega x b], plus C_A(nu_r) nu_r's angular-velocity block
+        f0, f1, f2 = q * a2 - r * a1, r * a0 - p * a2, p * a1 - q * a0
+        f3 = v * a2 - w * a1 + q * b2 - r * b1
+        f4 = w * a0 - u * a2 + r * b0 - p * b2
+        f5 = u * a1 - v * a0 + p * b1 - q * b0
+        ba0, ba1, ba2 = A3 * p, A4 * q, A5 * r
         k = self.munk_factor
-        ba = (A[3] * p, A[4] * q, A[5] * r)
-        if k:
-            aa = (A[0] * ur, A[1] * vr, A[2] * wr)
-            f[0] += k * (q * aa[2] - r * aa[1])
-            f[1] += k * (r * aa[0] - p * aa[2])
-            f[2] += k * (p * aa[1] - q * aa[0])
-            f[3] += k * (vr * aa[2] - wr * aa[1]) + q * ba[2] - r * ba[1]
-            f[4] += k * (wr * aa[0] - ur * aa[2]) + r * ba[0] - p * ba[2]
-            f[5] += k * (ur * aa[1] - vr * aa[0]) + p * ba[1] - q * ba[0]
+        if k:  # C_A's linear-velocity blocks, scaled by munk_factor
+            aa0, aa1, aa2 = A0 * ur, A1 * vr, A2 * wr
+            f0 += k * (q * aa2 - r * aa1)
+            f1 += k * (r * aa0 - p * aa2)
+            f2 += k * (p * aa1 - q * aa0)
+            f3 += k * (vr * aa2 - wr * aa1) + q * ba2 - r * ba1
+            f4 += k * (wr * aa0 - ur * aa2) + r * ba0 - p * ba2
+            f5 += k * (ur * aa1 - vr * aa0) + p * ba1 - q * ba0
         else:  # the default's munk_factor = 0 scales the linear-velocity terms out
-            f[3] += q * ba[2] - r * ba[1]
-            f[4] += r * ba[0] - p * ba[2]
-            f[5] += p * ba[1] - q * ba[0]
-        nu_r = (ur, vr, wr, p, q, r)
-        DL, DQ = self._D_linear, self._D_quadratic
+            f3 += q * ba2 - r * ba1
+            f4 += r * ba0 - p * ba2
+            f5 += p * ba1 - q * ba0
+        DL0, DL1, DL2, DL3, DL4, DL5 = self._D_linear
+        DQ0, DQ1, DQ2, DQ3, DQ4, DQ5 = self._D_quadratic
         net, gy, gz, gx = self._restoring  # W - B, yg W - yb B, zg W - zb B, xg W - xb B
-        g = (net * sth, -net * cth * sphi, -net * cth * cphi,
-             -gy * cth * cphi + gz * cth * sphi,
-             gz * sth + gx * cth * cphi,
-             -gx * cth * sphi - gy * sth)
-        # M_A nu_c_dot with nu_c_dot = [-omega x v_c, 0]
-        current_rate = (A[0] * -(q * wc - r * vc), A[1] * -(r * uc - p * wc), A[2] * -(p * vc - q * uc))
-        forces = [t - fi - (dl + dq * abs(n)) * n - gi for t, fi, dl, dq, n, gi in zip(tau, f, DL, DQ, nu_r, g)]
-        forces[0] += current_rate[0]
-        forces[1] += current_rate[1]
-        forces[2] += current_rate[2]
-        return eta_dot + self._M_inv_times(forces)
+        t0, t1, t2, t3, t4, t5 = tau
+        # tau - C nu - D(nu_r) nu_r - g(eta) + M_A nu_c_dot
+        derivative += self._M_inv_times((
+            t0 - f0 - (DL0 + DQ0 * abs(ur)) * ur - net * sth + rate0,
+            t1 - f1 - (DL1 + DQ1 * abs(vr)) * vr - -net * cth * sphi + rate1,
+            t2 - f2 - (DL2 + DQ2 * abs(wr)) * wr - -net * cth * cphi + rate2,
+            t3 - f3 - (DL3 + DQ3 * abs(p)) * p - (-gy * cth * cphi + gz * cth * sphi),
+            t4 - f4 - (DL4 + DQ4 * abs(q)) * q - (gz * sth + gx * cth * cphi),
+            t5 - f5 - (DL5 + DQ5 * abs(r)) * r - (-gx * cth * sphi - gy * sth)))
+        return derivative
 
     # -- integration -------------------------------------------------------
     def step(self, dt, tau, current_ned=STILL_WATER, t=0.0):
@@ -198,7 +197,7 @@ class Vehicle:
         current = [float(value) for value in current_ned]
         n = max(1, math.ceil(dt / self.h_max - 1e-9))
         h = dt / n
-        x = list(self.eta + self.nu)
+        x = [float(value) for value in self.eta + self.nu]  # numpy scalars set from outside would be slow
         rhs = self._rhs
         for i in range(n):
             try:
@@ -226,7 +225,7 @@ class Vehicle:
 
     def outputs(self, tau, current_ned=STILL_WATER):
         """Everything the FMU outputs, as a dict of floats (SI)."""
-        state = list(self.eta + self.nu)
+        state = [float(value) for value in self.eta + self.nu]
         current = [float(c) for c in current_ned]
         nu_dot = self._rhs(state, [float(f) for f in tau], current)[6:]
         x, y, z, phi, theta, psi, u, v, w, p, q, r = state

@@ -84,7 +84,7 @@ def test_vehicle_equations_match_the_numpy_model(name):
         same(new.derivatives(np.concatenate([eta, nu]), tau, current),
              old.derivatives(np.concatenate([eta, nu]), tau, current))
         same(new.damping(nu), old.damping(nu))
-        new.eta, new.nu, old.eta, old.nu = tuple(eta), tuple(nu), eta, nu
+        new.eta, new.nu, old.eta, old.nu = eta, nu, eta.copy(), nu.copy()  # any sequence will do
         new_out, old_out = new.outputs(tau, current), old.outputs(tau, current)
         assert new_out.keys() == old_out.keys()
         same(list(new_out.values()), list(old_out.values()))
@@ -99,7 +99,7 @@ def test_vehicle_trajectory_matches_the_numpy_model(name):
     rng = np.random.default_rng(5)
     eta, nu = random_state(rng)
     eta[4] = 0.3
-    new.eta, new.nu, old.eta, old.nu = tuple(eta), tuple(nu), eta, nu
+    new.eta, new.nu, old.eta, old.nu = eta, nu, eta.copy(), nu.copy()  # any sequence will do
     for k in range(1000):
         tau, current = rng.normal(0.0, 2.0, 6), rng.normal(0.0, 0.2, 3)
         new.step(0.01, tau, current, t=0.01 * k)

@@ -32,7 +32,7 @@ def test_declared_feedthrough_follows_inputs_without_a_step(built_fmus):
     vehicle, vv = _slave(built_fmus["vehicle"], "vehicle_feedthrough")
     vehicle.setReal([vv["fin_Z"]], [0.684])
     (wdot,) = vehicle.getReal([vv["wdot"]])
-    assert wdot == pytest.approx(0.684 / Vehicle().M[2, 2], rel=1e-9)  # Z / (m - Zwdot), at rest
+    assert wdot == pytest.approx(0.684 / Vehicle().M[2][2], rel=1e-9)  # Z / (m - Zwdot), at rest
     assert vehicle.getReal([vv["z"]]) == [0.0]  # the state moves only in doStep
 
 

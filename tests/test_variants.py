@@ -25,8 +25,10 @@ def test_flapping_cycle_average_is_the_quasi_steady_value():
     phi, kappa, U = [45.0, -20.0, 10.0, 0.0], [1.0, 0.4, 0.0, 0.7], 0.35
     # the step means over any partition of a cycle average to the cycle mean, exactly
     edges = np.sort(np.concatenate([[0.0, period], np.random.default_rng(3).uniform(0, period, 37)]))
-    thrust = sum(flapping.fin_forces_over(phi, kappa, U, a, b - a)[0] * (b - a) for a, b in zip(edges, edges[1:]))
-    lift = sum(flapping.fin_forces_over(phi, kappa, U, a, b - a)[1] * (b - a) for a, b in zip(edges, edges[1:]))
+    thrust = sum(np.array(flapping.fin_forces_over(phi, kappa, U, a, b - a)[0]) * (b - a)
+                 for a, b in zip(edges, edges[1:]))
+    lift = sum(np.array(flapping.fin_forces_over(phi, kappa, U, a, b - a)[1]) * (b - a)
+               for a, b in zip(edges, edges[1:]))
     expected_thrust, expected_lift = quasi.fin_forces(phi, kappa, U)
     np.testing.assert_allclose(thrust / period, expected_thrust, rtol=0, atol=1e-12)
     np.testing.assert_allclose(lift / period, expected_lift, rtol=0, atol=1e-12)

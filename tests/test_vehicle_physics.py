@@ -210,7 +210,7 @@ def test_torque_free_rotation_conserves_angular_momentum_and_energy():
         _, h = inertial_impulse(v)
         assert np.allclose(h, h0, rtol=0, atol=1e-8 * np.linalg.norm(h0))
         assert v.kinetic_energy() == pytest.approx(energy0, rel=1e-9)
-        assert v.nu[:3] == (0.0, 0.0, 0.0)                   # no translation is excited
+        assert v.nu[:3] == [0.0, 0.0, 0.0]                   # no translation is excited
     assert np.max(np.abs(v.nu[3:] - nu0[3:])) > 0.1        # the body rates did change
     assert np.ptp([v.eta[4], TUMBLE["theta0"]]) > 1e-3     # and the pitch with them
 

@@ -74,8 +74,9 @@ class Vehicle:
         W, B = self.W, self.B
         (xg, yg, zg), (xb, yb, zb) = self.r_g, self.r_b
         self._restoring = (W - B, yg * W - yb * B, zg * W - zb * B, xg * W - xb * B)
-        self.eta = tuple(float(p[n + "0"]) for n in STATE_NAMES[:6])
-        self.nu = tuple(float(p[n + "0"]) for n in STATE_NAMES[6:])
+        # the state, as lists of floats (any sequence of 6 may be assigned)
+        self.eta = [float(p[n + "0"]) for n in STATE_NAMES[:6]]
+        self.nu = [float(p[n + "0"]) for n in STATE_NAMES[6:]]
 
     # -- equations ---------------------------------------------------------
     def damping(self, nu_r):
@@ -197,7 +198,7 @@ class Vehicle:
         current = [float(value) for value in current_ned]
         n = max(1, math.ceil(dt / self.h_max - 1e-9))
         h = dt / n
-        x = [float(value) for value in self.eta + self.nu]  # numpy scalars set from outside would be slow
+        x = [float(value) for value in (*self.eta, *self.nu)]  # numpy scalars set from outside would be slow
         rhs = self._rhs
         for i in range(n):
             try:
@@ -216,7 +217,7 @@ class Vehicle:
                 raise marine.GimbalLockError(f"{error}, in the RK4 substep from t = {t + i * h:.6g} s to "
                                              f"{t + (i + 1) * h:.6g} s; state at its start: {state}") from None
             x = new
-        self.eta, self.nu = tuple(x[:6]), tuple(x[6:])
+        self.eta, self.nu = x[:6], x[6:]
 
     # -- outputs -----------------------------------------------------------
     def kinetic_energy(self):
@@ -225,7 +226,7 @@ class Vehicle:
 
     def outputs(self, tau, current_ned=STILL_WATER):
         """Everything the FMU outputs, as a dict of floats (SI)."""
-        state = [float(value) for value in self.eta + self.nu]
+        state = [float(value) for value in (*self.eta, *self.nu)]
         current = [float(c) for c in current_ned]
         nu_dot = self._rhs(state, [float(f) for f in tau], current)[6:]
         x, y, z, phi, theta, psi, u, v, w, p, q, r = state

@@ -5,15 +5,13 @@
 with M = M_RB + M_A, C = C_RB(nu) + C_A(nu_r), nu_r = nu - nu_c the velocity
 relative to an earth-fixed, constant water current. The linear-velocity blocks
 of C_A (Munk moment, added-mass Coriolis forces) are scaled by munk_factor
-(default 0, argued in docs/model.md); C_A stays skew-symmetric for any factor. The pure numpy model; the
-FMU slave in ``slave.py`` only exposes it. Body axes x forward, y starboard,
-z down; NED earth axes; SI units throughout.
+(default 0, argued in docs/model.md); C_A stays skew-symmetric for any factor. The model
+runs on the standard library only (floats, tuples, ``math``); the FMU slave in ``slave.py``
+only exposes it. Body axes x forward, y starboard, z down; NED earth axes; SI units throughout.
 """
 import math
 import operator
 from pathlib import Path
-
-import numpy as np
 
 from ..common import marine
 from ..common.parameters import DEFAULT_SET, load_specs, resolve
@@ -23,14 +21,14 @@ SPECS = load_specs(PARAMETER_FILE)
 
 STATE_NAMES = ("x", "y", "z", "phi", "theta", "psi", "u", "v", "w", "p", "q", "r")
 FORCE_NAMES = ("X", "Y", "Z", "K", "M", "N")
+STILL_WATER = (0.0, 0.0, 0.0)
 
 
 def _product(matrix):
     """v -> matrix @ v on plain floats, as a function: entrywise for a diagonal matrix (the
     paper's M_RB and M, whose origin is the CG), over each row's non-zero entries otherwise."""
-    matrix = np.asarray(matrix, dtype=float)
-    if not np.count_nonzero(matrix - np.diag(np.diag(matrix))):
-        diagonal = np.diag(matrix).tolist()
+    if all(value == 0.0 for i, row in enumerate(matrix) for j, value in enumerate(row) if i != j):
+        diagonal = [float(row[i]) for i, row in enumerate(matrix)]
         return lambda v: list(map(operator.mul, diagonal, v))
     rows = [[(j, float(value)) for j, value in enumerate(row) if value != 0.0] for row in matrix]
     return lambda v: [sum(m * v[j] for j, m in row) for row in rows]
@@ -50,77 +48,79 @@ class Vehicle:
     def __init__(self, parameter_set=DEFAULT_SET, **overrides):
         self.params = resolve(self.specs, overrides, parameter_set)
         p = self.params
-        self.r_g = np.array([p["xg"], p["yg"], p["zg"]])
-        self.r_b = np.array([p["xb"], p["yb"], p["zb"]])
+        self.r_g = (p["xg"], p["yg"], p["zg"])
+        self.r_b = (p["xb"], p["yb"], p["zb"])
         self.W = p["m"] * p["g"]
         self.B = p["rho"] * p["g"] * p["volume"]
-        inertia_cg = np.diag([p["Ix"], p["Iy"], p["Iz"]])
+        inertia_cg = marine.diagonal((p["Ix"], p["Iy"], p["Iz"]))
         S = marine.skew(self.r_g)
-        inertia_origin = inertia_cg - p["m"] * S @ S  # parallel-axis theorem, Fossen eq. 3.37
+        mS = tuple(tuple(p["m"] * x for x in row) for row in S)
+        inertia_origin = marine.mat_add(inertia_cg, marine.mat_mul(mS, S), -1.0)  # parallel axes, Fossen eq. 3.37
         self.M_RB = marine.rigid_body_mass_matrix(p["m"], inertia_origin, self.r_g)
-        self.M_A = -np.diag([p["Xudot"], p["Yvdot"], p["Zwdot"],
-                             p["Kpdot"], p["Mqdot"], p["Nrdot"]])
-        self.M = self.M_RB + self.M_A
-        self.M_inv = np.linalg.inv(self.M)
-        self.D_linear = -np.array([p["Xu"], p["Yv"], p["Zw"], p["Kp"], p["Mq"], p["Nr"]])
-        self.D_quadratic = -np.array([p["Xuu"], p["Yvv"], p["Zww"],
-                                      p["Kpp"], p["Mqq"], p["Nrr"]])
+        self.M_A = marine.diagonal([-p[n] for n in ("Xudot", "Yvdot", "Zwdot", "Kpdot", "Mqdot", "Nrdot")])
+        self.M = marine.mat_add(self.M_RB, self.M_A)
+        self.M_inv = marine.inverse(self.M)
+        self.D_linear = tuple(-p[n] for n in ("Xu", "Yv", "Zw", "Kp", "Mq", "Nr"))
+        self.D_quadratic = tuple(-p[n] for n in ("Xuu", "Yvv", "Zww", "Kpp", "Mqq", "Nrr"))
         self.munk_factor = p["munk_factor"]
         self.h_max = p["h_max"]
-        # the same matrices on plain floats for the scalar right-hand side used by step()
+        # the matrices as functions on plain floats for the scalar right-hand side used by step()
         self._M_RB_times = _product(self.M_RB)
-        self._M_A = np.diag(self.M_A).tolist()
+        self._M_A = [self.M_A[i][i] for i in range(6)]
         self._M_inv_times = _product(self.M_inv)
-        self._D_linear = self.D_linear.tolist()
-        self._D_quadratic = self.D_quadratic.tolist()
-        # the restoring forces' weight and moment arms, as plain floats (numpy scalars are slow)
+        self._D_linear = list(self.D_linear)
+        self._D_quadratic = list(self.D_quadratic)
+        # the restoring forces' weight and moment arms
         W, B = self.W, self.B
-        (xg, yg, zg), (xb, yb, zb) = self.r_g.tolist(), self.r_b.tolist()
+        (xg, yg, zg), (xb, yb, zb) = self.r_g, self.r_b
         self._restoring = (W - B, yg * W - yb * B, zg * W - zb * B, xg * W - xb * B)
-        self.eta = np.array([p[n + "0"] for n in STATE_NAMES[:6]], dtype=float)
-        self.nu = np.array([p[n + "0"] for n in STATE_NAMES[6:]], dtype=float)
+        # the state, as lists of floats (any sequence of 6 may be assigned)
+        self.eta = [float(p[n + "0"]) for n in STATE_NAMES[:6]]
+        self.nu = [float(p[n + "0"]) for n in STATE_NAMES[6:]]
 
     # -- equations ---------------------------------------------------------
     def damping(self, nu_r):
         """D(nu_r) nu_r: linear plus diagonal quadratic damping force, N and N m."""
-        return (self.D_linear + self.D_quadratic * np.abs(nu_r)) * nu_r
+        return tuple((dl + dq * abs(n)) * n for dl, dq, n in zip(self.D_linear, self.D_quadratic, nu_r))
 
-    def accelerations(self, eta, nu, tau, current_ned=np.zeros(3), R=None):
-        """nu' for generalized force tau (6,) and an earth-fixed current (3,), SI.
+    def accelerations(self, eta, nu, tau, current_ned=STILL_WATER, R=None):
+        """nu' for generalized force tau (6,) and an earth-fixed current (3,), SI: the
+        matrix form of the equations (``_rhs`` is the same written out, for speed).
 
         ``R`` is R_b^n(eta) if the caller has it already (it is only needed with a current).
         """
-        forces = (tau
-                  - marine.coriolis_force(self.M_RB, nu)
-                  - marine.restoring_forces(eta, self.W, self.B, self.r_g, self.r_b))
-        if current_ned.any():
+        nu = tuple(float(x) for x in nu)
+        forces = [t - c - g for t, c, g in zip(tau, marine.coriolis_force(self.M_RB, nu),
+                                                marine.restoring_forces(eta, self.W, self.B, self.r_g, self.r_b))]
+        if any(current_ned):
             R = marine.rotation_body_to_ned(eta[3], eta[4], eta[5]) if R is None else R
-            v_c = R.T @ current_ned
-            nu_r = nu - np.concatenate([v_c, np.zeros(3)])
+            v_c = marine.mat_vec(marine.transpose(R), current_ned)
+            nu_r = tuple(a - b for a, b in zip(nu, v_c + STILL_WATER))
             # d/dt of the body-axis current for a current constant in NED: -omega x v_c
-            forces = forces + self.M_A @ np.concatenate([-marine.cross(nu[3:], v_c), np.zeros(3)])
+            current_rate = marine.mat_vec(self.M_A, tuple(-x for x in marine.cross(nu[3:], v_c)) + STILL_WATER)
+            forces = [f + c for f, c in zip(forces, current_rate)]
         else:
             nu_r = nu
-        forces = forces - marine.coriolis_force(self.M_A, nu_r, self.munk_factor) - self.damping(nu_r)
-        return self.M_inv @ forces
+        forces = [f - c - d for f, c, d in zip(forces, marine.coriolis_force(self.M_A, nu_r, self.munk_factor),
+                                                self.damping(nu_r))]
+        return marine.mat_vec(self.M_inv, forces)
 
     def kinematics(self, eta, nu, R=None):
         """eta' = J(eta) nu (Fossen eq. 2.40); GimbalLockError near theta = +-90 deg."""
         R = marine.rotation_body_to_ned(eta[3], eta[4], eta[5]) if R is None else R
         T = marine.euler_rate_matrix(eta[3], eta[4])
-        return np.concatenate([R @ nu[:3], T @ nu[3:]])
+        return marine.mat_vec(R, nu[:3]) + marine.mat_vec(T, nu[3:])
 
     def derivatives(self, state, tau, current_ned):
         """Time derivative of state = [eta, nu] (12,)."""
         eta, nu = state[:6], state[6:]
         R = marine.rotation_body_to_ned(eta[3], eta[4], eta[5])
-        return np.concatenate([self.kinematics(eta, nu, R),
-                               self.accelerations(eta, nu, tau, current_ned, R)])
+        return self.kinematics(eta, nu, R) + self.accelerations(eta, nu, tau, current_ned, R)
 
     def _rhs(self, x, tau, current):
         """derivatives() on plain floats: the same equations, written out scalar by
-        scalar because numpy's per-call overhead dominates on 3- and 6-vectors
-        (about 4x faster; tests/test_vehicle_physics.py checks both agree)."""
+        scalar, which is several times faster than the generic matrix products
+        (tests/test_vehicle_physics.py checks both agree)."""
         px, py, pz, phi, theta, psi, u, v, w, p, q, r = x
         cphi, sphi = math.cos(phi), math.sin(phi)
         cth, sth = math.cos(theta), math.sin(theta)
@@ -131,57 +131,56 @@ class Vehicle:
         R10, R11, R12 = spsi * cth, cpsi * cphi + sphi * sth * spsi, -cpsi * sphi + sth * spsi * cphi
         R20, R21, R22 = -sth, cth * sphi, cth * cphi
         tth = sth / cth
-        eta_dot = [R00 * u + R01 * v + R02 * w, R10 * u + R11 * v + R12 * w, R20 * u + R21 * v + R22 * w,
-                   p + sphi * tth * q + cphi * tth * r, cphi * q - sphi * r, (sphi * q + cphi * r) / cth]
-        # relative velocity and the current's body-axis rate (uniform current, constant in NED)
+        derivative = [R00 * u + R01 * v + R02 * w, R10 * u + R11 * v + R12 * w, R20 * u + R21 * v + R22 * w,
+                      p + sphi * tth * q + cphi * tth * r, cphi * q - sphi * r, (sphi * q + cphi * r) / cth]
+        A0, A1, A2, A3, A4, A5 = self._M_A
+        # the relative velocity (uniform current, constant in NED) and M_A nu_c_dot, nu_c_dot = [-omega x v_c, 0]
         cN, cE, cD = current
         if cN or cE or cD:
             uc = R00 * cN + R10 * cE + R20 * cD
             vc = R01 * cN + R11 * cE + R21 * cD
             wc = R02 * cN + R12 * cE + R22 * cD
+            ur, vr, wr = u - uc, v - vc, w - wc
+            rate0, rate1, rate2 = A0 * -(q * wc - r * vc), A1 * -(r * uc - p * wc), A2 * -(p * vc - q * uc)
         else:  # still water
-            uc = vc = wc = 0.0
-        ur, vr, wr = u - uc, v - vc, w - wc
-        nu = (u, v, w, p, q, r)
-        momentum = self._M_RB_times(nu)
-        a, b = momentum[:3], momentum[3:]
-        # C_RB(nu) nu = [omega x a, v x a + omega x b]
-        f = [q * a[2] - r * a[1], r * a[0] - p * a[2], p * a[1] - q * a[0],
-             v * a[2] - w * a[1] + q * b[2] - r * b[1],
-             w * a[0] - u * a[2] + r * b[0] - p * b[2],
-             u * a[1] - v * a[0] + p * b[1] - q * b[0]]
-        A = self._M_A
+            ur, vr, wr = u, v, w
+            rate0 = rate1 = rate2 = 0.0
+        a0, a1, a2, b0, b1, b2 = self._M_RB_times((u, v, w, p, q, r))
+        # C_RB(nu) nu = [omega x a, v x a + omega x b], plus C_A(nu_r) nu_r's angular-velocity block
+        f0, f1, f2 = q * a2 - r * a1, r * a0 - p * a2, p * a1 - q * a0
+        f3 = v * a2 - w * a1 + q * b2 - r * b1
+        f4 = w * a0 - u * a2 + r * b0 - p * b2
+        f5 = u * a1 - v * a0 + p * b1 - q * b0
+        ba0, ba1, ba2 = A3 * p, A4 * q, A5 * r
         k = self.munk_factor
-        ba = (A[3] * p, A[4] * q, A[5] * r)
-        if k:
-            aa = (A[0] * ur, A[1] * vr, A[2] * wr)
-            f[0] += k * (q * aa[2] - r * aa[1])
-            f[1] += k * (r * aa[0] - p * aa[2])
-            f[2] += k * (p * aa[1] - q * aa[0])
-            f[3] += k * (vr * aa[2] - wr * aa[1]) + q * ba[2] - r * ba[1]
-            f[4] += k * (wr * aa[0] - ur * aa[2]) + r * ba[0] - p * ba[2]
-            f[5] += k * (ur * aa[1] - vr * aa[0]) + p * ba[1] - q * ba[0]
+        if k:  # C_A's linear-velocity blocks, scaled by munk_factor
+            aa0, aa1, aa2 = A0 * ur, A1 * vr, A2 * wr
+            f0 += k * (q * aa2 - r * aa1)
+            f1 += k * (r * aa0 - p * aa2)
+            f2 += k * (p * aa1 - q * aa0)
+            f3 += k * (vr * aa2 - wr * aa1) + q * ba2 - r * ba1
+            f4 += k * (wr * aa0 - ur * aa2) + r * ba0 - p * ba2
+            f5 += k * (ur * aa1 - vr * aa0) + p * ba1 - q * ba0
         else:  # the default's munk_factor = 0 scales the linear-velocity terms out
-            f[3] += q * ba[2] - r * ba[1]
-            f[4] += r * ba[0] - p * ba[2]
-            f[5] += p * ba[1] - q * ba[0]
-        nu_r = (ur, vr, wr, p, q, r)
-        DL, DQ = self._D_linear, self._D_quadratic
+            f3 += q * ba2 - r * ba1
+            f4 += r * ba0 - p * ba2
+            f5 += p * ba1 - q * ba0
+        DL0, DL1, DL2, DL3, DL4, DL5 = self._D_linear
+        DQ0, DQ1, DQ2, DQ3, DQ4, DQ5 = self._D_quadratic
         net, gy, gz, gx = self._restoring  # W - B, yg W - yb B, zg W - zb B, xg W - xb B
-        g = (net * sth, -net * cth * sphi, -net * cth * cphi,
-             -gy * cth * cphi + gz * cth * sphi,
-             gz * sth + gx * cth * cphi,
-             -gx * cth * sphi - gy * sth)
-        # M_A nu_c_dot with nu_c_dot = [-omega x v_c, 0]
-        current_rate = (A[0] * -(q * wc - r * vc), A[1] * -(r * uc - p * wc), A[2] * -(p * vc - q * uc))
-        forces = [t - fi - (dl + dq * abs(n)) * n - gi for t, fi, dl, dq, n, gi in zip(tau, f, DL, DQ, nu_r, g)]
-        forces[0] += current_rate[0]
-        forces[1] += current_rate[1]
-        forces[2] += current_rate[2]
-        return eta_dot + self._M_inv_times(forces)
+        t0, t1, t2, t3, t4, t5 = tau
+        # tau - C nu - D(nu_r) nu_r - g(eta) + M_A nu_c_dot
+        derivative += self._M_inv_times((
+            t0 - f0 - (DL0 + DQ0 * abs(ur)) * ur - net * sth + rate0,
+            t1 - f1 - (DL1 + DQ1 * abs(vr)) * vr - -net * cth * sphi + rate1,
+            t2 - f2 - (DL2 + DQ2 * abs(wr)) * wr - -net * cth * cphi + rate2,
+            t3 - f3 - (DL3 + DQ3 * abs(p)) * p - (-gy * cth * cphi + gz * cth * sphi),
+            t4 - f4 - (DL4 + DQ4 * abs(q)) * q - (gz * sth + gx * cth * cphi),
+            t5 - f5 - (DL5 + DQ5 * abs(r)) * r - (-gx * cth * sphi - gy * sth)))
+        return derivative
 
     # -- integration -------------------------------------------------------
-    def step(self, dt, tau, current_ned=np.zeros(3), t=0.0):
+    def step(self, dt, tau, current_ned=STILL_WATER, t=0.0):
         """Advance the state by dt (s) with tau and the current held constant;
         t (s) is the step's start time, for messages only.
 
@@ -199,7 +198,7 @@ class Vehicle:
         current = [float(value) for value in current_ned]
         n = max(1, math.ceil(dt / self.h_max - 1e-9))
         h = dt / n
-        x = self.eta.tolist() + self.nu.tolist()
+        x = [float(value) for value in (*self.eta, *self.nu)]  # numpy scalars set from outside would be slow
         rhs = self._rhs
         for i in range(n):
             try:
@@ -218,24 +217,23 @@ class Vehicle:
                 raise marine.GimbalLockError(f"{error}, in the RK4 substep from t = {t + i * h:.6g} s to "
                                              f"{t + (i + 1) * h:.6g} s; state at its start: {state}") from None
             x = new
-        x = np.array(x)
         self.eta, self.nu = x[:6], x[6:]
 
     # -- outputs -----------------------------------------------------------
     def kinetic_energy(self):
         """0.5 nu^T M nu, J (rigid body plus added mass)."""
-        return 0.5 * self.nu @ self.M @ self.nu
+        return 0.5 * sum(n * m for n, m in zip(self.nu, marine.mat_vec(self.M, self.nu)))
 
-    def outputs(self, tau, current_ned=np.zeros(3)):
+    def outputs(self, tau, current_ned=STILL_WATER):
         """Everything the FMU outputs, as a dict of floats (SI)."""
-        state = self.eta.tolist() + self.nu.tolist()
+        state = [float(value) for value in (*self.eta, *self.nu)]
         current = [float(c) for c in current_ned]
         nu_dot = self._rhs(state, [float(f) for f in tau], current)[6:]
         x, y, z, phi, theta, psi, u, v, w, p, q, r = state
         # inertial acceleration of the body origin in body axes: v' + omega x v
         a_body = (nu_dot[0] + q * w - r * v, nu_dot[1] + r * u - p * w, nu_dot[2] + p * v - q * u)
         # specific force (what an accelerometer there measures): a - R^T [0 0 g]
-        g_body = marine.gravity_in_body(phi, theta, self.params["g"]).tolist()
+        g_body = marine.gravity_in_body(phi, theta, self.params["g"])
         cth, sth, cpsi, spsi = math.cos(theta), math.sin(theta), math.cos(psi), math.sin(psi)
         u_current = cpsi * cth * current[0] + spsi * cth * current[1] - sth * current[2]  # (R^T v_c)_x
         out = dict(zip(STATE_NAMES, state))

@@ -63,6 +63,12 @@ class Interrupted(RunError):
         self.time, self.signum = time, signum
 
 
+# the signals that stop a run or a sweep at its next communication point, as Ctrl-C does
+STOP_SIGNALS = tuple(getattr(signal, name) for name in ("SIGINT", "SIGTERM", "SIGHUP") if hasattr(signal, name))
+# those of them a terminal's Ctrl-C does not send: a service manager's or a closed session's
+TERMINATION_SIGNALS = tuple(signum for signum in STOP_SIGNALS if signum != signal.SIGINT)
+
+
 def signal_name(signum):
     """"SIGTERM" for 15 (the number itself when the platform has no such signal)."""
     try:

@@ -10,6 +10,7 @@ import threading
 import warnings as python_warnings
 
 from ..errors import (
+    TERMINATION_SIGNALS,
     Interrupted,
     OutputError,
     ScenarioError,
@@ -59,7 +60,7 @@ def _terminate(signum, frame):
 def terminate_as_interrupt():
     """SIGTERM and SIGHUP raise :class:`Terminated` while the command runs (handlers
     can only be set in the main thread: elsewhere they stay as they are)."""
-    numbers = [getattr(signal, name) for name in ("SIGTERM", "SIGHUP") if hasattr(signal, name)]
+    numbers = list(TERMINATION_SIGNALS)
     if threading.current_thread() is not threading.main_thread():
         numbers = []
     previous = {signum: signal.signal(signum, _terminate) for signum in numbers}

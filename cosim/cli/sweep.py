@@ -4,7 +4,7 @@ import sys
 from contextlib import contextmanager
 from pathlib import Path
 
-from ..errors import SweepInterrupted, SweepStopped
+from ..errors import TERMINATION_SIGNALS, SweepInterrupted, SweepStopped
 from ..readers import display_name
 from ..study.results import CSV_NAME
 from ..study.spec import builtin_specs, load_spec
@@ -12,7 +12,6 @@ from ..study.sweep import sweep
 from .console import EXIT_INTERRUPTED, EXIT_RUN_FAILED
 
 HELP = "run a sweep or Monte Carlo study (built-in name or .toml spec)"
-STOP_SIGNALS = tuple(getattr(signal, name) for name in ("SIGTERM", "SIGHUP") if hasattr(signal, name))
 
 
 def add_arguments(parser):
@@ -62,7 +61,7 @@ def stop_signals_as_ctrl_c():
         else:                       # SIGINT ignored (a background job of a script): stop all the same
             raise KeyboardInterrupt
 
-    previous = {number: signal.signal(number, as_ctrl_c) for number in STOP_SIGNALS}
+    previous = {number: signal.signal(number, as_ctrl_c) for number in TERMINATION_SIGNALS}
     try:
         yield received
     finally:

@@ -17,7 +17,7 @@ import warnings as python_warnings
 from pathlib import Path
 
 from ..catalog import parse_fmi, parse_use, use_table
-from ..errors import Interrupted, RunError, ScenarioError, ScenarioWarning, VariantError, did_you_mean
+from ..errors import STOP_SIGNALS, Interrupted, RunError, ScenarioError, ScenarioWarning, VariantError, did_you_mean
 from ..master.algorithms import GaussSeidel, Jacobi
 from ..master.execution import Execution
 from ..master.manipulators import Schedule
@@ -239,7 +239,6 @@ def _step_through(execution, scenario, parameters, progress):
 
 
 # the signals that stop a run at its next communication point, its rows kept: Ctrl-C, kill, a closed terminal
-STOP_SIGNALS = tuple(getattr(signal, name) for name in ("SIGINT", "SIGTERM", "SIGHUP") if hasattr(signal, name))
 
 
 @contextlib.contextmanager

@@ -9,22 +9,30 @@ import os
 from contextlib import contextmanager
 from pathlib import Path
 
+from ..files import hidden_twin, refuse_link
+
 
 @contextmanager
 def written_aside(path):
-    """Yields a temporary path beside ``path`` to write; renamed to ``path`` when the
-    block ends without an error, removed otherwise (``path`` is then untouched). An
-    OSError names ``path``, the file meant, not the temporary one."""
+    """Yields a hidden path beside ``path`` to write (:func:`cosim.files.hidden_twin`, the
+    one write-aside rule); renamed to ``path`` when the block ends without an error, removed
+    otherwise (``path`` is then untouched). A link at ``path`` is refused, never written
+    through. An OSError names ``path``, the file meant, not the hidden one."""
     path = Path(path)
-    aside = path.with_name(f".{path.name}.{os.getpid()}.partial")
+    refuse_link(path)
+    aside = None
     try:
+        aside = hidden_twin(path)
         yield aside
+        refuse_link(path)
         os.replace(aside, path)
     except OSError as error:
-        aside.unlink(missing_ok=True)
+        if aside is not None:
+            aside.unlink(missing_ok=True)
         raise OSError(error.errno, error.strerror or str(error), str(path)) from None
     except BaseException:
-        aside.unlink(missing_ok=True)
+        if aside is not None:
+            aside.unlink(missing_ok=True)
         raise
 
 

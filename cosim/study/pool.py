@@ -28,8 +28,9 @@ from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from contextlib import closing, contextmanager
 from multiprocessing.context import ForkServerContext, ForkServerProcess
 
+from ..errors import STOP_SIGNALS
+
 PR_SET_PDEATHSIG = 1      # linux/prctl.h
-PARENT_SIGNALS = tuple(getattr(signal, name) for name in ("SIGINT", "SIGTERM", "SIGHUP") if hasattr(signal, name))
 
 _main_swap = threading.Lock()
 
@@ -84,7 +85,7 @@ def _exit_when_ended(sentinel):
 
 
 def _start_worker(initializer, initargs):
-    for number in PARENT_SIGNALS:
+    for number in STOP_SIGNALS:
         signal.signal(number, signal.SIG_IGN)  # the parent's: it keeps what has finished
     die_with_parent()
     if initializer is not None:

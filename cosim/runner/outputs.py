@@ -25,7 +25,7 @@ from ..errors import OutputError
 from ..files import WriteFailed, files_in_place
 from .plots import plot
 
-FORMATS = ("csv", "mat", "npz")
+FORMATS = ("csv", "mat", "npz")  # the first is the default, whose companions carry no format
 CSV_CHUNK_ROWS = 10_000  # rows converted to text at a time: the memory a CSV write takes
 
 
@@ -74,8 +74,13 @@ def run_stem(result):
 
 
 def _paths(out_dir, stem, data_format):
-    return {"data": out_dir / f"{stem}.{data_format}", "png": out_dir / f"{stem}.png",
-            "summary": out_dir / f"{stem}_summary.txt", "manifest": out_dir / f"{stem}_manifest.json"}
+    """``dive.csv`` with ``dive.png``, ``dive_summary.txt``, ``dive_manifest.json``; a
+    format other than CSV names its companions too (``dive.mat`` with ``dive_mat.png``,
+    ...), so each format keeps its own files and numbers them on its own."""
+    companion = stem if data_format == FORMATS[0] else f"{stem}_{data_format}"
+    return {"data": out_dir / f"{stem}.{data_format}", "png": out_dir / f"{companion}.png",
+            "summary": out_dir / f"{companion}_summary.txt",
+            "manifest": out_dir / f"{companion}_manifest.json"}
 
 
 def refuse_links(out_dir, stem, data_format, name="out_dir"):
@@ -88,7 +93,8 @@ def refuse_links(out_dir, stem, data_format, name="out_dir"):
 
 
 def output_paths(out_dir, stem, data_format="csv", overwrite=False):
-    """{kind: path}: ``stem.*``, or ``stem_2.*``, ... when another run's files are there."""
+    """{kind: path}: ``stem.*``, or ``stem_2.*``, ... when an earlier run in the same
+    format left files of those names (a CSV run's files do not number a MAT run's)."""
     candidate, n = _paths(out_dir, stem, data_format), 1
     # lexists: a dangling symbolic link takes its name too
     while not overwrite and any(os.path.lexists(path) for path in candidate.values()):

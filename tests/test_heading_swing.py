@@ -21,6 +21,7 @@ realistic sensors' 5 Hz compass even with every noise turned off, and the noisy 
 the noise-free amplitude: the noise only starts the limit cycle, it does not size it.
 """
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -136,3 +137,17 @@ def test_the_compass_hold_not_the_noise_sets_the_realistic_swing(built_ssp, real
     assert ideal == pytest.approx(amplitude, rel=0.02)  # the hold alone, without resolution or noise
     noisy, _, saturated = swing(cosim.run("dive", ssp=realistic_ssp, write_files=False), 0.0)
     assert noisy == pytest.approx(limit_cycle(loop_delay(T_compass))[0], rel=0.15) and saturated > 0.5
+
+
+def test_the_model_card_and_readme_quote_this_analysis():
+    root = Path(__file__).resolve().parents[1]
+    card, readme = (" ".join((root / name).read_text(encoding="utf-8").split())  # lines joined
+                    for name in ("docs/model.md", "README.md"))
+    fast, slow = (loop_delay(s["T_compass"].default) for s in (IDEAL_SENSORS, REALISTIC_SENSORS))
+    for tau in (fast, slow):
+        amplitude, frequency = limit_cycle(tau)
+        quoted = f"{math.degrees(amplitude):.1f} deg at {frequency:.2f} Hz"
+        assert quoted in card and quoted in readme
+    margins = [phase_margin(fast), phase_margin(slow), phase_margin(slow, K_r=0.5), phase_margin(slow, K_r=1.0)]
+    for margin in margins:
+        assert f"{margin:+.1f} deg" in card

@@ -18,7 +18,9 @@ saturated law (the controller and fins models themselves) for a heading error A 
 below must follow that: the same swing with ideal sensors after a heading step (the dive alone
 never disturbs the heading, hence the ideal dive's 1e-40 deg), twice the swing with the
 realistic sensors' 5 Hz compass even with every noise turned off, and the noisy realistic dive at
-the noise-free amplitude: the noise only starts the limit cycle, it does not size it.
+the noise-free amplitude: the noise only starts the limit cycle, it does not size it. The paper's
+yaw-rate feedback K_r adds phase atan(K_r w / K_psi): the noise-free heading keeps swinging exactly
+while the linear phase margin stays negative.
 """
 import math
 from pathlib import Path
@@ -139,6 +141,20 @@ def test_the_compass_hold_not_the_noise_sets_the_realistic_swing(built_ssp, real
     assert noisy == pytest.approx(limit_cycle(loop_delay(T_compass))[0], rel=0.15) and saturated > 0.5
 
 
+@pytest.mark.parametrize("sensors, K_r", [("realistic", 0.5), ("ideal", 0.5), ("realistic", 1.0)])
+def test_yaw_rate_feedback_ends_the_swing_where_the_phase_margin_turns_positive(sensors, K_r, built_ssp,
+                                                                                realistic_ssp):
+    specs, ssp = (REALISTIC_SENSORS, realistic_ssp) if sensors == "realistic" else (IDEAL_SENSORS, built_ssp)
+    margin = phase_margin(loop_delay(specs["T_compass"].default), K_r)
+    result = cosim.run("dive", ssp=ssp, overrides={**QUIET, "controller.psi_com": STEP, "controller.K_r": K_r},
+                       write_files=False)
+    amplitude, _, saturated = swing(result, STEP)
+    if margin < 0.0:  # the linear loop unstable: the cycle stays, smaller than without K_r
+        assert 2.0 < math.degrees(amplitude) < math.degrees(limit_cycle(loop_delay(specs["T_compass"].default))[0])
+    else:  # stable: the heading settles to within the compass's 0.1 deg resolution and a decaying rest
+        assert math.degrees(amplitude) < 0.3 and saturated == 0.0
+
+
 def test_the_model_card_and_readme_quote_this_analysis():
     root = Path(__file__).resolve().parents[1]
     card, readme = (" ".join((root / name).read_text(encoding="utf-8").split())  # lines joined
@@ -148,6 +164,7 @@ def test_the_model_card_and_readme_quote_this_analysis():
         amplitude, frequency = limit_cycle(tau)
         quoted = f"{math.degrees(amplitude):.1f} deg at {frequency:.2f} Hz"
         assert quoted in card and quoted in readme
-    margins = [phase_margin(fast), phase_margin(slow), phase_margin(slow, K_r=0.5), phase_margin(slow, K_r=1.0)]
+    margins = [phase_margin(fast), phase_margin(slow), phase_margin(slow, K_r=0.5), phase_margin(slow, K_r=1.0),
+               phase_margin(fast, K_r=0.5)]
     for margin in margins:
         assert f"{margin:+.1f} deg" in card

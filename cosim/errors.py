@@ -77,12 +77,22 @@ def signal_name(signum):
         return f"signal {signum}"
 
 
-class SweepInterrupted(RuntimeError):
-    """Ctrl-C during a sweep: every finished row is kept (``result``)."""
+class Terminated(KeyboardInterrupt):
+    """SIGTERM or SIGHUP outside a run's stepping (which stops at a communication
+    point instead): unwinds like Ctrl-C, so that temporary folders are removed and
+    no file is left half-written."""
 
-    def __init__(self, result):
+    def __init__(self, signum):
+        super().__init__(signum)
+        self.signum = signum
+
+
+class SweepInterrupted(RuntimeError):
+    """Ctrl-C (or SIGTERM, SIGHUP: ``signum``) during a sweep: every finished row is kept (``result``)."""
+
+    def __init__(self, result, signum=signal.SIGINT):
         super().__init__(f"sweep interrupted after {len(result.rows)} of {result.total} runs")
-        self.result = result
+        self.result, self.signum = result, signum
 
 
 class SweepStopped(RuntimeError):

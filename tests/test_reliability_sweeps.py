@@ -148,7 +148,7 @@ def test_the_readme_sweep_runs_at_a_scripts_top_level(how, tmp_path):
     spec.write_text(textwrap.dedent("""\
         scenario = "dive"
         stop_time = 2.0
-        metrics = ["dive: time to 90 % of 40 cm", "dive: overshoot"]
+        metrics = ["dive: time to 90 % of z_com", "dive: overshoot"]
         [grid]
         "controller.K_z" = [150.0, 300.0, 450.0]
         """), encoding="utf-8")

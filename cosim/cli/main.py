@@ -16,6 +16,7 @@ from ..errors import (
     ScenarioError,
     SweepError,
     SystemDescriptionError,
+    Terminated,
     VariantError,
     signal_name,
 )
@@ -40,16 +41,6 @@ def parser():
         module.add_arguments(command)
         command.set_defaults(handler=module.run)
     return top
-
-
-class Terminated(KeyboardInterrupt):
-    """SIGTERM or SIGHUP outside a run's stepping (which stops at a communication
-    point instead): unwinds like Ctrl-C, so that temporary folders are removed and
-    no file is left half-written."""
-
-    def __init__(self, signum):
-        super().__init__(signum)
-        self.signum = signum
 
 
 def _terminate(signum, frame):

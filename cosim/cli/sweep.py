@@ -31,6 +31,8 @@ def run(args):
             result = sweep(spec, workers=args.workers, client=args.dask, out_dir=out, resume=args.resume,
                            overwrite=args.overwrite, progress=True, names=("--out", "--workers", "--dask"))
         except SweepInterrupted as stopped:
+            if not received and stopped.signum != signal.SIGINT:  # a run in this process caught it first
+                received.append(stopped.signum)
             print(f"{stopped}{_by(received)}; the finished rows are in {display_name(out / CSV_NAME)}",
                   file=sys.stderr)
             return _interrupted_status(received)

@@ -10,6 +10,7 @@
     results.py     SweepResult and the files: sweep.csv, manifest.json, traces/
     plots.py       the plots next to sweep.csv
 """
+import signal
 import tempfile
 import warnings as python_warnings
 from contextlib import closing
@@ -67,8 +68,6 @@ def sweep(spec, workers=None, client=None, out_dir=None, resume=False, overwrite
     """
     spec = load_spec(spec)
     scenario = _scenario(spec)
-    for message in late_changes(scenario):  # as a run warns of them
-        python_warnings.warn(message, ScenarioWarning, stacklevel=2)
     if workers is not None:
         readers.whole_number(names[1], workers, 1, SweepError)
     done_rows = []
@@ -81,6 +80,8 @@ def sweep(spec, workers=None, client=None, out_dir=None, resume=False, overwrite
         ssps = _build_systems(spec, Path(tmp))
         spec = check_values(spec, scenario, [load_system(path, extract_dir=Path(tmp) / f"check_{i}")
                                              for i, path in enumerate(ssps.values())])
+        for message in late_changes(scenario):  # as a run warns of them, once the spec is known to be good
+            python_warnings.warn(message, ScenarioWarning, stacklevel=2)
         return _run_all(spec, scenario, ssps, workers, client, out_dir, done_rows, progress, names[0], Path(tmp))
 
 
@@ -120,8 +121,8 @@ def _run_all(spec, scenario, ssps, workers, client, out_dir, done_rows, progress
     try:
         with closing(run_tasks(tasks, scenario, spec, workers, client, ssps, scratch)) as rows:
             _collect(rows, result, writer, progress)
-    except KeyboardInterrupt:
-        raise SweepInterrupted(_finish_stopped(result, writer)) from None
+    except KeyboardInterrupt as stop:
+        raise SweepInterrupted(_finish_stopped(result, writer), getattr(stop, "signum", signal.SIGINT)) from None
     except ClusterLost as lost:
         raise SweepStopped(f"{lost}; {_kept(_finish_stopped(result, writer))}", result) from None
     except OSError as error:

@@ -10,13 +10,14 @@ is a row with status ``failed`` and its message, and the sweep goes on.
 import logging
 import os
 import shutil
+import signal
 import tempfile
 import threading
 import time
 from contextlib import closing, contextmanager
 from pathlib import Path
 
-from ..errors import Interrupted, RunError, ScenarioError, SweepError, SystemDescriptionError, VariantError
+from ..errors import Interrupted, RunError, ScenarioError, SweepError, SystemDescriptionError, Terminated, VariantError
 from ..runner.runner import execute, new_execution
 from ..system.ssd import load_system
 from .pool import in_processes
@@ -63,8 +64,8 @@ class Runner:
             result, failure = execute(execution, scenario)
             if failure is not None:
                 self._discard(digest)
-                if isinstance(failure, Interrupted):
-                    raise KeyboardInterrupt
+                if isinstance(failure, Interrupted):  # the signal that stopped the run stops the sweep
+                    raise KeyboardInterrupt if failure.signum == signal.SIGINT else Terminated(failure.signum)
             self._fill_row(row, result, failure)
         except (ScenarioError, SystemDescriptionError, VariantError, RunError) as error:
             self._discard(digest)

@@ -124,6 +124,16 @@ def test_loader_replaces_the_linux_binary(built):
             config = archive.read(portable.CONFIG_ENTRY).decode()
         assert f"libpython = {portable.shared_libpython()}" in config
         assert f"home = {sys.base_prefix}" in config
+        # pythonfmu's Python side is bundled, the blocks need only the standard library: no pythonpath
+        assert f"resources/{portable.PYTHONFMU_PACKAGES[2]}/__init__.py" in names
+        assert "pythonpath =" not in config
+
+
+def test_an_fmu_without_pythonfmus_python_side_records_where_it_is():
+    entries = {"resources/slavemodule.txt": b"entry"}
+    pythonfmu_folder = site_packages("pythonfmu").parent
+    assert portable.pythonfmu_path(entries, 2) == str(pythonfmu_folder)
+    assert f"pythonpath = {pythonfmu_folder}" in portable.runtime_config(portable.pythonfmu_path(entries, 2))
 
 
 @pytest.mark.parametrize("preload", [False, True], ids=["clean", "LD_PRELOAD"])
@@ -309,15 +319,50 @@ def test_a_preloaded_libpython_is_checked_like_the_recorded_one(hosts, unpacked_
     assert "instance: NULL" in printed and "Python home '/nonexistent' holds no standard library" in printed
 
 
-def test_a_python_without_numpy_is_a_logged_error_and_null(hosts, unpacked_fins):
-    debian = Path("/usr/lib") / (sysconfig.get_config_var("MULTIARCH") or "") / "libpython3.11.so.1.0"
-    if not debian.is_file() or subprocess.run(["/usr/bin/python3", "-c", "import numpy"],
-                                              capture_output=True).returncode == 0:
-        pytest.skip("needs Debian's libpython3.11 without numpy")
+DEBIAN_LIBPYTHON = Path("/usr/lib") / (sysconfig.get_config_var("MULTIARCH") or "") / "libpython3.11.so.1.0"
+
+
+def fmu_alone_matches_fmpy(built, hosts, tmp_path, block, **environment):
+    """Run one FMU for 1 s in the libcosim C host with ``environment``; its output against fmpy's."""
+    import fmpy
+
+    _, fmus = built
+    output = BLOCK_OUTPUT[block]
+    printed = values_printed(run_clean([hosts["libcosim"], "fmu", fmus[block], STEP, 1.0, output], tmp_path,
+                                       **environment))
+    reference = fmpy.simulate_fmu(str(fmus[block]), stop_time=1.0, step_size=STEP, output=[output])
+    assert printed[output] == pytest.approx(reference[output][-1], abs=1e-12)
+
+
+@pytest.mark.parametrize("block", ["vehicle", "controller"])
+def test_the_fmus_run_on_the_recorded_python_with_numpy_hidden(built, hosts, tmp_path, block):
+    """numpy that cannot be imported, first on the FMU's pythonpath: the FMU runs all the same."""
+    hidden = tmp_path / "hidden"
+    (hidden / "numpy").mkdir(parents=True)
+    (hidden / "numpy" / "__init__.py").write_text("raise ImportError('numpy is hidden from this FMU')\n")
+    fmu_alone_matches_fmpy(built, hosts, tmp_path, block, UUV_COSIM_PYTHONPATH=str(hidden))
+
+
+@pytest.mark.parametrize("block", ["vehicle", "fins"])
+def test_the_fmus_run_on_a_python_that_has_no_numpy(built, hosts, tmp_path, block):
+    """Debian's CPython 3.11 (apt libpython3.11), which has only its standard library and
+    Debian's few packages, no numpy, and is not the Python that built the FMUs."""
+    assert DEBIAN_LIBPYTHON.is_file(), "the test needs Debian's libpython3.11 (apt-get install libpython3.11)"
+    assert subprocess.run(["/usr/bin/python3.11", "-c", "import numpy"], capture_output=True).returncode != 0, \
+        "the test needs a Debian Python without numpy (python3-numpy is installed)"
     # an embedded CPython looks for "python3" on PATH and takes in the venv it finds there: keep ours off it
-    printed = instantiate(hosts, unpacked_fins, UUV_COSIM_LIBPYTHON=str(debian), UUV_COSIM_PYTHONHOME="/usr",
-                          PATH="/usr/bin:/bin")
-    assert "instance: NULL" in printed and "cannot import numpy (No module named 'numpy')" in printed
+    fmu_alone_matches_fmpy(built, hosts, tmp_path, block, UUV_COSIM_LIBPYTHON=str(DEBIAN_LIBPYTHON),
+                           UUV_COSIM_PYTHONHOME="/usr", PATH="/usr/bin:/bin")
+
+
+def test_an_fmu_whose_own_module_does_not_import_is_a_logged_error_and_null(built, hosts, tmp_path):
+    """The loader imports the FMU's entry module itself, so what is missing is said, by name."""
+    folder, identifier, guid = unpack(built[1]["fins"], tmp_path / "fins")
+    (folder / "resources" / "uuv_cosim_fins" / "fins" / "model.py").unlink()
+    printed = instantiate(hosts, (folder, identifier, guid))
+    assert "instance: NULL" in printed
+    assert (f"cannot import the FMU's module uuv_cosim_fins_entry from {folder.resolve()}/resources "
+            "(No module named 'uuv_cosim_fins.fins.model'") in printed
 
 
 def test_a_statically_linked_python_host_uses_its_own_interpreter(built, tmp_path):
@@ -329,7 +374,7 @@ def test_a_statically_linked_python_host_uses_its_own_interpreter(built, tmp_pat
     if "libpython" in subprocess.run(["ldd", str(host)], capture_output=True, text=True).stdout:
         pytest.skip(f"{host} links a shared libpython")
     _, fmus = built
-    # fmpy and numpy come from this venv's site-packages (Debian's python3 has neither)
+    # fmpy and numpy (which fmpy needs) come from this venv's site-packages (Debian's python3 has neither)
     done = subprocess.run([str(host), str(HOSTS / "static_python_dive.py"), str(fmus["vehicle"])],
                           cwd=tmp_path, capture_output=True, text=True,
                           env=clean_environment(PYTHONPATH=str(site_packages("fmpy").parent)))

@@ -15,7 +15,8 @@
  *
  * The start goes through Py_InitializeFromConfig, whose PyStatus reports a failure
  * (Py_InitializeEx ends the process on one), after a check that the home really
- * holds a standard library. An interpreter the loader starts is never finalized:
+ * holds a standard library; then the FMU's own module must import on it
+ * (check_fmu_imports). An interpreter the loader starts is never finalized:
  * see release_python_state() in pythonfmu_loader.c.
  */
 #include <signal.h>
@@ -84,12 +85,12 @@ static int open_libpython(const char *config, struct runtime *rt, void **py) {
     }
     if (!*rt->libpython) {
         fail("no Python to run on: %s names no libpython and UUV_COSIM_LIBPYTHON is not set "
-             "(set it to a libpython3.x.so of a CPython 3 that has numpy)", config);
+             "(set it to the libpython3.x.so of a CPython 3 with its standard library)", config);
         return 0;
     }
     if (!(*py = dlopen(rt->libpython, RTLD_NOW | RTLD_GLOBAL))) {
-        fail("cannot load libpython '%s' (from %s): %s; point UUV_COSIM_LIBPYTHON at a "
-             "libpython3.x.so of a CPython 3 that has numpy",
+        fail("cannot load libpython '%s' (from %s): %s; point UUV_COSIM_LIBPYTHON at the "
+             "libpython3.x.so of a CPython 3 with its standard library",
              rt->libpython, getenv("UUV_COSIM_LIBPYTHON") ? "UUV_COSIM_LIBPYTHON" : config, dlerror());
         return 0;
     }
@@ -200,42 +201,98 @@ static int initialize(void *py, const struct runtime *rt) {
 
 typedef void *PyObj;
 
-/* numpy, which the blocks compute with, imports; 1, or 0 after fail(). The GIL is held. */
-static int check_numpy(void *py, const struct runtime *rt) {
-    PyObj (*import)(const char *) = (PyObj(*)(const char *))dlsym(py, "PyImport_ImportModule");
-    void (*fetch)(PyObj *, PyObj *, PyObj *) = (void (*)(PyObj *, PyObj *, PyObj *))dlsym(py, "PyErr_Fetch");
-    PyObj (*to_str)(PyObj) = (PyObj(*)(PyObj))dlsym(py, "PyObject_Str");
-    const char *(*utf8)(PyObj) = (const char *(*)(PyObj))dlsym(py, "PyUnicode_AsUTF8");
-    void (*decref)(PyObj) = (void (*)(PyObj))dlsym(py, "Py_DecRef");
-    PyObj numpy, type = NULL, value = NULL, traceback = NULL, text = NULL;
-    const char *why = NULL;
+/* The module pythonfmu imports first: the first line of resources/slavemodule.txt
+ * (pythonfmu's own record of it); 1, or 0 after fail(). */
+static int read_entry_module(const char *resources, char *name, size_t size) {
+    char file[PATH_MAX + 32];
+    FILE *f;
+    snprintf(file, sizeof file, "%s/slavemodule.txt", resources);
+    name[0] = '\0';
+    if ((f = fopen(file, "r"))) {
+        if (!fgets(name, (int)size, f)) name[0] = '\0';
+        fclose(f);
+    }
+    name[strcspn(name, "\r\n")] = '\0';
+    if (!*name) fail("the FMU names no Python module to run: %s is missing or empty", file);
+    return *name != '\0';
+}
 
-    if (!import || !fetch || !to_str || !utf8 || !decref) {
-        fail("'%s' lacks the Python C API functions this loader needs", rt->libpython);
-        return 0;
-    }
-    if ((numpy = import("numpy"))) {
-        decref(numpy);
+/* The Python C API functions the import check calls (resolved from py). */
+struct python_api {
+    PyObj (*import)(const char *), (*get_attr)(PyObj, const char *), (*from_utf8)(const char *),
+        (*to_str)(PyObj);
+    int (*list_insert)(PyObj, long, PyObj);
+    void (*fetch)(PyObj *, PyObj *, PyObj *), (*decref)(PyObj);
+    const char *(*utf8)(PyObj);
+};
+
+static int resolve_api(void *py, const struct runtime *rt, struct python_api *api) {
+    memset(api, 0, sizeof *api);
+    *(void **)&api->import = dlsym(py, "PyImport_ImportModule");
+    *(void **)&api->get_attr = dlsym(py, "PyObject_GetAttrString");
+    *(void **)&api->from_utf8 = dlsym(py, "PyUnicode_FromString");
+    *(void **)&api->to_str = dlsym(py, "PyObject_Str");
+    *(void **)&api->list_insert = dlsym(py, "PyList_Insert");
+    *(void **)&api->fetch = dlsym(py, "PyErr_Fetch");
+    *(void **)&api->decref = dlsym(py, "Py_DecRef");
+    *(void **)&api->utf8 = dlsym(py, "PyUnicode_AsUTF8");
+    if (api->import && api->get_attr && api->from_utf8 && api->to_str && api->list_insert && api->fetch &&
+        api->decref && api->utf8)
         return 1;
-    }
-    fetch(&type, &value, &traceback);
-    if (value && (text = to_str(value))) why = utf8(text);
-    fail("the Python of '%s' cannot import numpy (%s); pythonpath was '%s': "
-         "set UUV_COSIM_PYTHONPATH to the site-packages that holds numpy",
-         rt->libpython, why ? why : "unknown error", rt->pythonpath);
-    if (text) decref(text);
-    if (type) decref(type);
-    if (value) decref(value);
-    if (traceback) decref(traceback);
+    fail("'%s' lacks the Python C API functions this loader needs", rt->libpython);
     return 0;
 }
 
-static int start_python(const char *config) {
+/* Put the FMU's resources folder first on sys.path, as pythonfmu does before its own
+ * import (a second entry for the same folder is harmless); 1 on success. */
+static int put_resources_on_path(const struct python_api *api, const char *resources) {
+    PyObj sys = api->import("sys"), path = sys ? api->get_attr(sys, "path") : NULL,
+          folder = path ? api->from_utf8(resources) : NULL;
+    int done = folder && api->list_insert(path, 0, folder) == 0;
+    if (folder) api->decref(folder);
+    if (path) api->decref(path);
+    if (sys) api->decref(sys);
+    return done;
+}
+
+/* What the FMU needs beyond the standard library (which check_home and CPython's start
+ * have checked): its own bundled package, and pythonfmu's Python side bundled beside it,
+ * import. The entry module is imported here, as pythonfmu would import it, so a missing
+ * module (say an FMU built with a package the importing machine lacks) is said here,
+ * with the module and the reason; pythonfmu then finds it in sys.modules. 1, or 0
+ * after fail(). The GIL is held. */
+static int check_fmu_imports(void *py, const struct runtime *rt, const char *resources) {
+    struct python_api api;
+    char entry[256];
+    PyObj module, type = NULL, value = NULL, traceback = NULL, text = NULL;
+    const char *why = NULL;
+
+    if (!resolve_api(py, rt, &api) || !read_entry_module(resources, entry, sizeof entry)) return 0;
+    if (put_resources_on_path(&api, resources) && (module = api.import(entry))) {
+        api.decref(module);
+        return 1;
+    }
+    api.fetch(&type, &value, &traceback);
+    if (value && (text = api.to_str(value))) why = api.utf8(text);
+    fail("the Python of '%s' cannot import the FMU's module %s from %s (%s; home '%s', pythonpath '%s'): "
+         "the FMU's resources are incomplete, or its code needs more than a CPython 3 with its standard library",
+         rt->libpython, entry, resources, why ? why : "unknown error", rt->home, rt->pythonpath);
+    if (text) api.decref(text);
+    if (type) api.decref(type);
+    if (value) api.decref(value);
+    if (traceback) api.decref(traceback);
+    return 0;
+}
+
+/* Start (or find) the interpreter for the FMU whose resources folder is given. */
+static int start_python(const char *resources) {
     static struct runtime rt; /* static: 12 kB off the host's (possibly small) thread stack */
+    char config[PATH_MAX + 64];
     void *py = RTLD_DEFAULT, *(*save_thread)(void);
     int (*is_initialized)(void), (*is_core_initialized)(void);
     int usable;
 
+    snprintf(config, sizeof config, "%s/uuv_cosim_python.cfg", resources);
     if (!open_libpython(config, &rt, &py)) return 0;
     is_initialized = (int (*)(void))dlsym(py, "Py_IsInitialized");
     if (is_initialized && is_initialized()) return 1; /* the host's, or another FMU's loader started it */
@@ -253,7 +310,7 @@ static int start_python(const char *config) {
         return 0;
     }
     if (!check_home(py, &rt) || !initialize(py, &rt)) return 0;
-    usable = check_numpy(py, &rt);
+    usable = check_fmu_imports(py, &rt, resources);
     save_thread(); /* release the GIL: pythonfmu takes it per call (PyGILState_Ensure) */
     return usable;
 }

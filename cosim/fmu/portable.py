@@ -8,15 +8,19 @@ pythonfmu3's does the same. :func:`make_portable` puts the loader of
 ``binaries/x86_64-linux/libpythonfmu-export.so``; the loader is compiled once
 per FMI version from the same file, with ``-DUUV_COSIM_FMI3`` for 3.0) and
 records, in ``resources/uuv_cosim_python.cfg``, the Python that built the FMU:
-its libpython, its home and the site-packages that holds numpy. The loader
-uses the host's interpreter when there is one and starts the recorded one
-otherwise; see the loader's header and the README ("Using the FMUs in other
-tools") for the environment variables that point an FMU at another Python.
+its libpython and its home. The blocks need only the standard library, and
+pythonfmu's builder bundles its own Python side in ``resources/`` (which
+pythonfmu puts on ``sys.path``), so no pythonpath is recorded unless an FMU
+lacks that package (:func:`pythonfmu_path`). The loader uses the host's
+interpreter when there is one and starts the recorded one otherwise; see the
+loader's header and the README ("Using the FMUs in other tools") for the
+environment variables that point an FMU at another Python.
 
 The Windows binaries pythonfmu and pythonfmu3 ship are kept unchanged.
 """
 import functools
 import hashlib
+import importlib
 import os
 import shutil
 import subprocess
@@ -57,26 +61,38 @@ def shared_libpython():
     return None
 
 
-@functools.lru_cache(maxsize=1)
-def runtime_config():
-    """The text of ``resources/uuv_cosim_python.cfg`` for the running interpreter."""
-    import numpy
+PYTHONFMU_PACKAGES = {2: "pythonfmu", 3: "pythonfmu3"}  # the Python side each exporter's binary imports
 
-    numpy_site = os.path.dirname(os.path.dirname(os.path.abspath(numpy.__file__)))
-    libpython = shared_libpython() or ""
+
+def pythonfmu_path(entries, fmi):
+    """The folder to put on the FMU's pythonpath: None when the FMU bundles pythonfmu's
+    Python side (``resources/pythonfmu/``, the builder's default), else the folder that
+    holds this interpreter's copy, the only package beyond the standard library the
+    FMU imports."""
+    package = PYTHONFMU_PACKAGES[fmi]
+    if f"resources/{package}/__init__.py" in entries:
+        return None
+    module = importlib.import_module(package)
+    return os.path.dirname(os.path.dirname(os.path.abspath(module.__file__)))
+
+
+@functools.lru_cache(maxsize=4)
+def runtime_config(pythonpath=None):
+    """The text of ``resources/uuv_cosim_python.cfg`` for the running interpreter; a
+    ``pythonpath`` line only when one is given."""
     lines = [
         "# The Python that the uuv-cosim loader (the FMU's Linux binary) starts in a host without Python",
-        "# of its own (a host with Python runs the FMU on its own interpreter). Written by",
-        "# `uuv-cosim build` from the Python that built this FMU. Overridden by the environment:",
-        "# UUV_COSIM_LIBPYTHON (another Python: drops home and pythonpath below),",
-        "# UUV_COSIM_PYTHONHOME (its sys.base_prefix), UUV_COSIM_PYTHONPATH (its numpy's site-packages).",
+        "# of its own (a host with Python runs the FMU on its own interpreter): any CPython 3 with its",
+        "# standard library (no numpy, no other package). Written by `uuv-cosim build` from the Python",
+        "# that built this FMU. Overridden by the environment: UUV_COSIM_LIBPYTHON (another Python:",
+        "# drops the lines below), UUV_COSIM_PYTHONHOME (its sys.base_prefix), UUV_COSIM_PYTHONPATH.",
         f"python = {sys.version.split()[0]} {sys.executable}",
-        f"libpython = {libpython}",
+        f"libpython = {shared_libpython() or ''}",
         f"home = {sys.base_prefix}",
-        f"pythonpath = {numpy_site}",
-        "",
     ]
-    return "\n".join(lines)
+    if pythonpath:
+        lines.append(f"pythonpath = {pythonpath}")
+    return "\n".join([*lines, ""])
 
 
 def fmi3_headers():
@@ -96,8 +112,8 @@ def compile_loader(fmi=2):
         return None
     if compiler is None:
         warnings.warn("no C compiler (cc, or $CC) found: the FMUs are built without the uuv-cosim loader, "
-                      "so a host without Python must preload libpython (LD_PRELOAD) and put numpy on "
-                      "PYTHONPATH; see the README", PortabilityWarning, stacklevel=3)
+                      "so a host without Python must preload libpython (LD_PRELOAD); see the README",
+                      PortabilityWarning, stacklevel=3)
         return None
     source = b"".join(path.read_bytes() for path in (LOADER_SOURCE, *LOADER_HEADERS))
     key = (compiler, hashlib.sha256(source).hexdigest(), fmi)
@@ -137,5 +153,5 @@ def make_portable(entries, identifier, loader, fmi=2):
                       PortabilityWarning, stacklevel=3)
     entries[f"binaries/{platform}/{REAL_BINARY}"] = entries.pop(binary)
     entries[binary] = loader
-    entries[CONFIG_ENTRY] = runtime_config().encode("utf-8")
+    entries[CONFIG_ENTRY] = runtime_config(pythonfmu_path(entries, fmi)).encode("utf-8")
     return entries

@@ -15,11 +15,14 @@
  *   2. otherwise loads the libpython named in resources/uuv_cosim_python.cfg
  *      (written at build time; overridden by UUV_COSIM_LIBPYTHON,
  *      UUV_COSIM_PYTHONHOME and UUV_COSIM_PYTHONPATH) with RTLD_GLOBAL, so that
- *      extension modules such as numpy's resolve the interpreter's symbols, checks
- *      that its home holds a standard library, and starts it through
+ *      the standard library's extension modules resolve the interpreter's symbols,
+ *      checks that its home holds a standard library, and starts it through
  *      Py_InitializeFromConfig, keeping the host's signal handlers (loader_python.h);
- *   3. checks that numpy imports, then loads pythonfmu's binary beside this file
- *      and forwards every FMI call to it.
+ *   3. checks that the FMU's own module (resources/slavemodule.txt, which imports
+ *      the bundled model package and pythonfmu's bundled Python side) imports on
+ *      the interpreter it started: the FMU needs a CPython 3 with its standard
+ *      library and nothing else (no numpy); then loads pythonfmu's binary beside
+ *      this file and forwards every FMI call to it.
  *
  * Any failure is reported through the FMI logger and on stderr (some hosts, such
  * as ecos, show no FMU log and run on when instantiate fails), and the
@@ -318,13 +321,14 @@ static int load_real_binary(const char *folder) {
 }
 
 static void set_up(void) {
-    char folder[PATH_MAX], config[PATH_MAX + 64];
+    char folder[PATH_MAX], relative[PATH_MAX + 32], resources[PATH_MAX + 32];
     if (!own_folder(folder, sizeof folder)) {
         fail("cannot locate the loader's own file (dladdr)");
         return;
     }
-    snprintf(config, sizeof config, "%s/../../resources/uuv_cosim_python.cfg", folder);
-    if (start_python(config)) load_real_binary(folder);
+    snprintf(relative, sizeof relative, "%s/../../resources", folder);
+    if (!realpath(relative, resources)) snprintf(resources, sizeof resources, "%s", relative);
+    if (start_python(resources)) load_real_binary(folder);
 }
 
 /* Set up once, on the first instantiate; the error, or "" once the real binary is loaded. */

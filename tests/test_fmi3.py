@@ -28,7 +28,7 @@ from fmpy import extract, read_model_description
 from fmpy.fmi2 import fmi2Real, fmi2ValueReference
 from fmpy.fmi3 import FMU3Slave, fmi3LogMessageCallback
 from fmpy.validation import validate_fmu
-from test_portable import compile_host, run_clean, site_packages, values_printed
+from test_portable import DEBIAN_LIBPYTHON, compile_host, run_clean, site_packages, values_printed
 
 import cosim
 import cosim.fmu.portable
@@ -348,8 +348,9 @@ BLOCK_RUNS = {"vehicle": ("depth", {"fin_Z": 0.684, "fin_M": 0.01}), "fins": ("Z
               "sensors": ("depth_m", {"depth": 0.3}), "controller": ("Phi_bias_LF", {"depth": 0.1})}
 
 
-@pytest.mark.parametrize("block", sorted(BLOCK_RUNS))
-def test_each_fmi3_fmu_runs_in_a_c_host_without_python(twins, fmi3_host, block, tmp_path):
+def _run_in_the_c_host_and_here(twins, fmi3_host, block, tmp_path, **environment):
+    """Run a block's FMI 3.0 FMU for 1 s in the C host (with ``environment``) and in this
+    process; the host's printed values and this process's output."""
     fmu = twins[block, DEFAULT_VARIANTS[block]][3]
     folder, md = _unpacked(fmu, tmp_path / "unpacked")
     output, inputs = BLOCK_RUNS[block]
@@ -357,7 +358,7 @@ def test_each_fmi3_fmu_runs_in_a_c_host_without_python(twins, fmi3_host, block, 
     printed = values_printed(run_clean(
         [fmi3_host, folder, fmu.stem, md.instantiationToken, START_TIME, 0.01, START_TIME + 1.0,
          variables[output].valueReference, *[f"{variables[n].valueReference}={v!r}" for n, v in inputs.items()]],
-        tmp_path))
+        tmp_path, **environment))
     # the same calls from this (Python) process: the loader then runs the FMU on this interpreter
     same = Driven(fmu, "in_python")
     try:
@@ -367,9 +368,25 @@ def test_each_fmi3_fmu_runs_in_a_c_host_without_python(twins, fmi3_host, block, 
         expected = same.outputs()[output]
     finally:
         same.free()
+    return printed, expected
+
+
+@pytest.mark.parametrize("block", sorted(BLOCK_RUNS))
+def test_each_fmi3_fmu_runs_in_a_c_host_without_python(twins, fmi3_host, block, tmp_path):
+    printed, expected = _run_in_the_c_host_and_here(twins, fmi3_host, block, tmp_path)
     assert printed["status"] == 0 and printed["time"] == pytest.approx(START_TIME + 1.0, abs=1e-12)
     assert printed["value"] == expected
     assert block != "vehicle" or printed["value"] > 0.005  # the vehicle did sink
+
+
+def test_an_fmi3_fmu_runs_on_a_python_that_has_no_numpy(twins, fmi3_host, tmp_path):
+    """The FMI 3.0 loader on Debian's CPython 3.11 (no numpy, not the build's Python)."""
+    assert DEBIAN_LIBPYTHON.is_file(), "the test needs Debian's libpython3.11 (apt-get install libpython3.11)"
+    # an embedded CPython looks for "python3" on PATH and takes in the venv it finds there: keep ours off it
+    printed, expected = _run_in_the_c_host_and_here(
+        twins, fmi3_host, "vehicle", tmp_path, UUV_COSIM_LIBPYTHON=str(DEBIAN_LIBPYTHON),
+        UUV_COSIM_PYTHONHOME="/usr", PATH="/usr/bin:/bin")
+    assert printed["status"] == 0 and printed["value"] == expected > 0.005
 
 
 @pytest.mark.parametrize("environment, message", [

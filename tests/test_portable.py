@@ -397,15 +397,11 @@ def test_without_a_compiler_the_build_warns_and_keeps_pythonfmus_binary(tmp_path
     assert f"binaries/linux64/{fmu.stem}.so" in names and portable.CONFIG_ENTRY not in names
 
 
-VALGRIND_SUPPRESSIONS = HOSTS / "valgrind.supp"
-
-
 def under_valgrind(host_command, cwd, **environment):
     """(exit status, output, valgrind's report) of a C host run under valgrind."""
     valgrind = shutil.which("valgrind")
     assert valgrind, "the test needs valgrind (apt-get install valgrind; .ci/run installs it)"
-    done = subprocess.run([valgrind, "--error-exitcode=99", f"--suppressions={VALGRIND_SUPPRESSIONS}",
-                           *[str(c) for c in host_command]],
+    done = subprocess.run([valgrind, "--error-exitcode=99", *[str(c) for c in host_command]],
                           cwd=cwd, env=clean_environment(**environment), capture_output=True, text=True, timeout=900)
     return done.returncode, done.stdout, done.stderr
 
@@ -419,12 +415,12 @@ def run_under_valgrind(hosts, unpacked, steps, **environment):
 @pytest.mark.parametrize("block", sorted(BLOCK_OUTPUT))
 def test_each_fmu_in_a_c_host_under_valgrind(built, hosts, block, tmp_path):
     """No invalid read or write, no jump on an uninitialised value, in the loader, in
-    pythonfmu's binary or in the interpreter, from dlopen to exit (what is suppressed,
-    and why: tests/hosts/valgrind.supp)."""
+    pythonfmu's binary, in the interpreter or in the dynamic linker, from dlopen to exit,
+    with nothing suppressed."""
     _, fmus = built
     status, printed, report = run_under_valgrind(hosts, unpack(fmus[block], tmp_path), 10)
     assert "instance: created" in printed and "steps: 10, status: OK" in printed, report
-    assert status == 0 and "ERROR SUMMARY: 0 errors" in report, report
+    assert status == 0 and "ERROR SUMMARY: 0 errors from 0 contexts (suppressed: 0" in report, report
 
 
 def test_an_fmi3_fmu_in_a_c_host_under_valgrind(hosts, tmp_path):
@@ -438,14 +434,14 @@ def test_an_fmi3_fmu_in_a_c_host_under_valgrind(hosts, tmp_path):
     status, printed, report = under_valgrind(
         [hosts["fmi3"], folder, fmu.stem, description.instantiationToken, 0.0, STEP, 10 * STEP, depth], folder)
     assert "instance: created" in printed and "status = 0" in printed, report
-    assert status == 0 and "ERROR SUMMARY: 0 errors" in report, report
+    assert status == 0 and "ERROR SUMMARY: 0 errors from 0 contexts (suppressed: 0" in report, report
 
 
 def test_a_preloaded_libpython_under_valgrind(hosts, unpacked_fins):
     """With LD_PRELOAD the loader once read an uninitialised struct (garbage as the home)."""
     status, printed, report = run_under_valgrind(hosts, unpacked_fins, 10, LD_PRELOAD=portable.shared_libpython())
     assert "steps: 10, status: OK" in printed, report
-    assert status == 0 and "ERROR SUMMARY: 0 errors" in report, report
+    assert status == 0 and "ERROR SUMMARY: 0 errors from 0 contexts (suppressed: 0" in report, report
 
 
 def test_the_fmus_declare_the_experiment_they_are_validated_at(built, tmp_path):

@@ -6,14 +6,13 @@ with LD_PRELOAD, PYTHONPATH and PYTHONHOME removed: the FMUs must find their
 Python themselves (``cosim/fmu/pythonfmu_loader.c``). The results are compared
 with our master on the same stepping semantics.
 
+The FMUs need a CPython 3 with its standard library and nothing else: they
+also run on a Python whose numpy is hidden, and on Debian's CPython, which has
+none.
+
 libcosim steps exactly as our Jacobi master: the dive is equal to 1e-9 m (in
-fact to the last bit). So does ecos 0.7.2 on the five-component system. On
-the four-component system without the environment block, ecos's first step
-ran the vehicle before the fins' initial forces had reached it (after
-initialization it showed vehicle.fin_Z = 0 while fins.Z = 0.684 N) and its
-dive was ours one communication step later; with the environment it hands
-them over at initialization (checked below), an initialization-order detail
-of ecos, not of the FMUs.
+fact to the last bit), and so is ecos 0.7.2's, which hands the fins' initial
+forces to the vehicle at initialization (checked below).
 """
 import csv
 import os

@@ -6,14 +6,13 @@ with LD_PRELOAD, PYTHONPATH and PYTHONHOME removed: the FMUs must find their
 Python themselves (``cosim/fmu/pythonfmu_loader.c``). The results are compared
 with our master on the same stepping semantics.
 
+The FMUs need a CPython 3 with its standard library and nothing else: they
+also run on a Python whose numpy is hidden, and on Debian's CPython, which has
+none.
+
 libcosim steps exactly as our Jacobi master: the dive is equal to 1e-9 m (in
-fact to the last bit). So does ecos 0.7.2 on the five-component system. On
-the four-component system without the environment block, ecos's first step
-ran the vehicle before the fins' initial forces had reached it (after
-initialization it showed vehicle.fin_Z = 0 while fins.Z = 0.684 N) and its
-dive was ours one communication step later; with the environment it hands
-them over at initialization (checked below), an initialization-order detail
-of ecos, not of the FMUs.
+fact to the last bit), and so is ecos 0.7.2's, which hands the fins' initial
+forces to the vehicle at initialization (checked below).
 """
 import csv
 import os
@@ -124,6 +123,16 @@ def test_loader_replaces_the_linux_binary(built):
             config = archive.read(portable.CONFIG_ENTRY).decode()
         assert f"libpython = {portable.shared_libpython()}" in config
         assert f"home = {sys.base_prefix}" in config
+        # pythonfmu's Python side is bundled, the blocks need only the standard library: no pythonpath
+        assert f"resources/{portable.PYTHONFMU_PACKAGES[2]}/__init__.py" in names
+        assert "pythonpath =" not in config
+
+
+def test_an_fmu_without_pythonfmus_python_side_records_where_it_is():
+    entries = {"resources/slavemodule.txt": b"entry"}
+    pythonfmu_folder = site_packages("pythonfmu").parent
+    assert portable.pythonfmu_path(entries, 2) == str(pythonfmu_folder)
+    assert f"pythonpath = {pythonfmu_folder}" in portable.runtime_config(portable.pythonfmu_path(entries, 2))
 
 
 @pytest.mark.parametrize("preload", [False, True], ids=["clean", "LD_PRELOAD"])
@@ -309,15 +318,50 @@ def test_a_preloaded_libpython_is_checked_like_the_recorded_one(hosts, unpacked_
     assert "instance: NULL" in printed and "Python home '/nonexistent' holds no standard library" in printed
 
 
-def test_a_python_without_numpy_is_a_logged_error_and_null(hosts, unpacked_fins):
-    debian = Path("/usr/lib") / (sysconfig.get_config_var("MULTIARCH") or "") / "libpython3.11.so.1.0"
-    if not debian.is_file() or subprocess.run(["/usr/bin/python3", "-c", "import numpy"],
-                                              capture_output=True).returncode == 0:
-        pytest.skip("needs Debian's libpython3.11 without numpy")
+DEBIAN_LIBPYTHON = Path("/usr/lib") / (sysconfig.get_config_var("MULTIARCH") or "") / "libpython3.11.so.1.0"
+
+
+def fmu_alone_matches_fmpy(built, hosts, tmp_path, block, **environment):
+    """Run one FMU for 1 s in the libcosim C host with ``environment``; its output against fmpy's."""
+    import fmpy
+
+    _, fmus = built
+    output = BLOCK_OUTPUT[block]
+    printed = values_printed(run_clean([hosts["libcosim"], "fmu", fmus[block], STEP, 1.0, output], tmp_path,
+                                       **environment))
+    reference = fmpy.simulate_fmu(str(fmus[block]), stop_time=1.0, step_size=STEP, output=[output])
+    assert printed[output] == pytest.approx(reference[output][-1], abs=1e-12)
+
+
+@pytest.mark.parametrize("block", ["vehicle", "controller"])
+def test_the_fmus_run_on_the_recorded_python_with_numpy_hidden(built, hosts, tmp_path, block):
+    """numpy that cannot be imported, first on the FMU's pythonpath: the FMU runs all the same."""
+    hidden = tmp_path / "hidden"
+    (hidden / "numpy").mkdir(parents=True)
+    (hidden / "numpy" / "__init__.py").write_text("raise ImportError('numpy is hidden from this FMU')\n")
+    fmu_alone_matches_fmpy(built, hosts, tmp_path, block, UUV_COSIM_PYTHONPATH=str(hidden))
+
+
+@pytest.mark.parametrize("block", ["vehicle", "fins"])
+def test_the_fmus_run_on_a_python_that_has_no_numpy(built, hosts, tmp_path, block):
+    """Debian's CPython 3.11 (apt libpython3.11), which has only its standard library and
+    Debian's few packages, no numpy, and is not the Python that built the FMUs."""
+    assert DEBIAN_LIBPYTHON.is_file(), "the test needs Debian's libpython3.11 (apt-get install libpython3.11)"
+    assert subprocess.run(["/usr/bin/python3.11", "-c", "import numpy"], capture_output=True).returncode != 0, \
+        "the test needs a Debian Python without numpy (python3-numpy is installed)"
     # an embedded CPython looks for "python3" on PATH and takes in the venv it finds there: keep ours off it
-    printed = instantiate(hosts, unpacked_fins, UUV_COSIM_LIBPYTHON=str(debian), UUV_COSIM_PYTHONHOME="/usr",
-                          PATH="/usr/bin:/bin")
-    assert "instance: NULL" in printed and "cannot import numpy (No module named 'numpy')" in printed
+    fmu_alone_matches_fmpy(built, hosts, tmp_path, block, UUV_COSIM_LIBPYTHON=str(DEBIAN_LIBPYTHON),
+                           UUV_COSIM_PYTHONHOME="/usr", PATH="/usr/bin:/bin")
+
+
+def test_an_fmu_whose_own_module_does_not_import_is_a_logged_error_and_null(built, hosts, tmp_path):
+    """The loader imports the FMU's entry module itself, so what is missing is said, by name."""
+    folder, identifier, guid = unpack(built[1]["fins"], tmp_path / "fins")
+    (folder / "resources" / "uuv_cosim_fins" / "fins" / "model.py").unlink()
+    printed = instantiate(hosts, (folder, identifier, guid))
+    assert "instance: NULL" in printed
+    assert (f"cannot import the FMU's module uuv_cosim_fins_entry from {folder.resolve()}/resources "
+            "(No module named 'uuv_cosim_fins.fins.model'") in printed
 
 
 def test_a_statically_linked_python_host_uses_its_own_interpreter(built, tmp_path):
@@ -329,7 +373,7 @@ def test_a_statically_linked_python_host_uses_its_own_interpreter(built, tmp_pat
     if "libpython" in subprocess.run(["ldd", str(host)], capture_output=True, text=True).stdout:
         pytest.skip(f"{host} links a shared libpython")
     _, fmus = built
-    # fmpy and numpy come from this venv's site-packages (Debian's python3 has neither)
+    # fmpy and numpy (which fmpy needs) come from this venv's site-packages (Debian's python3 has neither)
     done = subprocess.run([str(host), str(HOSTS / "static_python_dive.py"), str(fmus["vehicle"])],
                           cwd=tmp_path, capture_output=True, text=True,
                           env=clean_environment(PYTHONPATH=str(site_packages("fmpy").parent)))
@@ -352,15 +396,11 @@ def test_without_a_compiler_the_build_warns_and_keeps_pythonfmus_binary(tmp_path
     assert f"binaries/linux64/{fmu.stem}.so" in names and portable.CONFIG_ENTRY not in names
 
 
-VALGRIND_SUPPRESSIONS = HOSTS / "valgrind.supp"
-
-
 def under_valgrind(host_command, cwd, **environment):
     """(exit status, output, valgrind's report) of a C host run under valgrind."""
     valgrind = shutil.which("valgrind")
     assert valgrind, "the test needs valgrind (apt-get install valgrind; .ci/run installs it)"
-    done = subprocess.run([valgrind, "--error-exitcode=99", f"--suppressions={VALGRIND_SUPPRESSIONS}",
-                           *[str(c) for c in host_command]],
+    done = subprocess.run([valgrind, "--error-exitcode=99", *[str(c) for c in host_command]],
                           cwd=cwd, env=clean_environment(**environment), capture_output=True, text=True, timeout=900)
     return done.returncode, done.stdout, done.stderr
 
@@ -374,12 +414,12 @@ def run_under_valgrind(hosts, unpacked, steps, **environment):
 @pytest.mark.parametrize("block", sorted(BLOCK_OUTPUT))
 def test_each_fmu_in_a_c_host_under_valgrind(built, hosts, block, tmp_path):
     """No invalid read or write, no jump on an uninitialised value, in the loader, in
-    pythonfmu's binary or in the interpreter, from dlopen to exit (what is suppressed,
-    and why: tests/hosts/valgrind.supp)."""
+    pythonfmu's binary, in the interpreter or in the dynamic linker, from dlopen to exit,
+    with nothing suppressed."""
     _, fmus = built
     status, printed, report = run_under_valgrind(hosts, unpack(fmus[block], tmp_path), 10)
     assert "instance: created" in printed and "steps: 10, status: OK" in printed, report
-    assert status == 0 and "ERROR SUMMARY: 0 errors" in report, report
+    assert status == 0 and "ERROR SUMMARY: 0 errors from 0 contexts (suppressed: 0" in report, report
 
 
 def test_an_fmi3_fmu_in_a_c_host_under_valgrind(hosts, tmp_path):
@@ -393,14 +433,14 @@ def test_an_fmi3_fmu_in_a_c_host_under_valgrind(hosts, tmp_path):
     status, printed, report = under_valgrind(
         [hosts["fmi3"], folder, fmu.stem, description.instantiationToken, 0.0, STEP, 10 * STEP, depth], folder)
     assert "instance: created" in printed and "status = 0" in printed, report
-    assert status == 0 and "ERROR SUMMARY: 0 errors" in report, report
+    assert status == 0 and "ERROR SUMMARY: 0 errors from 0 contexts (suppressed: 0" in report, report
 
 
 def test_a_preloaded_libpython_under_valgrind(hosts, unpacked_fins):
     """With LD_PRELOAD the loader once read an uninitialised struct (garbage as the home)."""
     status, printed, report = run_under_valgrind(hosts, unpacked_fins, 10, LD_PRELOAD=portable.shared_libpython())
     assert "steps: 10, status: OK" in printed, report
-    assert status == 0 and "ERROR SUMMARY: 0 errors" in report, report
+    assert status == 0 and "ERROR SUMMARY: 0 errors from 0 contexts (suppressed: 0" in report, report
 
 
 def test_the_fmus_declare_the_experiment_they_are_validated_at(built, tmp_path):

@@ -32,8 +32,8 @@ def test_default_vehicle_at_rest_has_the_closed_form_modes():
     pitch = np.roots([p["Iy"] - p["Mqdot"], -p["Mq"], BGW])
     roll = np.roots([p["Ix"] - p["Kpdot"], -p["Kp"], BGW])
     heave = p["Zw"] / (p["m"] - p["Zwdot"])
-    np.testing.assert_allclose(kinds(found, "heave-pitch"), sorted(np.append(pitch, heave), key=lambda z: (z.real, z.imag)),
-                               rtol=1e-6)
+    expected = sorted(np.append(pitch, heave), key=lambda z: (z.real, z.imag))
+    np.testing.assert_allclose(kinds(found, "heave-pitch"), expected, rtol=1e-6)
     np.testing.assert_allclose(kinds(found, "roll"), sorted(roll, key=lambda z: (z.real, z.imag)), rtol=1e-6)
     np.testing.assert_allclose(kinds(found, "surge"), [0.0], atol=1e-9)
     np.testing.assert_allclose(kinds(found, "sway-yaw"), [0.0, 0.0], atol=1e-9)
@@ -60,6 +60,19 @@ def test_full_vehicle_at_rest_is_the_default_with_lambs_added_mass():
         np.testing.assert_allclose(kinds(a, kind), kinds(b, kind), rtol=1e-7, atol=1e-9)
 
 
+def published_hull_lift_slope(L, D):
+    """Prestero 2001 eq. for REMUS after Hoerner: c_ydb = (L/D) 0.003 per deg, per rad (on D^2)."""
+    return L / D * 0.003 * 180.0 / math.pi
+
+
+def published_x_hull_lift(L):
+    """REMUS's body-lift centre of pressure, Prestero 2001: x_cp = -0.321 m in a frame 0.611 m aft
+    of the nose of the 1.333 m hull, from mid-length, scaled to the length L."""
+    remus_length, origin_aft_of_nose, x_cp = 1.333, 0.611, -0.321
+    mid_length_in_that_frame = origin_aft_of_nose - remus_length / 2   # x is positive forward
+    return (x_cp - mid_length_in_that_frame) / remus_length * L
+
+
 @pytest.mark.parametrize("U", [0.2, 0.8, 1.2])
 def test_full_vehicle_sway_yaw_roots_are_the_hand_derived_ones(U):
     """The (v, r) subsystem linearised by hand: Y_v from the hull lift and the fins' side
@@ -67,18 +80,32 @@ def test_full_vehicle_sway_yaw_roots_are_the_hand_derived_ones(U):
     (hull lift aft), N_r = -4 k P_yy x_fin^2 U (the fins at +-x_fin); the strips are quadratic."""
     v = FullVehicle()
     p = v.params
-    c = 0.5 * p["rho"] * p["D_hull"] ** 2 * p["hull_lift_slope"]
+    c = 0.5 * p["rho"] * p["D_hull"] ** 2 * published_hull_lift_slope(p["L_hull"], p["D_hull"])
     k = 0.5 * p["rho"] * v.fin_area * v.fin_lift_slope
     Y_v = -c * U - 4 * k * v.P_yy * U
     Y_r = -(p["m"] - p["Xudot"]) * U
-    N_v = (p["Yvdot"] - p["Xudot"]) * U - p["x_hull_lift"] * c * U
+    N_v = (p["Yvdot"] - p["Xudot"]) * U - published_x_hull_lift(p["L_hull"]) * c * U
     N_r = -4 * k * v.P_yy * p["x_F"] ** 2 * U
     m_v, I_r = p["m"] - p["Yvdot"], p["Iz"] - p["Nrdot"]
     expected = np.linalg.eigvals(np.array([[Y_v / m_v, Y_r / m_v], [N_v / I_r, N_r / I_r]]))
     found = stability.modes(stability.jacobian(v, U))
     np.testing.assert_allclose(kinds(found, "sway-yaw"), sorted(expected, key=lambda z: (z.real, z.imag)), rtol=1e-6)
-    # a saddle: one root grows, at the same rate per metre travelled at every speed
-    assert kinds(found, "sway-yaw")[-1].real / U == pytest.approx(0.606, abs=0.001)
+    # a saddle: one root grows, at the same rate per metre travelled at every speed (every term is
+    # linear in U); 0.775 per metre is this matrix's at Gen2's values, recorded to see it move
+    assert kinds(found, "sway-yaw")[-1].real / U == pytest.approx(0.775, abs=0.001)
+
+
+@pytest.mark.parametrize("u", [-1.2, -0.3, 0.05, 0.8])
+@pytest.mark.parametrize("v", [-0.4, -0.01, 0.02, 0.3])
+def test_hull_lift_yaw_moment_opposes_the_munk_moment(u, v):
+    """The body lift acts aft of the CG, so its yaw moment turns the nose back into the flow, against
+    the Munk moment N = -(Xudot - Yvdot) u v that turns it out (fins without side projection here)."""
+    vehicle = FullVehicle(fin_stroke_amplitude=0.0)
+    p = vehicle.params
+    munk = -(p["Xudot"] - p["Yvdot"]) * u * v
+    lift_yaw = vehicle.lift_forces((u, v, 0.0, 0.0, 0.0, 0.0))[5]
+    assert munk * lift_yaw < 0
+    assert p["x_hull_lift"] == pytest.approx(published_x_hull_lift(p["L_hull"]), rel=1e-12)
 
 
 def test_the_munk_moment_alone_diverges_at_about_2_2_U_in_sway_yaw():
@@ -114,7 +141,7 @@ def test_report_files_and_findings(tmp_path):
     assert rows[0] == "variant,speed_m_per_s,mode,real_1_per_s,imag_1_per_s" and len(rows) == 1 + 2 * 3 * 8
     assert "`6dof`: surge stable for U > 0, neutral at 0 m/s; heave-pitch stable at every speed; " \
            "sway-yaw neutral at every speed" in text
-    assert "`6dof_full`:" in text and "sway-yaw unstable at every speed U > 0 with Re lambda = 0.606 U" in text
+    assert "`6dof_full`:" in text and "sway-yaw unstable at every speed U > 0 with Re lambda = 0.775 U" in text
     assert "| `6dof_full` | 1 mm/s | 8.20 s | 0.900 m/s | -29.20 deg/s |" in text
 
 

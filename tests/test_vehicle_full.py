@@ -57,14 +57,15 @@ def test_added_mass_is_lambs_and_strip_theory_overstates_the_munk_coefficient_by
 @pytest.mark.parametrize("u, w", [(1.2, 0.05), (0.5, -0.1), (-0.3, 0.02)])
 def test_pitch_moment_is_the_munk_moment_plus_the_hull_lift(u, w):
     """In pure u, w (no rotation, level) the pitch moment is the Munk moment -(Zwdot - Xudot) u w
-    and the hull lift's -x_cp Z_L; the fins (fore and aft of the CG alike) and the cross-flow
-    strips (symmetric hull) add none."""
+    and the hull lift's -x_cp Z_L (x_cp aft of the CG in the direction of travel); the fins (fore
+    and aft of the CG alike) and the cross-flow strips (symmetric hull) add none."""
     v = FullVehicle()      # level: no restoring moment; CG at the origin: M is diagonal
     nu = np.array([u, 0.0, w, 0.0, 0.0, 0.0])
     qdot = v.accelerations(np.zeros(6), nu, np.zeros(6))[4]
     munk = -(FULL["Zwdot"] - FULL["Xudot"]) * u * w
     hull_lift_force = -0.5 * FULL["rho"] * FULL["D_hull"] ** 2 * FULL["hull_lift_slope"] * abs(u) * w
-    expected = munk - FULL["x_hull_lift"] * hull_lift_force
+    lever = FULL["x_hull_lift"] * math.copysign(1.0, u)   # aft in the direction of travel
+    expected = munk - lever * hull_lift_force
     assert qdot * (FULL["Iy"] - FULL["Mqdot"]) == pytest.approx(expected, rel=1e-12)
     # the Munk part alone is the closed form (Zwdot - Xudot) u w of C_A, destabilising: nose up for u w > 0
     assert marine.coriolis_force(v.M_A, nu)[4] == pytest.approx((FULL["Zwdot"] - FULL["Xudot"]) * u * w, rel=1e-12)

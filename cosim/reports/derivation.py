@@ -60,8 +60,12 @@ ASSUMED = {
     "y_fin_fraction": 0.15 / 1.01,  # and +-0.15 m from the centreline (hull radius + half a fin root)
     "h_max": 0.01,                  # s, RK4 substep (benchmarks/vehicle_substeps.py, docs/model.md)
     # the full hydrodynamic vehicle (6dof_full), argued in docs/model.md
-    "hull_lift_slope": 1.2,         # 1/rad on D^2: Hoerner's body lift coefficient, as Prestero 2001 for REMUS
-    "x_hull_lift_fraction": -0.321 / 1.333,  # REMUS's body-lift centre of pressure (Prestero 2001) per length
+    # body lift per rad on D^2 per unit slenderness L/D: Hoerner's 0.003 per deg (quoted for L/D 6.7-10,
+    # extrapolated to Gen2's 5.9), Prestero 2001's c_ydb = (L/D) 0.003 * 180/pi
+    "hull_lift_slope_per_slenderness": 0.003 * 180.0 / math.pi,
+    # REMUS's body-lift centre of pressure (Prestero 2001: x_cp = -0.321 m in a frame 0.611 m aft of the
+    # nose of its 1.333 m hull), from mid-length, per length: -0.199 L
+    "x_hull_lift_fraction": (-0.321 - (0.611 - 1.333 / 2)) / 1.333,
     "fin_span_gen2": 0.13,          # m: root at the hull (radius 0.085 m), centre of pressure at half span, y = 0.15 m
     "fin_chord_gen2": 0.10,         # m: a broad, low-aspect-ratio pectoral fin (AR 1.3)
     "fin_stroke_amplitude": 45.0,   # deg: half the stroke of the flapping fin about its mean plane
@@ -234,7 +238,7 @@ def full_vehicle(hull, s, Cd_cross, fins):
         "munk_factor": 1.0,
         "Yvv": 0.0, "Zww": 0.0, "Mqq": 0.0, "Nrr": 0.0,
         "L_hull": hull.L, "D_hull": hull.D, "Cd_cross": Cd_cross,
-        "hull_lift_slope": ASSUMED["hull_lift_slope"],
+        "hull_lift_slope": ASSUMED["hull_lift_slope_per_slenderness"] * hull.L / hull.D,
         "x_hull_lift": ASSUMED["x_hull_lift_fraction"] * hull.L,
         "x_F": fins["x_F"], "x_B": fins["x_B"], "y_L": fins["y_L"], "y_R": fins["y_R"], "z_P": fins["z_P"],
         "fin_span": ASSUMED["fin_span_gen2"] * s, "fin_chord": ASSUMED["fin_chord_gen2"] * s,

@@ -19,7 +19,10 @@ its Munk moment.
 * tau_L, the hull's viscous (body) lift after Hoerner, as Prestero's REMUS
   model has it: a force at x_hull_lift, linear in the incidence,
       Y = -c |u_r| v_r,  Z = -c |u_r| w_r,  c = 1/2 rho D^2 hull_lift_slope,
-      M = -x_hull_lift Z,  N = x_hull_lift Y.
+      M = -x_L Z,  N = x_L Y,  x_L = sign(u_r) x_hull_lift
+  (x_hull_lift < 0: aft of the centre in the direction of travel, mirrored in reverse, so the
+  lift's moment opposes the Munk moment for any u v; forces taken about the CG, 1 cm from the
+  hull's centre: the Z-lift's roll arm is not modelled, see the model card).
 * tau_fin, the pectoral fins' normal force at their centres of pressure
   r_i (lift slope from the planform, Whicker & Fehlner's low-aspect-ratio
   formula with the hull as a reflection plane, AR_e = 2 span / chord):
@@ -139,7 +142,9 @@ class FullVehicle(Vehicle):
         speed = abs(u)
         c = self.hull_lift * speed
         Y, Z = -c * v, -c * w
-        x_L = self.params["x_hull_lift"]
+        # aft of the centre in the direction of travel: the hull is fore-aft symmetric, so in reverse
+        # the lift acts as far ahead (a fixed aft x_cp would add to the Munk moment instead)
+        x_L = self.params["x_hull_lift"] * math.copysign(1.0, u)
         K, M, N = 0.0, -x_L * Z, x_L * Y
         k = self.fin_lift * speed
         for x, y, z in self.fin_positions:

@@ -123,7 +123,8 @@ class FullVehicle(Vehicle):
         speed = abs(u)
         c = self.hull_lift * speed
         Y, Z = -c * v, -c * w
-        x_L = self.params["x_hull_lift"]
+        # issue 25: mirrored in reverse travel, as the standard-library model (the oracle follows it)
+        x_L = self.params["x_hull_lift"] * math.copysign(1.0, u)
         K, M, N = 0.0, -x_L * Z, x_L * Y
         k = self.fin_lift * speed
         for x, y, z in self.fin_positions:

@@ -1,7 +1,8 @@
 """Time-resolved (flapping) forces of the four fins over the stroke cycle.
 
 Each fin flaps at the gait frequency f_gait with its own phase phi_i, so its
-stroke angle is theta_i(t) = 2 pi f_gait t + phi_i. Its forces are the
+stroke angle is theta_i(t) = 2 pi f_gait t + phi_i: a negative phase lags (the back
+fins, phi = -pi/2, reach each stroke angle a quarter cycle after the front ones). Its forces are the
 quasi-steady cycle averages of ``model.py`` plus zero-mean ripples shaped like
 the CFD thrust history of the paper's Fig. 5 (two unequal thrust peaks per
 cycle, one per stroke, with brief negative dips between them)::

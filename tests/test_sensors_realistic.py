@@ -141,3 +141,36 @@ def test_turn_completes_either_way(realistic_ssp):
     # so the sign of the noise at the command picks the direction (seed 0 turns to -180 deg)
     turn = cosim.run("turn", ssp=realistic_ssp)
     assert abs(turn.results["vehicle.psi"][-1]) > math.radians(150)
+
+
+# -- the compass's hard iron, signed --------------------------------------------------------
+def signed_heading_error(sensors, psi):
+    """Measured minus true heading, wrapped to (-pi, pi]."""
+    error = sensors.measure_heading(psi) - psi
+    return math.atan2(math.sin(error), math.cos(error))
+
+
+@pytest.mark.parametrize("b", [0.1, math.sin(math.radians(16.0)), 0.429])
+def test_hard_iron_heading_error_has_its_closed_form_sign_and_peak(b):
+    """A hard-iron offset b (in units of the horizontal field) along the body x axis: the field
+    reads (cos psi + b, -sin psi), so at psi = 90 deg the heading is 90 deg - atan(b), and the
+    error is largest, -asin(b), where the field's x component vanishes, cos psi = -b."""
+    sensors = RealisticSensors(compass_hard_iron_x=b, compass_noise_density=0.0, compass_resolution=0.0)
+    assert sensors.measure_heading(math.pi / 2) == pytest.approx(math.pi / 2 - math.atan(b), abs=1e-12)
+    assert signed_heading_error(sensors, math.pi / 2) < 0
+    worst = math.acos(-b)      # in (90 deg, 180 deg)
+    assert signed_heading_error(sensors, worst) == pytest.approx(-math.asin(b), abs=1e-12)
+    turn = [2 * math.pi * i / 20000 for i in range(20000)]
+    errors = [signed_heading_error(sensors, psi) for psi in turn]
+    assert max(abs(e) for e in errors) == pytest.approx(math.asin(b), abs=1e-6)
+    # mirrored: the other side of the turn errs the other way by as much
+    assert signed_heading_error(sensors, -worst) == pytest.approx(math.asin(b), abs=1e-12)
+
+
+def test_the_realistic_json_claim_for_16_degrees():
+    """parameters_realistic.json: b = sin(16 deg) = 0.276 peaks at 16 deg, a mean |error| of 10.1 deg."""
+    b = math.sin(math.radians(16.0))
+    sensors = RealisticSensors(compass_hard_iron_x=b, compass_noise_density=0.0, compass_resolution=0.0)
+    errors = [abs(signed_heading_error(sensors, 2 * math.pi * i / 20000)) for i in range(20000)]
+    assert math.degrees(max(errors)) == pytest.approx(16.0, abs=1e-4)
+    assert math.degrees(sum(errors) / len(errors)) == pytest.approx(10.1, abs=0.05)

@@ -67,6 +67,24 @@ def test_gauss_markov_variance_and_correlation_time_match_the_closed_form():
     assert abs(np.corrcoef(x[:, 0], x[:, 1])[0, 1]) < 0.05
 
 
+@pytest.mark.parametrize("samples_per_tau", [1.0, 0.5])
+def test_gauss_markov_is_exact_at_a_sample_period_as_long_as_tau(samples_per_tau):
+    """Sampled at T = tau (or 2 tau), the exact discretisation keeps the variance sigma^2 and
+    correlates successive samples by exp(-T / tau) = 1/e (1/e^2); a first-order (Euler) update
+    x + T (-x / tau) + ... would give a correlation 1 - T / tau = 0 (or -1) and not sigma^2.
+    50 000 samples: standard errors about 0.005 on the correlation and 0.8 % on the variance."""
+    sigma, tau, n = 0.05, 2.0, 50_000
+    period = tau / samples_per_tau
+    water = Current(sigma_N=sigma, sigma_E=sigma, sigma_D=sigma, tau_c=tau, T_sample=period, seed=11)
+    x = series(water, period, n)
+    exact = math.exp(-period / tau)
+    for y in x.T:
+        assert y.var() == pytest.approx(sigma ** 2, rel=0.04)
+        assert np.corrcoef(y[:-1], y[1:])[0, 1] == pytest.approx(exact, abs=0.025)
+        # the innovation: what the last sample does not predict has variance sigma^2 (1 - r^2)
+        assert (y[1:] - exact * y[:-1]).var() == pytest.approx(sigma ** 2 * (1 - exact ** 2), rel=0.04)
+
+
 def test_gauss_markov_starts_stationary():
     """x_0 ~ N(0, sigma^2): across seeds the first sample has the stationary spread."""
     first = np.array([GaussMarkovCurrent(seed=seed).velocity() for seed in range(2000)])

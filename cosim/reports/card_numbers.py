@@ -23,6 +23,7 @@ from fmus.vehicle.model_6dof_full import FullVehicle, low_aspect_ratio_lift_slop
 from . import derivation, stability
 from .derivation import GEN1, GEN2
 
+NOT_DEFINED = "n/a"          # a ratio whose reference is 0
 STANDARD_GRAVITY = 9.80665  # the data sheets' "g" (mg/LSB), not the vehicle's g
 
 
@@ -30,6 +31,17 @@ def quoted(value, digits=3):
     """A real number as the card writes it: ``digits`` significant digits, no negative zero."""
     text = f"{float(value):.{digits}g}"
     return "0" if text in ("-0", "0") else text
+
+
+def percent_of(part, whole):
+    """100 part / whole as the card quotes it; "n/a" where the whole is 0 (e.g. no Munk moment
+    on a sphere, k1 = k2)."""
+    return quoted(100 * part / whole, 2) if whole else NOT_DEFINED
+
+
+def percent_more(value, reference):
+    """By how many % ``value`` exceeds ``reference``; "n/a" where the reference is 0."""
+    return quoted(100 * (value / reference - 1), 2) if reference else NOT_DEFINED
 
 
 def positive_root(a, b, c):
@@ -271,9 +283,10 @@ def _realistic_sensor_numbers():
 # the numbers of full_vehicle.md and stability.md: the complete hydrodynamic
 # vehicle (variant 6dof_full) and the linear stability of both vehicle variants
 # --------------------------------------------------------------------------
-def full_vehicle_numbers():
-    """Every number the 6dof_full and stability sections quote, by placeholder."""
-    default, full = Vehicle(), FullVehicle()
+def full_vehicle_numbers(default=None, full=None):
+    """Every number the 6dof_full and stability sections quote, by placeholder, for the default
+    and full vehicles given (None: the parameter files'), any valid hull (a sphere too)."""
+    default, full = default or Vehicle(), full or FullVehicle()
     return {**_lamb_numbers(default.params, full.params), **_viscous_numbers(default.params, full),
             **_stability_numbers(full)}
 
@@ -289,9 +302,9 @@ def _lamb_numbers(d, f):
         "k1": quoted(k1, 4), "k2": quoted(k2, 4), "k_rot": quoted(k_rot, 4),
         "Xudot": quoted(f["Xudot"]), "Yvdot": quoted(f["Yvdot"], 4), "Yvdot_strip": quoted(d["Yvdot"], 4),
         "Mqdot": quoted(f["Mqdot"]), "Mqdot_strip": quoted(d["Mqdot"]),
-        "transverse_pct": quoted(100 * (d["Yvdot"] / f["Yvdot"] - 1), 2),
-        "inertia_pct": quoted(100 * (d["Mqdot"] / f["Mqdot"] - 1), 2),
-        "munk_pct": quoted(100 * (munk_strip / munk_lamb - 1), 2),
+        "transverse_pct": percent_more(d["Yvdot"], f["Yvdot"]),
+        "inertia_pct": percent_more(d["Mqdot"], f["Mqdot"]),
+        "munk_pct": percent_more(munk_strip, munk_lamb),
         "munk_strip": quoted(munk_strip, 4), "munk_lamb": quoted(munk_lamb, 4),
         "munk_stiffness": quoted(munk_lamb * U * U), "BGW": quoted(_restoring(d)), "U": quoted(U),
     }
@@ -309,7 +322,7 @@ def _viscous_numbers(d, full):
         "Cd_cross": quoted(f["Cd_cross"]), "Yvv": quoted(d["Yvv"], 4), "Nrr": quoted(d["Nrr"], 4),
         "cyd": quoted(f["hull_lift_slope"]), "c_hull": quoted(c_hull, 4), "x_cp": quoted(f["x_hull_lift"]),
         "x_cp_fraction": quoted(f["x_hull_lift"] / f["L_hull"]), "hull_moment": quoted(hull_moment),
-        "cancel_pct": quoted(100 * hull_moment / (f["Xudot"] - f["Zwdot"]), 2),
+        "cancel_pct": percent_of(hull_moment, f["Xudot"] - f["Zwdot"]),
         "span": quoted(f["fin_span"]), "chord": quoted(f["fin_chord"]), "area": quoted(full.fin_area, 3),
         "aspect": quoted(aspect), "a_L": quoted(low_aspect_ratio_lift_slope(aspect), 4), "k_fin": quoted(k_fin, 4),
         "amplitude": quoted(f["fin_stroke_amplitude"]), "P_yy": quoted(full.P_yy, 4), "P_zz": quoted(full.P_zz, 4),
@@ -326,13 +339,13 @@ def _stability_numbers(full):
     U = derivation.PAPER["surge_gen2"]
     growth = {name: _sway_yaw_growth(vehicle, 1.0)        # 1/s at 1 m/s: the growth per metre travelled
               for name, vehicle in (("bare", Vehicle(munk_factor=1.0)),
-                                    ("lamb", FullVehicle(hull_lift_slope=0.0, fin_stroke_amplitude=0.0)),
-                                    ("hull", FullVehicle(fin_stroke_amplitude=0.0)),
+                                    ("lamb", _changed(full, hull_lift_slope=0.0, fin_stroke_amplitude=0.0)),
+                                    ("hull", _changed(full, fin_stroke_amplitude=0.0)),
                                     ("full", full))}
     pitch_bare = stability.modes(stability.jacobian(Vehicle(munk_factor=1.0), U))
     pitch_onset = _bisect(lambda s: stability.largest_real_part(
         stability.modes(stability.jacobian(Vehicle(munk_factor=1.0), s)), "heave-pitch"), 0.05, U)
-    amplitude_stable = _bisect(lambda a: _sway_yaw_growth(FullVehicle(fin_stroke_amplitude=a), 1.0), 45.0, 90.0)
+    amplitude_stable = _bisect(lambda a: _sway_yaw_growth(_changed(full, fin_stroke_amplitude=a), 1.0), 45.0, 90.0)
     moving_full = stability.modes(stability.jacobian(full, U))
     full_fast = max(abs(m.value) for m in moving_full)
     rest_full = stability.modes(stability.jacobian(full, 0.0))
@@ -340,7 +353,7 @@ def _stability_numbers(full):
     return {
         "growth_bare": quoted(growth["bare"]), "growth_lamb": quoted(growth["lamb"]),
         "growth_hull": quoted(growth["hull"]), "growth_full": quoted(growth["full"]),
-        "doubling_full": quoted(math.log(2) / growth["full"]),
+        "doubling_full": quoted(math.log(2) / growth["full"]) if growth["full"] > 0 else "never",
         "growth_full_U": quoted(growth["full"] * U), "pitch_onset": quoted(pitch_onset, 2),
         "pitch_bare": quoted(stability.largest_real_part(pitch_bare, "heave-pitch")),
         "amplitude_stable": quoted(amplitude_stable), "fast_full": quoted(full_fast),
@@ -348,6 +361,11 @@ def _stability_numbers(full):
         "sway_yaw_full": ", ".join(f"{m.value.real:+.3g}" for m in moving_full if m.kind == "sway-yaw"),
         "heave_rest_full": quoted(heave_rest), "heave_rest_closed": quoted(f["Zw"] / (f["m"] - f["Zwdot"])),
     }
+
+
+def _changed(full, **changes):
+    """The full vehicle ``full`` with some parameters changed."""
+    return FullVehicle(**dict(full.params, **changes))
 
 
 def _sway_yaw_growth(vehicle, speed):

@@ -72,6 +72,9 @@ ASSUMED = {
 }
 
 
+NEAR_SPHERE_E_SQUARED = 1e-4   # below it Lamb's factors by their series (see Hull.lamb_coefficients)
+
+
 @dataclass(frozen=True)
 class Hull:
     """Prolate-spheroid hull of length L and diameter D (m) in water of density rho."""
@@ -97,8 +100,16 @@ class Hull:
 
     def lamb_coefficients(self):
         """Lamb's added-mass coefficients (k1, k2, k') of the prolate spheroid: axial,
-        transverse and rotational (Lamb 1932, sec. 373; Newman 1977, sec. 4.13)."""
-        e = math.sqrt(1 - (self.b / self.a) ** 2)
+        transverse and rotational (Lamb 1932, sec. 373; Newman 1977, sec. 4.13). Near a sphere
+        (eccentricity e < 0.01) the closed form cancels catastrophically; its series to e^2
+        (k1 = 1/2 - 3 e^2 / 10, k2 = 1/2 + 3 e^2 / 20, k' = e^4 / 6) is exact there to 1e-9."""
+        if self.D > self.L:
+            raise ValueError(f"hull diameter D_hull = {self.D} m exceeds its length L_hull = {self.L} m: "
+                             "Lamb's factors here are the prolate spheroid's (D <= L)")
+        e_squared = 1 - (self.b / self.a) ** 2
+        if e_squared < NEAR_SPHERE_E_SQUARED:
+            return 0.5 - 0.3 * e_squared, 0.5 + 0.15 * e_squared, e_squared ** 2 / 6
+        e = math.sqrt(e_squared)
         log_term = math.log((1 + e) / (1 - e))
         alpha0 = 2 * (1 - e ** 2) / e ** 3 * (0.5 * log_term - e)
         beta0 = 1 / e ** 2 - (1 - e ** 2) / (2 * e ** 3) * log_term

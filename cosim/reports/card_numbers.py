@@ -316,6 +316,7 @@ def _viscous_numbers(d, full):
     U = derivation.PAPER["surge_gen2"]
     c_hull = 0.5 * f["rho"] * f["D_hull"] ** 2 * f["hull_lift_slope"]
     hull_moment = -f["x_hull_lift"] * c_hull
+    hull_roll_arm, weight = -f["zb"], f["m"] * f["g"]    # the hull's axis above the CG (zb < 0: up)
     aspect = 2 * f["fin_span"] / f["fin_chord"]
     k_fin = full.fin_lift
     return {
@@ -330,6 +331,9 @@ def _viscous_numbers(d, full):
         "fin_pitch": quoted(4 * k_fin * full.P_zz * U * f["x_F"] ** 2), "Mq": quoted(d["Mq"]),
         "fin_sway": quoted(4 * k_fin * full.P_yy * U), "fin_yaw": quoted(4 * k_fin * full.P_yy * U * f["x_F"] ** 2),
         "hull_sway": quoted(c_hull * U), "x_fin": quoted(f["x_F"]),
+        "hull_roll_coupling": quoted(hull_roll_arm * c_hull, 2),
+        # the moment BG c U v against the restoring BG W phi: the arm cancels while it is not 0
+        "hull_roll_per_sideslip": quoted(math.degrees(c_hull * U * 0.1 / weight), 2) if hull_roll_arm else "0",
     }
 
 

@@ -60,12 +60,19 @@ ASSUMED = {
     "y_fin_fraction": 0.15 / 1.01,  # and +-0.15 m from the centreline (hull radius + half a fin root)
     "h_max": 0.01,                  # s, RK4 substep (benchmarks/vehicle_substeps.py, docs/model.md)
     # the full hydrodynamic vehicle (6dof_full), argued in docs/model.md
-    "hull_lift_slope": 1.2,         # 1/rad on D^2: Hoerner's body lift coefficient, as Prestero 2001 for REMUS
-    "x_hull_lift_fraction": -0.321 / 1.333,  # REMUS's body-lift centre of pressure (Prestero 2001) per length
+    # body lift per rad on D^2 per unit slenderness L/D: Hoerner's 0.003 per deg (quoted for L/D 6.7-10,
+    # extrapolated to Gen2's 5.9), Prestero 2001's c_ydb = (L/D) 0.003 * 180/pi
+    "hull_lift_slope_per_slenderness": 0.003 * 180.0 / math.pi,
+    # REMUS's body-lift centre of pressure (Prestero 2001: x_cp = -0.321 m in a frame 0.611 m aft of the
+    # nose of its 1.333 m hull), from mid-length, per length: -0.199 L
+    "x_hull_lift_fraction": (-0.321 - (0.611 - 1.333 / 2)) / 1.333,
     "fin_span_gen2": 0.13,          # m: root at the hull (radius 0.085 m), centre of pressure at half span, y = 0.15 m
     "fin_chord_gen2": 0.10,         # m: a broad, low-aspect-ratio pectoral fin (AR 1.3)
     "fin_stroke_amplitude": 45.0,   # deg: half the stroke of the flapping fin about its mean plane
 }
+
+
+NEAR_SPHERE_E_SQUARED = 1e-4   # below it Lamb's factors by their series (see Hull.lamb_coefficients)
 
 
 @dataclass(frozen=True)
@@ -93,8 +100,16 @@ class Hull:
 
     def lamb_coefficients(self):
         """Lamb's added-mass coefficients (k1, k2, k') of the prolate spheroid: axial,
-        transverse and rotational (Lamb 1932, sec. 373; Newman 1977, sec. 4.13)."""
-        e = math.sqrt(1 - (self.b / self.a) ** 2)
+        transverse and rotational (Lamb 1932, sec. 373; Newman 1977, sec. 4.13). Near a sphere
+        (eccentricity e < 0.01) the closed form cancels catastrophically; its series to e^2
+        (k1 = 1/2 - 3 e^2 / 10, k2 = 1/2 + 3 e^2 / 20, k' = e^4 / 6) is exact there to 1e-9."""
+        if self.D > self.L:
+            raise ValueError(f"hull diameter D_hull = {self.D} m exceeds its length L_hull = {self.L} m: "
+                             "Lamb's factors here are the prolate spheroid's (D <= L)")
+        e_squared = 1 - (self.b / self.a) ** 2
+        if e_squared < NEAR_SPHERE_E_SQUARED:
+            return 0.5 - 0.3 * e_squared, 0.5 + 0.15 * e_squared, e_squared ** 2 / 6
+        e = math.sqrt(e_squared)
         log_term = math.log((1 + e) / (1 - e))
         alpha0 = 2 * (1 - e ** 2) / e ** 3 * (0.5 * log_term - e)
         beta0 = 1 / e ** 2 - (1 - e ** 2) / (2 * e ** 3) * log_term
@@ -234,7 +249,7 @@ def full_vehicle(hull, s, Cd_cross, fins):
         "munk_factor": 1.0,
         "Yvv": 0.0, "Zww": 0.0, "Mqq": 0.0, "Nrr": 0.0,
         "L_hull": hull.L, "D_hull": hull.D, "Cd_cross": Cd_cross,
-        "hull_lift_slope": ASSUMED["hull_lift_slope"],
+        "hull_lift_slope": ASSUMED["hull_lift_slope_per_slenderness"] * hull.L / hull.D,
         "x_hull_lift": ASSUMED["x_hull_lift_fraction"] * hull.L,
         "x_F": fins["x_F"], "x_B": fins["x_B"], "y_L": fins["y_L"], "y_R": fins["y_R"], "z_P": fins["z_P"],
         "fin_span": ASSUMED["fin_span_gen2"] * s, "fin_chord": ASSUMED["fin_chord_gen2"] * s,

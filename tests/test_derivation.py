@@ -63,8 +63,8 @@ def lamb_potential_integrals(a, b):
     """alpha0, beta0 of a spheroid with semi-axes a (along x), b, b, from their definition
     alpha0 = a b^2 int_0^inf dl / ((a^2 + l)^(3/2) (b^2 + l)),
     beta0  = a b^2 int_0^inf dl / ((a^2 + l)^(1/2) (b^2 + l)^2)   (Lamb, Hydrodynamics, sec. 114)."""
-    alpha = a * b * b * quad(lambda l: 1.0 / ((a * a + l) ** 1.5 * (b * b + l)), 0, math.inf, **QUAD)[0]
-    beta = a * b * b * quad(lambda l: 1.0 / ((a * a + l) ** 0.5 * (b * b + l) ** 2), 0, math.inf, **QUAD)[0]
+    alpha = a * b * b * quad(lambda lam: 1.0 / ((a * a + lam) ** 1.5 * (b * b + lam)), 0, math.inf, **QUAD)[0]
+    beta = a * b * b * quad(lambda lam: 1.0 / ((a * a + lam) ** 0.5 * (b * b + lam) ** 2), 0, math.inf, **QUAD)[0]
     return alpha, beta
 
 

@@ -144,7 +144,7 @@ def test_parameter_set_on_the_command_line(ssp, tmp_path, capsys):
 def test_show_a_block_lists_parameters_inputs_and_outputs(capsys):
     status, out, _ = run_cli(["show", "controller"], capsys)
     assert status == 0
-    line = next(l for l in out.splitlines() if l.strip().startswith("K_z "))
+    line = next(text for text in out.splitlines() if text.strip().startswith("K_z "))
     assert "deg/m" in line and "300" in line and "depth gain of eq. 7" in line
     assert "inputs:" in out and "outputs:" in out and "Phi_bias_LF" in out
     status, out, _ = run_cli(["show", "fins=flapping"], capsys)
@@ -163,7 +163,7 @@ def test_show_an_fmu_lists_what_it_declares(ssp, tmp_path, capsys):
         (tmp_path / "UuvController.fmu").write_bytes(archive.read("resources/UuvController.fmu"))
     status, out, _ = run_cli(["show", str(tmp_path / "UuvController.fmu")], capsys)
     assert status == 0 and "FMI 2.0 co-simulation" in out
-    line = next(l for l in out.splitlines() if l.strip().startswith("K_z "))
+    line = next(text for text in out.splitlines() if text.strip().startswith("K_z "))
     assert "deg/m" in line and "300.0" in line
     (tmp_path / "notes.fmu").write_text("not an archive")
     status, _, err = run_cli(["show", str(tmp_path / "notes.fmu")], capsys)

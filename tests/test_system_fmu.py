@@ -1,8 +1,12 @@
 """Gen2Uuv.fmu, the closed loop as one FMU (`uuv-cosim build --system-fmu`): its interface
 against the blocks it embeds, fmpy's validation, and its dive against our master's with the
 same (Gauss-Seidel) stepping order. The container is simulated by fmpy in a child process
-(tests/hosts/simulate_system_fmu.py), as a single-FMU tool would load it."""
+(tests/hosts/simulate_system_fmu.py), as a single-FMU tool would load it, and by libcosim's
+C API and ecos's CLI as a single FMU, with no Python of theirs (tests/test_portable.py's hosts)."""
+import csv
 import json
+import shutil
+import stat
 import subprocess
 import sys
 import zipfile
@@ -12,6 +16,7 @@ import numpy as np
 import pytest
 from fmpy import read_model_description
 from fmpy.validation import validate_fmu
+from test_portable import compile_host, run_clean, site_packages, values_printed
 
 import cosim
 from cosim.cli import main as cli
@@ -145,3 +150,31 @@ def test_a_wrong_order_and_a_missing_toolbox_are_refused_in_one_line(system_fmu,
     monkeypatch.setitem(sys.modules, "fmu_manipulation_toolbox.assembly", None)
     with pytest.raises(SystemDescriptionError, match="pip install fmu-manipulation-toolbox==2.0"):
         container.build_system_fmu(ssp, tmp_path, ["environment", "controller", "fins", "vehicle", "sensors"])
+
+
+@pytest.fixture(scope="module")
+def our_gauss_seidel_dive():
+    return ours()
+
+
+def test_the_libcosim_c_host_runs_it_as_one_fmu(system_fmu, our_gauss_seidel_dive, tmp_path):
+    libcosimc = site_packages("libcosimpy") / "libcosimc"
+    host = compile_host("libcosim_host.c", tmp_path, libcosimc, "libcosimc.so")
+    printed = values_printed(run_clean([host, "fmu", system_fmu, 0.01, 30.0, "vehicle.depth"], tmp_path))
+    t_ours, depth_ours, _ = our_gauss_seidel_dive
+    assert abs(printed["vehicle.depth"] - at(t_ours, depth_ours, 30.0)) <= 1e-9
+
+
+def test_the_ecos_cli_runs_it_as_one_fmu(system_fmu, our_gauss_seidel_dive, tmp_path):
+    ecos = tmp_path / "ecos"  # the wheel ships the CLI without its executable bit
+    shutil.copy2(site_packages("ecospy") / "binaries" / "ecos", ecos)
+    ecos.chmod(ecos.stat().st_mode | stat.S_IXUSR)
+    fmu = tmp_path / system_fmu.name
+    shutil.copy2(system_fmu, fmu)
+    run_clean([ecos, "simulate", "--path", fmu, "--stepSize", 0.01, "--stopTime", 30.0, "-l", "warn"], tmp_path)
+    with open(fmu.with_suffix(".csv"), newline="") as handle:
+        rows = list(csv.reader(handle, skipinitialspace=True))
+    column = rows[0].index("instance::vehicle.depth[REAL]")
+    depth = np.array([float(row[column]) for row in rows[1:]])  # rows at 0, h, ..., 30 s - h; six decimals
+    t_ours, depth_ours, _ = our_gauss_seidel_dive
+    np.testing.assert_allclose(depth, depth_ours[t_ours < 30.0 - 1e-9], rtol=0, atol=5e-7)

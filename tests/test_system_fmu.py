@@ -125,13 +125,16 @@ def test_a_parameter_set_on_the_fmu_acts_as_our_set(system_fmu, tmp_path):
     assert time_to_90_percent(t, depth, DIVE_DEPTH) > 14.07 + 0.5  # half the gain: clearly slower
 
 
-def test_fmi3_container_of_fmi3_blocks_dives_the_same(system_fmu, tmp_path):
+def test_fmi3_container_of_fmi3_blocks_and_a_mixed_one_dive_the_same(system_fmu, tmp_path):
     fmu3 = build(tmp_path / "fmi3", "--fmi", "3")
     assert read_model_description(str(fmu3)).fmiVersion == "3.0"
     assert validate_fmu(str(fmu3)) == []
+    mixed = build(tmp_path / "mixed", "--fmi", "fins=3")  # one FMI 3.0 block: an FMI 2.0 container
+    assert read_model_description(str(mixed)).fmiVersion == "2.0"
     t2, depth2 = simulate(system_fmu, tmp_path)
-    t3, depth3 = simulate(fmu3, tmp_path)
-    assert abs(at(t3, depth3, 30.0) - at(t2, depth2, 30.0)) <= 1e-9
+    for fmu in (fmu3, mixed):
+        t, depth = simulate(fmu, tmp_path)
+        assert abs(at(t, depth, 30.0) - at(t2, depth2, 30.0)) <= 1e-9, fmu
 
 
 def test_the_container_steps_in_our_masters_order(system_fmu):
@@ -178,3 +181,14 @@ def test_the_ecos_cli_runs_it_as_one_fmu(system_fmu, our_gauss_seidel_dive, tmp_
     depth = np.array([float(row[column]) for row in rows[1:]])  # rows at 0, h, ..., 30 s - h; six decimals
     t_ours, depth_ours, _ = our_gauss_seidel_dive
     np.testing.assert_allclose(depth, depth_ours[t_ours < 30.0 - 1e-9], rtol=0, atol=5e-7)
+
+
+def test_a_variant_chosen_with_use_is_the_block_inside(tmp_path):
+    fmu = build(tmp_path, "--use", "sensors=realistic")
+    sensors = load_system(tmp_path / "gen2_uuv.ssp").components["sensors"]
+    assert sensors.model_description.coSimulation.modelIdentifier == "UuvSensorsRealistic"
+    with zipfile.ZipFile(fmu) as archive:
+        assert "\nUuvSensorsRealistic\n" in archive.read("resources/container.txt").decode()
+    exposed = {name.partition(".")[2] for name in variables(fmu) if name.startswith("sensors.")}
+    declared = {v.name for v in sensors.variables.values() if v.causality in ("parameter", "output")}
+    assert declared <= exposed and len(declared) > len({"depth_m", "roll", "pitch"})

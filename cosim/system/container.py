@@ -42,6 +42,8 @@ def container_fmi_version(block_versions):
 
 
 def _toolbox():
+    """The toolbox's classes, imported only when a container is built: an install without it
+    (the package installed with --no-deps) still runs everything else, and says what to install."""
     try:
         from fmu_manipulation_toolbox.assembly import AssemblyNode
         from fmu_manipulation_toolbox.container import FMUContainerError

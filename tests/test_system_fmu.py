@@ -17,6 +17,8 @@ import pytest
 from fmpy import read_model_description
 from fmpy.validation import validate_fmu
 from test_portable import compile_host, run_clean, site_packages, values_printed
+from test_readme import blocks, command_lines, section
+from test_readme import run as run_readme_command
 
 import cosim
 from cosim.cli import main as cli
@@ -192,3 +194,23 @@ def test_a_variant_chosen_with_use_is_the_block_inside(tmp_path):
     exposed = {name.partition(".")[2] for name in variables(fmu) if name.startswith("sensors.")}
     declared = {v.name for v in sensors.variables.values() if v.causality in ("parameter", "output")}
     assert declared <= exposed and len(declared) > len({"depth_m", "roll", "pitch"})
+
+
+def test_the_readme_commands_run_as_typed_and_give_what_it_says(tmp_path):
+    text = section("## One FMU for single-FMU tools")
+    first_block = "```sh\n" + blocks(text, "sh")[0] + "```"  # the second needs the C hosts of test_portable
+    commands = command_lines(first_block)
+    assert commands[0].startswith("uuv-cosim build --system-fmu") and len(commands) == 5
+    for command in commands:
+        done = run_readme_command(command, tmp_path)
+        assert done.returncode == 0, f"{command}\n{done.stdout}\n{done.stderr}"
+    with open(tmp_path / "dive.csv", newline="") as handle:
+        rows = list(csv.DictReader(handle))
+    t = np.array([float(row["time"]) for row in rows])
+    depth = np.array([float(row["vehicle.depth"]) for row in rows])
+    assert f"reaches 90 % of 40 cm at {time_to_90_percent(t, depth, DIVE_DEPTH):.2f} s" in " ".join(text.split())
+    with open(tmp_path / "dive_Kz150.csv", newline="") as handle:
+        rows = list(csv.DictReader(handle))
+    slower = time_to_90_percent(np.array([float(r["time"]) for r in rows]),
+                                np.array([float(r["vehicle.depth"]) for r in rows]), DIVE_DEPTH)
+    assert f"half the depth gain, at {slower:.2f} s" in " ".join(text.split())

@@ -27,8 +27,9 @@ STEPS = int(round(STOP / STEP))
 
 
 @pytest.fixture(scope="module")
-def built(tmp_path_factory):
-    return cosim.build(tmp_path_factory.mktemp("interop_build"))
+def built(built_ssp):
+    """The session's build of the default variants (builds are byte-reproducible: test_fmus checks)."""
+    return built_ssp
 
 
 @pytest.fixture(scope="module")

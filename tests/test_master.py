@@ -99,8 +99,9 @@ def test_toy_trajectory_matches_hand_formula(ramp_system, algorithm, formula):
 
 # -- (b) the real system's order -----------------------------------------------------------
 @pytest.fixture(scope="module")
-def built(tmp_path_factory):
-    return cosim.build(tmp_path_factory.mktemp("master_build"))
+def built(built_ssp):
+    """The session's build of the default variants (builds are byte-reproducible: test_fmus checks)."""
+    return built_ssp
 
 
 def test_gauss_seidel_order_of_real_system(built):

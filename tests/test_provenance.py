@@ -19,8 +19,9 @@ REPO = Path(__file__).resolve().parents[1]
 
 
 @pytest.fixture(scope="module")
-def ssp(tmp_path_factory):
-    return cosim.build(tmp_path_factory.mktemp("provenance_build"))
+def ssp(built_ssp):
+    """The session's build of the default variants (builds are byte-reproducible: test_fmus checks)."""
+    return built_ssp
 
 
 def run_cli(argv, capsys):

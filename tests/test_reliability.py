@@ -12,11 +12,11 @@ import shutil
 import signal
 import subprocess
 import threading
+import tomllib
 import zipfile
 
 import numpy as np
 import pytest
-import tomllib
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from ssp_edit import edit_parameter_set
@@ -32,8 +32,9 @@ from cosim.system.ssd import load_system
 
 
 @pytest.fixture(scope="module")
-def ssp(tmp_path_factory):
-    return cosim.build(tmp_path_factory.mktemp("reliability_build"))
+def ssp(built_ssp):
+    """The session's build of the default variants (builds are byte-reproducible: test_fmus checks)."""
+    return built_ssp
 
 
 def run_cli(argv, capsys):

@@ -21,8 +21,9 @@ SHORT_DIVE = Path(__file__).with_name("data") / "short_dive.toml"
 
 
 @pytest.fixture(scope="module")
-def ssp(tmp_path_factory):
-    return cosim.build(tmp_path_factory.mktemp("reading_build"))
+def ssp(built_ssp):
+    """The session's build of the default variants (builds are byte-reproducible: test_fmus checks)."""
+    return built_ssp
 
 
 def edited_archive(ssp, folder, member, edit):

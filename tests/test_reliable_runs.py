@@ -27,8 +27,9 @@ POLL_S = 0.02
 
 
 @pytest.fixture(scope="module")
-def ssp(tmp_path_factory):
-    return cosim.build(tmp_path_factory.mktemp("reliable_runs_build"))
+def ssp(built_ssp):
+    """The session's build of the default variants (builds are byte-reproducible: test_fmus checks)."""
+    return built_ssp
 
 
 @pytest.fixture

@@ -7,10 +7,9 @@ spec's :class:`SweepError`).
 """
 import math
 import os
+import tomllib
 import zipfile
 from pathlib import Path
-
-import tomllib
 
 from .errors import ScenarioError, did_you_mean
 

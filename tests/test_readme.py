@@ -41,10 +41,13 @@ def run(command, cwd, timeout=300):
 
 def test_the_quick_start_runs_as_typed_and_prints_what_it_says(tmp_path):
     quick = section("## Quick start")
-    install, first_run = command_lines(quick)[:2]
-    # a fresh Debian or Ubuntu: a venv first (its pip refuses a system install), the light install
-    assert install == "python3 -m venv .venv && . .venv/bin/activate && pip install ."
+    install_and_run, tests = command_lines(quick)[:2]  # two commands: the main job, then the tests
+    # a fresh Debian or Ubuntu: a venv first (its pip refuses a system install)
+    assert install_and_run.startswith('python3 -m venv .venv && . .venv/bin/activate && pip install ".[test]" && ')
+    first_run = install_and_run.split("&&")[-1].strip()
     assert first_run == "uuv-cosim run dive"
+    assert tests == "python -m pytest -q"
+    assert "only `pip install .`" in quick  # the light install a run alone needs
     done = run(first_run, tmp_path)
     assert done.returncode == 0, done.stderr
     for printed in re.findall(r"\n    (\S.*)", quick.split("prints for example")[1].split("\n\n\n")[0]):

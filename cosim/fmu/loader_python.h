@@ -24,12 +24,35 @@
 /* The Python to load: key = value lines of resources/uuv_cosim_python.cfg, then the
  * environment. UUV_COSIM_LIBPYTHON names another Python, so it also drops the
  * file's home and pythonpath (they belong to the Python it replaces). */
-struct runtime { char libpython[PATH_MAX], home[PATH_MAX], pythonpath[8192]; };
+struct runtime {
+    char libpython[PATH_MAX], home[PATH_MAX], pythonpath[8192], preload[8192];
+    int bundled; /* the FMU's own CPython (runtime = bundled): started isolated, loader_bundled.c */
+};
+
+/* A value of the file: a relative path names a file inside the FMU's resources folder. */
+static void config_path(char *out, size_t size, const char *resources, const char *value) {
+    if (*value && *value != '/') snprintf(out, size, "%s/%s", resources, value);
+    else snprintf(out, size, "%s", value);
+}
+
+/* The space-separated relative paths of `value`, each made absolute, ':'-joined. */
+static void config_paths(char *out, size_t size, const char *resources, const char *value) {
+    char copy[8192], *save = NULL, path[PATH_MAX + 64];
+    size_t used = 0;
+    out[0] = '\0';
+    snprintf(copy, sizeof copy, "%s", value);
+    for (char *item = strtok_r(copy, " :", &save); item; item = strtok_r(NULL, " :", &save)) {
+        config_path(path, sizeof path, resources, item);
+        used += (size_t)snprintf(out + used, used < size ? size - used : 0, "%s%s", used ? ":" : "", path);
+    }
+}
 
 static void read_config(const char *file, struct runtime *rt) {
     FILE *f = fopen(file, "r");
-    char line[8192];
+    char line[8192], resources[PATH_MAX];
     if (!f) return;
+    snprintf(resources, sizeof resources, "%s", file);
+    *strrchr(resources, '/') = '\0'; /* the file is <resources>/uuv_cosim_python.cfg */
     while (fgets(line, sizeof line, f)) {
         char *key = line, *eq = strchr(line, '='), *value, *end;
         if (line[0] == '#' || !eq) continue;
@@ -38,9 +61,11 @@ static void read_config(const char *file, struct runtime *rt) {
         for (end = eq; end > key && (end[-1] == ' ' || end[-1] == '\t'); *--end = '\0') {}
         while (*value == ' ' || *value == '\t') value++;
         value[strcspn(value, "\r\n")] = '\0';
-        if (!strcmp(key, "libpython")) snprintf(rt->libpython, sizeof rt->libpython, "%s", value);
-        else if (!strcmp(key, "home")) snprintf(rt->home, sizeof rt->home, "%s", value);
-        else if (!strcmp(key, "pythonpath")) snprintf(rt->pythonpath, sizeof rt->pythonpath, "%s", value);
+        if (!strcmp(key, "libpython")) config_path(rt->libpython, sizeof rt->libpython, resources, value);
+        else if (!strcmp(key, "home")) config_path(rt->home, sizeof rt->home, resources, value);
+        else if (!strcmp(key, "pythonpath")) config_paths(rt->pythonpath, sizeof rt->pythonpath, resources, value);
+        else if (!strcmp(key, "preload")) config_paths(rt->preload, sizeof rt->preload, resources, value);
+        else if (!strcmp(key, "runtime")) rt->bundled = !strcmp(value, "bundled");
     }
     fclose(f);
 }
@@ -51,6 +76,7 @@ static void choose_runtime(const char *config, struct runtime *rt) {
     memset(rt, 0, sizeof *rt);
     if (lib && *lib) snprintf(rt->libpython, sizeof rt->libpython, "%s", lib);
     else read_config(config, rt);
+    if (rt->bundled) return; /* the FMU's own Python takes nothing from the environment */
     if (home) snprintf(rt->home, sizeof rt->home, "%s", home);
     if (path) snprintf(rt->pythonpath, sizeof rt->pythonpath, "%s", path);
 }
@@ -69,8 +95,24 @@ static void adopt_loaded_libpython(void *is_initialized, struct runtime *rt) {
     if (!dladdr(is_initialized, &info) || !info.dli_fname) return;
     if (*rt->libpython && same_file(info.dli_fname, rt->libpython)) return;
     snprintf(rt->libpython, sizeof rt->libpython, "%s", info.dli_fname);
+    rt->bundled = 0; /* another Python: started as the machine's own, below */
     if (!getenv("UUV_COSIM_PYTHONHOME")) rt->home[0] = '\0';
     if (!getenv("UUV_COSIM_PYTHONPATH")) rt->pythonpath[0] = '\0';
+}
+
+/* The libraries the FMU's own Python's extension modules need beyond glibc (zlib, ...),
+ * loaded into the global scope first, so that each module's DT_NEEDED finds them by
+ * name. 1, or 0 after fail(). */
+static int preload_libraries(const struct runtime *rt) {
+    char list[sizeof rt->preload], *save = NULL;
+    snprintf(list, sizeof list, "%s", rt->preload);
+    for (char *path = strtok_r(list, ":", &save); path; path = strtok_r(NULL, ":", &save)) {
+        if (!dlopen(path, RTLD_NOW | RTLD_GLOBAL)) {
+            fail("the FMU's Python runtime is incomplete: cannot load '%s': %s (rebuild the FMU)", path, dlerror());
+            return 0;
+        }
+    }
+    return 1;
 }
 
 /* The handle of the libpython to start in *py (RTLD_DEFAULT, which is NULL: the one
@@ -88,6 +130,7 @@ static int open_libpython(const char *config, struct runtime *rt, void **py) {
              "(set it to the libpython3.x.so of a CPython 3 with its standard library)", config);
         return 0;
     }
+    if (rt->bundled && !preload_libraries(rt)) return 0;
     if (!(*py = dlopen(rt->libpython, RTLD_NOW | RTLD_GLOBAL))) {
         fail("cannot load libpython '%s' (from %s): %s; point UUV_COSIM_LIBPYTHON at the "
              "libpython3.x.so of a CPython 3 with its standard library",
@@ -197,6 +240,43 @@ static int initialize(void *py, const struct runtime *rt) {
         return 0;
     }
     return 1;
+}
+
+#ifndef UUV_COSIM_NO_BUNDLED_PYTHON
+int start_bundled_python(void *py, const char *home, const char *const paths[], size_t n_paths, char *error,
+                         size_t size); /* loader_bundled.c */
+#else /* built where the Python headers were missing: such a build writes no FMU that carries a Python */
+static int start_bundled_python(void *py, const char *home, const char *const paths[], size_t n_paths,
+                                char *error, size_t size) {
+    (void)py, (void)home, (void)paths, (void)n_paths;
+    snprintf(error, size, "this loader was built without the Python headers it needs to start it");
+    return 0;
+}
+#endif
+
+/* Start the FMU's own Python (rt->bundled): its home and every search-path entry must be
+ * there, then loader_bundled.c starts it isolated. 1, or 0 after fail(). */
+static int start_bundled(void *py, const struct runtime *rt) {
+    char list[sizeof rt->pythonpath], *save = NULL, why[1024] = "";
+    const char *paths[16];
+    size_t n = 0;
+    struct sigaction saved[sizeof host_signals / sizeof *host_signals];
+    int started;
+    snprintf(list, sizeof list, "%s", rt->pythonpath);
+    for (char *path = strtok_r(list, ":", &save); path && n < 16; path = strtok_r(NULL, ":", &save))
+        paths[n++] = path;
+    for (size_t i = 0; i < n; i++) {
+        if (access(paths[i], R_OK) != 0) {
+            fail("the FMU's Python runtime is incomplete: %s is missing (rebuild the FMU)", paths[i]);
+            return 0;
+        }
+    }
+    memset(saved, 0, sizeof saved);
+    for (size_t i = 0; i < sizeof host_signals / sizeof *host_signals; i++) sigaction(host_signals[i], NULL, &saved[i]);
+    started = start_bundled_python(py, rt->home, paths, n, why, sizeof why);
+    for (size_t i = 0; i < sizeof host_signals / sizeof *host_signals; i++) sigaction(host_signals[i], &saved[i], NULL);
+    if (!started) fail("the FMU's own Python ('%s', home '%s') did not start: %s", rt->libpython, rt->home, why);
+    return started;
 }
 
 typedef void *PyObj;
@@ -309,7 +389,7 @@ static int start_python(const char *resources) {
              "again (see that FMU's message, then restart the host)", rt.libpython);
         return 0;
     }
-    if (!check_home(py, &rt) || !initialize(py, &rt)) return 0;
+    if (rt.bundled ? !start_bundled(py, &rt) : (!check_home(py, &rt) || !initialize(py, &rt))) return 0;
     usable = check_fmu_imports(py, &rt, resources);
     save_thread(); /* release the GIL: pythonfmu takes it per call (PyGILState_Ensure) */
     return usable;

@@ -31,9 +31,13 @@ import warnings
 from pathlib import Path
 
 from ..errors import PortabilityWarning
+from .runtime import bundled_config, probe_modules, runtime_files
 
 LOADER_SOURCE = Path(__file__).with_name("pythonfmu_loader.c")
 LOADER_HEADERS = (Path(__file__).with_name("loader_python.h"),)  # included by the loader's source
+# the start of the CPython an FMU carries: compiled against this interpreter's headers
+BUNDLED_SOURCE = Path(__file__).with_name("loader_bundled.c")
+PYTHON_CHOICES = ("bundled", "system")  # --python: the FMU carries its CPython, or uses the machine's
 CONFIG_ENTRY = "resources/uuv_cosim_python.cfg"
 REAL_BINARY = "libpythonfmu-export.so"
 PLATFORMS = {2: "linux64", 3: "x86_64-linux"}  # the Linux binaries' folder in FMI 2.0 and 3.0
@@ -95,6 +99,23 @@ def runtime_config(pythonpath=None):
     return "\n".join([*lines, ""])
 
 
+def python_headers():
+    """The folder of this interpreter's Python.h, or None (no development headers)."""
+    folder = Path(sysconfig.get_paths()["include"])
+    return folder if (folder / "Python.h").is_file() else None
+
+
+def bundled_runtime_problem():
+    """Why this interpreter cannot be carried in an FMU, or None."""
+    if sys.platform != "linux":
+        return f"the FMUs carry a Python only on Linux (this is {sys.platform})"
+    if shared_libpython() is None:
+        return f"this Python ({sys.executable}) has no shared libpython"
+    if python_headers() is None:
+        return f"this Python ({sys.executable}) has no development headers (Python.h)"
+    return None
+
+
 def fmi3_headers():
     """The folder of the FMI 3.0 standard headers (fmi3Functions.h, ...) pythonfmu3 ships:
     the FMI 3.0 loader is compiled against them, so every forwarded signature is checked."""
@@ -115,8 +136,9 @@ def compile_loader(fmi=2):
                       "so a host without Python must preload libpython (LD_PRELOAD); see the README",
                       PortabilityWarning, stacklevel=3)
         return None
-    source = b"".join(path.read_bytes() for path in (LOADER_SOURCE, *LOADER_HEADERS))
-    key = (compiler, hashlib.sha256(source).hexdigest(), fmi)
+    source = b"".join(path.read_bytes() for path in (LOADER_SOURCE, *LOADER_HEADERS, BUNDLED_SOURCE))
+    headers = python_headers()
+    key = (compiler, hashlib.sha256(source).hexdigest(), fmi, str(headers))
     if key not in _compiled:
         with tempfile.TemporaryDirectory(prefix="uuv_cosim_loader_") as tmp:
             target = Path(tmp) / "loader.so"
@@ -128,7 +150,15 @@ def compile_loader(fmi=2):
             if fmi == 3:
                 shutil.copytree(fmi3_headers(), Path(tmp) / "fmi3")
                 version_flags = ["-DUUV_COSIM_FMI3", "-Ifmi3"]
-            command = [compiler, *COMPILE_FLAGS, *version_flags, "-o", str(target), "loader.c", "-ldl", "-lpthread"]
+            bundled = []
+            if headers is not None:  # else the loader starts only a Python on the machine
+                shutil.copyfile(BUNDLED_SOURCE, Path(tmp) / "bundled.c")
+                shutil.copytree(headers, Path(tmp) / "python")
+                bundled = ["-Ipython", "bundled.c"]
+            else:
+                version_flags.append("-DUUV_COSIM_NO_BUNDLED_PYTHON")
+            command = [compiler, *COMPILE_FLAGS, *version_flags, "-o", str(target), "loader.c", *bundled,
+                       "-ldl", "-lpthread"]
             done = subprocess.run(command, cwd=tmp, capture_output=True, text=True)
             if done.returncode != 0:
                 warnings.warn(f"compiling the uuv-cosim loader failed ({' '.join(command)}):\n{done.stderr}"
@@ -139,14 +169,27 @@ def compile_loader(fmi=2):
     return _compiled[key]
 
 
-def make_portable(entries, identifier, loader, fmi=2):
+def make_portable(entries, identifier, loader, fmi=2, python="bundled"):
     """Rewrite an FMU's ``{name: bytes}`` entries in place so its Linux binary is
     the loader; ``loader`` from :func:`compile_loader` of the same FMI version
-    (None: leave as built)."""
+    (None: leave as built). ``python``: "bundled", the FMU carries this interpreter
+    (:mod:`cosim.fmu.runtime`); "system", it records this interpreter's files and
+    uses them, or another Python on the machine, where it runs."""
     platform = PLATFORMS[fmi]
     binary = f"binaries/{platform}/{identifier}.so"
     if loader is None or binary not in entries:
         return entries
+    if python == "bundled":
+        problem = bundled_runtime_problem()
+        if problem is None:
+            files = runtime_files(probe_modules(entries, fmi), shared_libpython())
+            entries.update({f"resources/{name}": data for name, data in files.items()})
+            entries[f"binaries/{platform}/{REAL_BINARY}"] = entries.pop(binary)
+            entries[binary] = loader
+            entries[CONFIG_ENTRY] = bundled_config(files, shared_libpython()).encode("utf-8")
+            return entries
+        warnings.warn(f"{problem}: {identifier}.fmu carries no Python and uses one on the machine it runs on "
+                      "(as with --python system)", PortabilityWarning, stacklevel=3)
     if shared_libpython() is None:
         warnings.warn(f"this Python ({sys.executable}) has no shared libpython: {identifier}.fmu records none, "
                       "so a host without Python needs UUV_COSIM_LIBPYTHON set to a libpython3.x.so",

@@ -1,0 +1,230 @@
+"""The CPython an FMU carries, so that it runs on a machine with no Python at all.
+
+``uuv-cosim build`` (``--python bundled``, the default) puts into each FMU, under
+``resources/python-runtime/``:
+
+- ``lib/libpython3.X.so.1.0``: the building interpreter's shared library, stripped;
+- ``lib/python3X.zip``: the standard-library modules the FMU loads, found by running
+  its Python side (:mod:`cosim.fmu.runtime_probe`: interpreter start-up, pythonfmu's
+  Python side, the block's model, the FMI calls of a short run), plus the whole
+  ``encodings`` package (a host's locale may ask for any codec), as the interpreter's
+  own compiled files;
+- ``lib/python3.X/lib-dynload/``: the extension modules among them, stripped, and in
+  ``lib/`` the libraries beyond glibc those need (the loader loads them first);
+- ``LICENSE.txt`` (CPython's licence) and ``RUNTIME.txt``: what was taken from where,
+  with versions and licences.
+
+The loader (``pythonfmu_loader.c``, ``loader_bundled.c``) starts that interpreter
+isolated when the host process has none; a host with an interpreter of its own runs
+the FMU on it. ``--python system`` leaves the runtime out (:mod:`cosim.fmu.portable`).
+"""
+import functools
+import hashlib
+import importlib.util
+import io
+import os
+import shutil
+import subprocess
+import sys
+import sysconfig
+import tempfile
+import zipfile
+from pathlib import Path
+
+from .archive import ZIP_DATE
+
+RUNTIME_FOLDER = "python-runtime"  # under the FMU's resources/: not an importable name, never a package
+PROBE = Path(__file__).with_name("runtime_probe.py")
+GLIBC = ("linux-vdso.so", "ld-linux", "libc.so", "libm.so", "libpthread.so", "libdl.so", "librt.so", "libutil.so")
+# extension modules whose importers fall back without them, left out for the library they
+# would drag in: {module: (library, the modules its importer falls back on)}. hashlib uses
+# its built-in hashes (and logs an error for each one missing), shutil and zipfile do
+# without bzip2 and xz
+OPTIONAL_EXTENSIONS = {
+    "_hashlib": ("libcrypto (OpenSSL)", ("_md5", "_sha1", "_sha256", "_sha512", "_sha3", "_blake2")),
+    "_ssl": ("libssl (OpenSSL)", ()), "_bz2": ("libbz2", ()), "_lzma": ("liblzma", ())}
+LIBRARY_LICENCES = {"libz.so": "Zlib", "libuuid.so": "BSD-3-Clause", "libffi.so": "MIT", "libexpat.so": "MIT"}
+ALWAYS_PACKAGES = ("encodings",)
+VERSION = f"{sys.version_info.major}.{sys.version_info.minor}"
+ZIP_NAME = f"lib/python{sys.version_info.major}{sys.version_info.minor}.zip"
+DYNLOAD = f"lib/python{VERSION}/lib-dynload"
+
+
+def stdlib_folder():
+    return Path(sysconfig.get_paths()["stdlib"])
+
+
+def dynload_folder():
+    return Path(sysconfig.get_config_var("DESTSHARED") or stdlib_folder() / "lib-dynload")
+
+
+def probe_modules(entries, fmi):
+    """``[(module name, origin)]`` of every module an FMU of ``{name: bytes}`` entries loads
+    on this interpreter, by running its Python side in an isolated child process."""
+    resource_entries = tuple(sorted((name, data) for name, data in entries.items() if name.startswith("resources/")))
+    return _probe(resource_entries, fmi)
+
+
+@functools.lru_cache(maxsize=64)
+def _probe(resource_entries, fmi):
+    with tempfile.TemporaryDirectory(prefix="uuv_cosim_probe_") as tmp:
+        for name, data in resource_entries:
+            target = Path(tmp, name)
+            target.parent.mkdir(parents=True, exist_ok=True)
+            target.write_bytes(data)
+        done = subprocess.run([sys.executable, "-I", "-S", str(PROBE), str(Path(tmp, "resources")), str(fmi)],
+                              capture_output=True, text=True, cwd=tmp)
+    if done.returncode != 0:
+        raise RuntimeError(f"running the FMU's Python side to find the modules it needs failed "
+                           f"({PROBE.name}, exit {done.returncode}):\n{done.stderr}")
+    modules = []
+    for line in done.stdout.splitlines():
+        name, origin, _kind = line.split("\t")
+        if origin != "-":
+            modules.append((name, origin))
+    return tuple(modules)
+
+
+def _compiled_source(path):
+    """The interpreter's own compiled file of ``path`` when it is current, else a fresh
+    compilation (an unchecked hash-based pyc: zipimport runs it as it is)."""
+    cached = Path(importlib.util.cache_from_source(str(path)))
+    source = path.read_bytes()
+    if cached.is_file():
+        data = cached.read_bytes()
+        stat = path.stat()
+        header_ok = (len(data) > 16 and data[:4] == importlib.util.MAGIC_NUMBER and data[4:8] == b"\0\0\0\0"
+                     and int.from_bytes(data[8:12], "little") == int(stat.st_mtime) & 0xFFFFFFFF
+                     and int.from_bytes(data[12:16], "little") == stat.st_size & 0xFFFFFFFF)
+        if header_ok:
+            return data
+    code = compile(source, str(path), "exec", dont_inherit=True)
+    return importlib._bootstrap_external._code_to_hash_pyc(code, importlib.util.source_hash(source), False)
+
+
+def _standard_library(modules):
+    """``({zip name: source path}, {extension file name: path})`` of the modules that come
+    from this interpreter's standard library."""
+    stdlib, dynload = stdlib_folder().resolve(), dynload_folder().resolve()
+    sources, extensions = {}, {}
+    for name, origin in modules:
+        path = Path(origin).resolve()
+        if path.parent == dynload:
+            if name in OPTIONAL_EXTENSIONS:
+                for fallback in OPTIONAL_EXTENSIONS[name][1]:
+                    found = sorted(dynload.glob(f"{fallback}.*.so"))
+                    extensions.update((file.name, file) for file in found)
+            else:
+                extensions[path.name] = path
+        elif path.suffix == ".py" and path.is_relative_to(stdlib) and "site-packages" not in path.parts:
+            sources[path.relative_to(stdlib).with_suffix(".pyc").as_posix()] = path
+    for package in ALWAYS_PACKAGES:
+        for path in sorted((stdlib / package).rglob("*.py")):
+            sources[path.relative_to(stdlib).with_suffix(".pyc").as_posix()] = path
+    return sources, extensions
+
+
+@functools.lru_cache(maxsize=32)
+def _stripped(path):
+    """The bytes of a shared library without its symbol tables (``strip``; as it is without one)."""
+    strip = shutil.which("strip")
+    if strip is None:
+        return Path(path).read_bytes()
+    with tempfile.TemporaryDirectory(prefix="uuv_cosim_strip_") as tmp:
+        target = Path(tmp, Path(path).name)
+        subprocess.run([strip, "--strip-unneeded", "-o", str(target), str(path)], check=True, capture_output=True)
+        return target.read_bytes()
+
+
+def _needed_libraries(paths):
+    """{soname: path} of the libraries beyond glibc that the shared objects ``paths`` need."""
+    needed = {}
+    for path in paths:
+        done = subprocess.run(["ldd", str(path)], capture_output=True, text=True)
+        for line in done.stdout.splitlines():
+            name, arrow, rest = line.strip().partition(" => ")
+            if arrow and not name.startswith(GLIBC) and rest.split(" (")[0].startswith("/"):
+                needed[name] = Path(rest.split(" (")[0])
+    return needed
+
+
+def _zip(files):
+    buffer = io.BytesIO()
+    # stored, not deflated: zipimport then needs no zlib, and the FMU's own archive compresses it
+    with zipfile.ZipFile(buffer, "w", compression=zipfile.ZIP_STORED) as archive:
+        for name in sorted(files):
+            info = zipfile.ZipInfo(name, date_time=ZIP_DATE)
+            info.external_attr = 0o644 << 16
+            archive.writestr(info, files[name])
+    return buffer.getvalue()
+
+
+def libpython_name(libpython):
+    return Path(libpython).name
+
+
+def runtime_files(modules, libpython):
+    """``{path under resources/: bytes}`` of the runtime for the probed ``modules``."""
+    return dict(_runtime_files(tuple(modules), str(libpython)))
+
+
+@functools.lru_cache(maxsize=16)
+def _runtime_files(modules, libpython):
+    sources, extensions = _standard_library(modules)
+    libraries = _needed_libraries(extensions.values())
+    root = RUNTIME_FOLDER
+    files = {f"{root}/lib/{libpython_name(libpython)}": _stripped(libpython),
+             f"{root}/{ZIP_NAME}": _zip({name: _compiled_source(path) for name, path in sources.items()})}
+    files.update({f"{root}/{DYNLOAD}/{name}": _stripped(path) for name, path in sorted(extensions.items())})
+    files.update({f"{root}/lib/{soname}": _stripped(path) for soname, path in sorted(libraries.items())})
+    licence = stdlib_folder() / "LICENSE.txt"
+    if licence.is_file():
+        files[f"{root}/LICENSE.txt"] = licence.read_bytes()
+    files[f"{root}/RUNTIME.txt"] = _record(sources, extensions, libraries, libpython, files).encode("utf-8")
+    return tuple(sorted(files.items()))
+
+
+def _record(sources, extensions, libraries, libpython, files):
+    def digest(name):
+        return hashlib.sha256(files[f"{RUNTIME_FOLDER}/{name}"]).hexdigest()[:16]
+
+    lines = [
+        "# The CPython this FMU carries, started by the uuv-cosim loader in a host without Python",
+        f"python = CPython {sys.version.split()[0]} ({sys.version.split(' ', 1)[1]}), from {sys.base_prefix}",
+        "licence = PSF-2.0 (CPython's LICENSE.txt, beside this file)",
+        f"libpython = lib/{libpython_name(libpython)} (stripped from {libpython}; sha256 {digest('lib/' + libpython_name(libpython))}...)",
+        f"standard library = {ZIP_NAME}: {len(sources)} compiled modules (found by running this FMU, "
+        f"and the packages {', '.join(ALWAYS_PACKAGES)}); sha256 {digest(ZIP_NAME)}...",
+        f"extension modules = {DYNLOAD}: {', '.join(sorted(extensions)) or 'none'}",
+        "left out = " + ", ".join(f"{name} (needs {library}; its importers do without it)"
+                                  for name, (library, _) in OPTIONAL_EXTENSIONS.items()),
+    ]
+    for soname, path in sorted(libraries.items()):
+        licence = next((value for prefix, value in LIBRARY_LICENCES.items() if soname.startswith(prefix)),
+                       "see the licence of the system package that holds it")
+        lines.append(f"library = lib/{soname} (from {path.resolve()}; licence {licence})")
+    return "\n".join([*lines, ""])
+
+
+def bundled_config(files, libpython):
+    """The text of ``resources/uuv_cosim_python.cfg`` for an FMU carrying the runtime
+    ``files`` (paths relative to resources/, so the FMU runs from any folder)."""
+    root = RUNTIME_FOLDER
+    preload = " ".join(name.removeprefix(f"{root}/") for name in files
+                       if name.startswith(f"{root}/lib/") and ".so." in name
+                       and not name.endswith(libpython_name(libpython)))
+    lines = [
+        "# The Python that the uuv-cosim loader (the FMU's Linux binary) starts in a host without Python",
+        "# of its own: the CPython this FMU carries in resources/python-runtime/ (RUNTIME.txt says which),",
+        "# started isolated (no PYTHON* variables, no site-packages). A host with Python runs the FMU on its",
+        "# own interpreter. UUV_COSIM_LIBPYTHON (another libpython) overrides this file. Paths are relative",
+        "# to the FMU's resources folder. Written by `uuv-cosim build`.",
+        "runtime = bundled",
+        f"python = {sys.version.split()[0]}",
+        f"libpython = {root}/lib/{libpython_name(libpython)}",
+        f"home = {root}",
+        f"pythonpath = {root}/{ZIP_NAME} {root}/{DYNLOAD}",
+    ]
+    if preload:
+        lines.append("preload = " + " ".join(f"{root}/{name}" for name in preload.split()))
+    return "\n".join([*lines, ""])

@@ -1,4 +1,7 @@
-"""The built FMUs in hosts with no Python of their own, in a clean environment.
+"""The lean FMUs (``uuv-cosim build --python system``) in hosts with no Python of their
+own, in a clean environment: they use a Python on the machine (the one that built them,
+or one the ``UUV_COSIM_*`` variables name). The FMUs that carry their own Python (the
+default build) are tested in a sandbox with no Python at all in test_bundled_python.py.
 
 Every host here is a C or C++ program (ecos's CLI, and small C hosts on
 libcosim's and ecos's C APIs compiled from ``tests/hosts/`` with cc), started
@@ -82,7 +85,7 @@ def values_printed(stdout):
 def built(tmp_path_factory):
     """(the .ssp, {block: .fmu}) of a fresh build."""
     out = tmp_path_factory.mktemp("portable_build")
-    ssp = cosim.build(out)
+    ssp = cosim.build(out, python="system")
     return ssp, {block: out / "fmus" / f"{VARIANTS[block][variant].identifier}.fmu"
                  for block, variant in DEFAULT_VARIANTS.items()}
 

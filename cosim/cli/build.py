@@ -4,6 +4,7 @@ from pathlib import Path
 
 from ..catalog import PARAMETER_SETS, parse_fmi
 from ..files import WriteFailed
+from ..fmu.portable import PYTHON_CHOICES
 from ..master.execution import Execution
 from ..runner.outputs import check_output_folder
 from ..system.container import SYSTEM_FMU_NAME, build_system_fmu, container_fmi_version
@@ -22,6 +23,9 @@ def add_arguments(parser):
     parser.add_argument("--system-fmu", action="store_true",
                         help=f"also write DIR/{SYSTEM_FMU_NAME}: the closed loop as one co-simulation FMU "
                              "(FMI 3.0 when every block is, else FMI 2.0)")
+    parser.add_argument("--python", default=PYTHON_CHOICES[0], choices=PYTHON_CHOICES,
+                        help="bundled (default): each FMU carries its own CPython and runs on a machine with no "
+                             "Python; system: lean FMUs that use a Python on the machine they run on")
     parser.add_argument("--parameter-set", default=PARAMETER_SETS[0], choices=PARAMETER_SETS,
                         help=f"the start values of {SYSTEM_FMU_NAME}'s parameters (default: {PARAMETER_SETS[0]})")
 
@@ -29,7 +33,7 @@ def add_arguments(parser):
 def run(args):
     check_output_folder(args.out, "--out")
     try:
-        path = build(Path(args.out), use=args.use, fmi=args.fmi)
+        path = build(Path(args.out), use=args.use, fmi=args.fmi, python=args.python)
         print(f"built {path} and the FMUs in {Path(args.out) / 'fmus'}")
         if args.system_fmu:
             system_fmu = build_system_fmu(path, Path(args.out), gauss_seidel_order(path),

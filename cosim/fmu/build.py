@@ -29,7 +29,7 @@ from pathlib import Path
 from ..catalog import DEFAULT_VARIANTS, VARIANTS, fmi_version
 from ..files import replace_file
 from .archive import write_archive
-from .portable import compile_loader, make_portable
+from .portable import PYTHON_CHOICES, compile_loader, make_portable
 from .sources import SOURCE_ROOT, bundled_files
 
 ENTRY_TEMPLATE = '''"""FMU entry point written by `uuv-cosim build`; the model is in package {package}."""
@@ -84,7 +84,7 @@ def _stage(recipe, staging, fmi):
     return entry, package_dir
 
 
-def _finish(path, recipe, loader, fmi):
+def _finish(path, recipe, loader, fmi, python):
     """Swap in the portable loader and rewrite the archive reproducibly."""
     with zipfile.ZipFile(path) as archive:
         entries = {info.filename: archive.read(info) for info in archive.infolist()}
@@ -92,14 +92,23 @@ def _finish(path, recipe, loader, fmi):
         # pythonfmu3 adds its C++ wrapper as sources/; FMI 3.0 reserves that folder for sources
         # the FMU can be compiled from (with a buildDescription.xml), which these are not
         entries = {name: data for name, data in entries.items() if not name.startswith("sources/")}
-    write_archive(path, make_portable(entries, recipe.identifier, loader, fmi))
+    write_archive(path, make_portable(entries, recipe.identifier, loader, fmi, python))
 
 
-def build_fmu(recipe, out_dir, fmi=2):
+def check_python(python):
+    if python not in PYTHON_CHOICES:
+        raise ValueError(f"python={python!r}: expected one of {', '.join(PYTHON_CHOICES)} (the FMU carries "
+                         "its own CPython, or uses the one on the machine it runs on)")
+    return python
+
+
+def build_fmu(recipe, out_dir, fmi=2, python=PYTHON_CHOICES[0]):
     """Build one FMU of FMI version ``fmi`` (2 or 3) into ``out_dir``; returns its path
     (``<identifier>.fmu``). Its Linux binary is the portable loader (:mod:`cosim.fmu.portable`,
-    compiled once per process and FMI version) where a C compiler exists."""
+    compiled once per process and FMI version) where a C compiler exists; ``python``:
+    "bundled", the FMU carries this CPython (:mod:`cosim.fmu.runtime`), or "system"."""
     fmi = fmi_version(fmi)
+    check_python(python)
     if fmi == 3:
         from pythonfmu3.builder import FmuBuilder
     else:
@@ -130,16 +139,18 @@ def build_fmu(recipe, out_dir, fmi=2):
                 del sys.modules[name]
             while str(staging) in sys.path:
                 sys.path.remove(str(staging))
-        _finish(built, recipe, compile_loader(fmi), fmi)
+        _finish(built, recipe, compile_loader(fmi), fmi, python)
         replace_file(built, destination)
     return destination
 
 
-def build_fmus(out_dir, recipes=None, fmi=2):
+def build_fmus(out_dir, recipes=None, fmi=2, python=PYTHON_CHOICES[0]):
     """Build every recipe's FMU into ``out_dir`` (default: each block's default
     variant, see :mod:`cosim.catalog`); returns {block: path}. ``fmi``: the FMI
-    version of every FMU (2 or 3), or {block: version} (blocks not named: 2)."""
+    version of every FMU (2 or 3), or {block: version} (blocks not named: 2);
+    ``python``: as for :func:`build_fmu`."""
+    check_python(python)
     if recipes is None:
         recipes = [VARIANTS[block][name] for block, name in DEFAULT_VARIANTS.items()]
     versions = fmi if isinstance(fmi, dict) else {recipe.block: fmi for recipe in recipes}
-    return {recipe.block: build_fmu(recipe, out_dir, versions.get(recipe.block, 2)) for recipe in recipes}
+    return {recipe.block: build_fmu(recipe, out_dir, versions.get(recipe.block, 2), python) for recipe in recipes}

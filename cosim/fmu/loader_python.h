@@ -19,7 +19,9 @@
  * (check_fmu_imports). An interpreter the loader starts is never finalized:
  * see release_python_state() in pythonfmu_loader.c.
  */
+#include <elf.h>
 #include <signal.h>
+#include <sys/stat.h>
 
 /* The Python to load: key = value lines of resources/uuv_cosim_python.cfg, then the
  * environment. UUV_COSIM_LIBPYTHON names another Python, so it also drops the
@@ -100,6 +102,31 @@ static void adopt_loaded_libpython(void *is_initialized, struct runtime *rt) {
     if (!getenv("UUV_COSIM_PYTHONPATH")) rt->pythonpath[0] = '\0';
 }
 
+/* dlopen maps a shared library's segments as its header describes them: a truncated file
+ * (a partial copy, a full disk) then ends the host with SIGBUS at the first touch of a
+ * page past its end. Whether it is there and every segment lies within the file; 1, or 0
+ * after fail(). */
+static int whole_shared_library(const char *path) {
+    Elf64_Ehdr header;
+    Elf64_Phdr segment;
+    struct stat st;
+    FILE *f = fopen(path, "rb");
+    int whole = f && fstat(fileno(f), &st) == 0 && fread(&header, sizeof header, 1, f) == 1 &&
+                !memcmp(header.e_ident, ELFMAG, SELFMAG) && header.e_ident[EI_CLASS] == ELFCLASS64 &&
+                header.e_phentsize == sizeof segment &&
+                header.e_phoff + (Elf64_Off)header.e_phnum * sizeof segment <= (Elf64_Off)st.st_size;
+    for (int i = 0; whole && i < header.e_phnum; i++) {
+        whole = fseek(f, (long)(header.e_phoff + (Elf64_Off)i * sizeof segment), SEEK_SET) == 0 &&
+                fread(&segment, sizeof segment, 1, f) == 1 &&
+                (segment.p_type != PT_LOAD || segment.p_offset + segment.p_filesz <= (Elf64_Off)st.st_size);
+    }
+    if (f) fclose(f);
+    if (!f) fail("the FMU's Python runtime is incomplete: %s is missing (rebuild the FMU)", path);
+    else if (!whole) fail("the FMU's Python runtime is damaged: '%s' is not a whole 64-bit shared library "
+                          "(truncated? copy or rebuild the FMU)", path);
+    return whole;
+}
+
 /* The libraries the FMU's own Python's extension modules need beyond glibc (zlib, ...),
  * loaded into the global scope first, so that each module's DT_NEEDED finds them by
  * name. 1, or 0 after fail(). */
@@ -107,6 +134,7 @@ static int preload_libraries(const struct runtime *rt) {
     char list[sizeof rt->preload], *save = NULL;
     snprintf(list, sizeof list, "%s", rt->preload);
     for (char *path = strtok_r(list, ":", &save); path; path = strtok_r(NULL, ":", &save)) {
+        if (!whole_shared_library(path)) return 0;
         if (!dlopen(path, RTLD_NOW | RTLD_GLOBAL)) {
             fail("the FMU's Python runtime is incomplete: cannot load '%s': %s (rebuild the FMU)", path, dlerror());
             return 0;
@@ -130,7 +158,7 @@ static int open_libpython(const char *config, struct runtime *rt, void **py) {
              "(set it to the libpython3.x.so of a CPython 3 with its standard library)", config);
         return 0;
     }
-    if (rt->bundled && !preload_libraries(rt)) return 0;
+    if (rt->bundled && (!preload_libraries(rt) || !whole_shared_library(rt->libpython))) return 0;
     if (!(*py = dlopen(rt->libpython, RTLD_NOW | RTLD_GLOBAL))) {
         fail("cannot load libpython '%s' (from %s): %s; point UUV_COSIM_LIBPYTHON at the "
              "libpython3.x.so of a CPython 3 with its standard library",

@@ -138,14 +138,18 @@ def _stripped(path):
 
 def _needed_libraries(paths):
     """{soname: path} of the libraries beyond glibc that the shared objects ``paths`` need."""
-    needed = {}
-    for path in paths:
-        done = subprocess.run(["ldd", str(path)], capture_output=True, text=True)
-        for line in done.stdout.splitlines():
-            name, arrow, rest = line.strip().partition(" => ")
-            if arrow and not name.startswith(GLIBC) and rest.split(" (")[0].startswith("/"):
-                needed[name] = Path(rest.split(" (")[0])
-    return needed
+    return dict(item for path in paths for item in _libraries_of(path))
+
+
+@functools.lru_cache(maxsize=256)
+def _libraries_of(path):
+    done = subprocess.run(["ldd", str(path)], capture_output=True, text=True)
+    needed = []
+    for line in done.stdout.splitlines():
+        name, arrow, rest = line.strip().partition(" => ")
+        if arrow and not name.startswith(GLIBC) and rest.split(" (")[0].startswith("/"):
+            needed.append((name, Path(rest.split(" (")[0])))
+    return tuple(needed)
 
 
 def _zip(files):
@@ -165,12 +169,13 @@ def libpython_name(libpython):
 
 def runtime_files(modules, libpython):
     """``{path under resources/: bytes}`` of the runtime for the probed ``modules``."""
-    return dict(_runtime_files(tuple(modules), str(libpython)))
+    sources, extensions = _standard_library(modules)
+    return dict(_runtime_files(tuple(sorted(sources.items())), tuple(sorted(extensions.items())), str(libpython)))
 
 
 @functools.lru_cache(maxsize=16)
-def _runtime_files(modules, libpython):
-    sources, extensions = _standard_library(modules)
+def _runtime_files(sources, extensions, libpython):
+    sources, extensions = dict(sources), dict(extensions)
     libraries = _needed_libraries(extensions.values())
     root = RUNTIME_FOLDER
     files = {f"{root}/lib/{libpython_name(libpython)}": _stripped(libpython),

@@ -11,18 +11,21 @@ from ..catalog import PARAMETER_SETS, parse_fmi, parse_use
 from ..files import files_in_place, refuse_link
 from ..fmu.archive import write_archive
 from ..fmu.build import build_fmus
+from ..fmu.portable import PYTHON_CHOICES
 from .interface import check_choice
 from .ssd import NS, SSD_TEMPLATE, SSP_NAME, parse_ssd
 from .ssv import ssv_file_name, write_ssv
 
 
-def build(out_dir, use=None, fmi=None):
+def build(out_dir, use=None, fmi=None, python=PYTHON_CHOICES[0]):
     """Build the FMUs and the system's .ssp into ``out_dir``; returns the .ssp path.
 
     use  {block: variant name or .fmu path} or ["block=variant", ...]; None: the
          default variant of every block (``uuv-cosim list`` shows them).
     fmi  the FMI version of the FMUs built: 2 (None: the default) or 3, or
          {block: version} (or ["fins=3", ...]) for a system of both.
+    python  "bundled" (the default): each FMU carries this CPython and runs on a
+         machine with no Python; "system": it uses a Python on that machine.
     Raises VariantError listing every interface mismatch of a chosen FMU.
     """
     out_dir = Path(out_dir)
@@ -30,7 +33,7 @@ def build(out_dir, use=None, fmi=None):
     versions = parse_fmi(fmi)
     recipes = [c.recipe for c in choices.values() if c.recipe is not None]
     refuse_link(out_dir / "fmus")  # the FMUs would land wherever it points, outside out_dir
-    built = build_fmus(out_dir / "fmus", recipes, fmi=versions)
+    built = build_fmus(out_dir / "fmus", recipes, fmi=versions, python=python)
     template = parse_ssd(SSD_TEMPLATE)
     components = {}
     for block, choice in choices.items():

@@ -21,13 +21,22 @@ from pathlib import Path
 import numpy as np
 import pytest
 from fmpy import read_model_description
+from test_portable import (
+    BLOCK_OUTPUT,
+    STEP,
+    STOP,
+    compile_host,
+    read_ecos_csv,
+    run_clean,
+    site_packages,
+    under_valgrind,
+    values_printed,
+)
 
 import cosim
 from cosim.catalog import DEFAULT_VARIANTS, VARIANTS
 from cosim.fmu import portable, runtime
 from cosim.fmu.build import build_fmu
-from test_portable import (BLOCK_OUTPUT, STEP, STOP, compile_host, read_ecos_csv, run_clean, site_packages,
-                           under_valgrind, values_printed)
 
 MAX_FMU_BYTES = 8 * 1024 * 1024
 
@@ -127,9 +136,10 @@ def instantiate(hosts, unpacked, place, *steps, check=True):
 
 def test_the_sandbox_has_no_python(hosts, place):
     """The control: no interpreter, no libpython, not this machine's, in the sandbox."""
-    probe = (f"[ -e {sys.base_prefix} ] && echo found {sys.base_prefix}; [ -e {sys.prefix} ] && echo found {sys.prefix}; "
-             "find -L /usr /tmp -type f -size +0 \\( -name 'libpython3*.so*' -o -name 'python3*' ! -name '*-config' -path '*/bin/*' "
-             "-o -name os.py \\) 2>/dev/null; echo checked")
+    probe = (f"[ -e {sys.base_prefix} ] && echo found {sys.base_prefix}; "
+             f"[ -e {sys.prefix} ] && echo found {sys.prefix}; "
+             "find -L /usr /tmp -type f -size +0 \\( -name 'libpython3*.so*' -o -name os.py "
+             "-o -name 'python3*' ! -name '*-config' -path '*/bin/*' \\) 2>/dev/null; echo checked")
     done = run_sandboxed(["/bin/sh", "-c", probe], place)
     assert done.stdout.strip() == "checked", done.stdout
 
@@ -321,8 +331,9 @@ def test_every_fmu_carries_a_runtime_within_8_mb(built, place):
 
 def test_the_build_is_byte_identical_from_process_to_process(tmp_path):
     """Each in a fresh process (the modules, the compiled files and the stripped libraries found anew)."""
-    script = ("import sys; from cosim.catalog import VARIANTS, DEFAULT_VARIANTS; from cosim.fmu.build import build_fmu; "
-              "[build_fmu(VARIANTS['sensors'][DEFAULT_VARIANTS['sensors']], f'{sys.argv[1]}/fmi{f}', fmi=f) for f in (2, 3)]")
+    script = ("import sys; from cosim.catalog import VARIANTS, DEFAULT_VARIANTS; "
+              "from cosim.fmu.build import build_fmu; recipe = VARIANTS['sensors'][DEFAULT_VARIANTS['sensors']]; "
+              "[build_fmu(recipe, f'{sys.argv[1]}/fmi{f}', fmi=f) for f in (2, 3)]")
     digests = []
     for attempt in ("first", "second"):
         subprocess.run([sys.executable, "-c", script, str(tmp_path / attempt)], check=True, capture_output=True)

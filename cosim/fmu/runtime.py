@@ -22,7 +22,6 @@ import functools
 import hashlib
 import importlib.util
 import io
-import os
 import shutil
 import subprocess
 import sys
@@ -48,6 +47,12 @@ ALWAYS_PACKAGES = ("encodings",)
 VERSION = f"{sys.version_info.major}.{sys.version_info.minor}"
 ZIP_NAME = f"lib/python{sys.version_info.major}{sys.version_info.minor}.zip"
 DYNLOAD = f"lib/python{VERSION}/lib-dynload"
+
+
+def needed_in_a_python_host(name):
+    """Whether an FMU's file ``name`` is used in a process that has its own interpreter
+    (fmpy, our master): all but the carried runtime, which such a process never starts."""
+    return not name.startswith(f"resources/{RUNTIME_FOLDER}/")
 
 
 def stdlib_folder():
@@ -163,8 +168,30 @@ def _zip(files):
     return buffer.getvalue()
 
 
-def libpython_name(libpython):
-    return Path(libpython).name
+@functools.lru_cache(maxsize=32)
+def _licence_text(library):
+    """The copyright file of the Debian package that holds ``library`` (its licence), or None."""
+    query = shutil.which("dpkg-query")
+    if query is None:
+        return None
+    path = str(Path(library).resolve())
+    # with merged /usr, dpkg may know the file under /lib
+    candidates = [path, path.removeprefix("/usr")] if path.startswith("/usr/lib/") else [path]
+    package = ""
+    for candidate in candidates:
+        done = subprocess.run([query, "-S", candidate], capture_output=True, text=True)
+        if done.returncode == 0:
+            package = done.stdout.partition(":")[0].strip()
+            break
+    copyright_file = Path("/usr/share/doc", package, "copyright")
+    return copyright_file.read_bytes() if package and copyright_file.is_file() else None
+
+
+def carried_libraries(files, libpython):
+    """The runtime's libraries beyond libpython (``lib/<soname>``), which the loader loads first."""
+    folder = f"{RUNTIME_FOLDER}/lib/"
+    return [name for name in sorted(files) if name.startswith(folder) and "/" not in name[len(folder):]
+            and ".so" in name and name != folder + Path(libpython).name]
 
 
 def runtime_files(modules, libpython):
@@ -178,10 +205,13 @@ def _runtime_files(sources, extensions, libpython):
     sources, extensions = dict(sources), dict(extensions)
     libraries = _needed_libraries(extensions.values())
     root = RUNTIME_FOLDER
-    files = {f"{root}/lib/{libpython_name(libpython)}": _stripped(libpython),
+    files = {f"{root}/lib/{Path(libpython).name}": _stripped(libpython),
              f"{root}/{ZIP_NAME}": _zip({name: _compiled_source(path) for name, path in sources.items()})}
     files.update({f"{root}/{DYNLOAD}/{name}": _stripped(path) for name, path in sorted(extensions.items())})
     files.update({f"{root}/lib/{soname}": _stripped(path) for soname, path in sorted(libraries.items())})
+    for soname, path in sorted(libraries.items()):
+        if (text := _licence_text(path)) is not None:
+            files[f"{root}/licences/{soname}.txt"] = text
     licence = stdlib_folder() / "LICENSE.txt"
     if licence.is_file():
         files[f"{root}/LICENSE.txt"] = licence.read_bytes()
@@ -197,7 +227,8 @@ def _record(sources, extensions, libraries, libpython, files):
         "# The CPython this FMU carries, started by the uuv-cosim loader in a host without Python",
         f"python = CPython {sys.version.split()[0]} ({sys.version.split(' ', 1)[1]}), from {sys.base_prefix}",
         "licence = PSF-2.0 (CPython's LICENSE.txt, beside this file)",
-        f"libpython = lib/{libpython_name(libpython)} (stripped from {libpython}; sha256 {digest('lib/' + libpython_name(libpython))}...)",
+        f"libpython = lib/{Path(libpython).name} (stripped from {libpython}; "
+        f"sha256 {digest('lib/' + Path(libpython).name)}...)",
         f"standard library = {ZIP_NAME}: {len(sources)} compiled modules (found by running this FMU, "
         f"and the packages {', '.join(ALWAYS_PACKAGES)}); sha256 {digest(ZIP_NAME)}...",
         f"extension modules = {DYNLOAD}: {', '.join(sorted(extensions)) or 'none'}",
@@ -206,8 +237,9 @@ def _record(sources, extensions, libraries, libpython, files):
     ]
     for soname, path in sorted(libraries.items()):
         licence = next((value for prefix, value in LIBRARY_LICENCES.items() if soname.startswith(prefix)),
-                       "see the licence of the system package that holds it")
-        lines.append(f"library = lib/{soname} (from {path.resolve()}; licence {licence})")
+                       "that of the system package it came from")
+        text = f", its text in licences/{soname}.txt" if f"{RUNTIME_FOLDER}/licences/{soname}.txt" in files else ""
+        lines.append(f"library = lib/{soname} (from {path.resolve()}; licence {licence}{text})")
     return "\n".join([*lines, ""])
 
 
@@ -215,9 +247,7 @@ def bundled_config(files, libpython):
     """The text of ``resources/uuv_cosim_python.cfg`` for an FMU carrying the runtime
     ``files`` (paths relative to resources/, so the FMU runs from any folder)."""
     root = RUNTIME_FOLDER
-    preload = " ".join(name.removeprefix(f"{root}/") for name in files
-                       if name.startswith(f"{root}/lib/") and ".so." in name
-                       and not name.endswith(libpython_name(libpython)))
+    preload = carried_libraries(files, libpython)
     lines = [
         "# The Python that the uuv-cosim loader (the FMU's Linux binary) starts in a host without Python",
         "# of its own: the CPython this FMU carries in resources/python-runtime/ (RUNTIME.txt says which),",
@@ -226,10 +256,10 @@ def bundled_config(files, libpython):
         "# to the FMU's resources folder. Written by `uuv-cosim build`.",
         "runtime = bundled",
         f"python = {sys.version.split()[0]}",
-        f"libpython = {root}/lib/{libpython_name(libpython)}",
+        f"libpython = {root}/lib/{Path(libpython).name}",
         f"home = {root}",
         f"pythonpath = {root}/{ZIP_NAME} {root}/{DYNLOAD}",
     ]
     if preload:
-        lines.append("preload = " + " ".join(f"{root}/{name}" for name in preload.split()))
+        lines.append("preload = " + " ".join(preload))
     return "\n".join([*lines, ""])

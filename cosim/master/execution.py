@@ -20,6 +20,7 @@ from typing import Dict
 from fmpy import extract
 
 from ..errors import Interrupted, RunError
+from ..fmu.runtime import needed_in_a_python_host
 from ..system.ssd import System
 from .algorithms import GaussSeidel
 from .exchange import Exchange
@@ -51,7 +52,8 @@ class Execution:
         for name, component in self.system.components.items():
             fmu = str(component.fmu_path)
             if fmu not in self._extracted:
-                self._extracted[fmu] = extract(fmu)
+                # this process has its interpreter: the Python an FMU carries stays in the archive
+                self._extracted[fmu] = extract(fmu, include=needed_in_a_python_host)
             slave = make_slave(component, self._extracted[fmu])
             slave.instantiate()
             self.slaves[name] = slave

@@ -35,6 +35,7 @@ from test_portable import (
 
 import cosim
 from cosim.catalog import DEFAULT_VARIANTS, VARIANTS
+from cosim.cli import main as cli
 from cosim.fmu import portable, runtime
 from cosim.fmu.build import build_fmu
 
@@ -339,3 +340,19 @@ def test_the_build_is_byte_identical_from_process_to_process(tmp_path):
         subprocess.run([sys.executable, "-c", script, str(tmp_path / attempt)], check=True, capture_output=True)
         digests.append(sorted((p.parent.name, p.read_bytes()) for p in (tmp_path / attempt).glob("*/*.fmu")))
     assert len(digests[0]) == 2 and digests[0] == digests[1]
+
+
+def test_the_whole_vehicle_fmu_runs_in_the_sandbox(built, hosts, place):
+    """Gen2Uuv.fmu (``build --system-fmu``) holds the five FMUs, each with its runtime: in the
+    sandbox it gives what it gives on this machine (where the hosts' FMUs find this Python)."""
+    out = place / "system_fmu"
+    assert cli.main(["build", "--system-fmu", "--out", str(out)]) == 0
+    fmu = out / "Gen2Uuv.fmu"
+    command = [hosts["libcosim"], "fmu", fmu, STEP, STOP, "vehicle.depth"]
+    sandboxed = values_printed(run_sandboxed(command, place).stdout)
+    here = values_printed(run_clean(command, place))
+    assert sandboxed["vehicle.depth"] == here["vehicle.depth"]
+    assert abs(sandboxed["vehicle.depth"] - 0.4) < 1e-3  # the dive did happen
+    done = run_sandboxed([hosts["ecos"], "simulate", "--path", fmu, "--stepSize", STEP, "--stopTime", 1.0,
+                          "-l", "warn"], out, place)
+    assert "uuv-cosim loader" not in done.stderr, done.stderr

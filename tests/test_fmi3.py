@@ -392,7 +392,9 @@ def test_an_fmi3_fmu_runs_on_a_python_that_has_no_numpy(twins, fmi3_host, tmp_pa
 @pytest.mark.parametrize("environment, message", [
     ({"UUV_COSIM_LIBPYTHON": "/nonexistent/libpython3.11.so"},
      "cannot load libpython '/nonexistent/libpython3.11.so' (from UUV_COSIM_LIBPYTHON)"),
-    ({"UUV_COSIM_PYTHONHOME": "/nonexistent"}, "Python home '/nonexistent' holds no standard library"),
+    # another libpython (which replaces the FMU's own) with a wrong home
+    ({"UUV_COSIM_LIBPYTHON": cosim.fmu.portable.shared_libpython(), "UUV_COSIM_PYTHONHOME": "/nonexistent"},
+     "Python home '/nonexistent' holds no standard library"),
 ])
 def test_no_usable_python_is_a_logged_error_and_null_in_fmi3(twins, fmi3_host, environment, message, tmp_path):
     fmu = twins["fins", "quasi_steady"][3]

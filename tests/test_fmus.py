@@ -528,7 +528,7 @@ def resource_modules(path):
             if len(parts) == 2:
                 if parts[1].endswith(".py"):
                     names.add(parts[1][:-3])
-            elif parts[1]:
+            elif parts[1].isidentifier():  # resources/python-runtime/ (the carried CPython) is no module
                 names.add(parts[1])
     return names - {"pythonfmu"}
 

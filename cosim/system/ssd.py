@@ -31,8 +31,9 @@ NS = {"ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
       "ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues"}
 SCHEMA_DIR = Path(fmpy_ssd.__file__).parent / "schema"
 SSP_NAME = "gen2_uuv.ssp"
-# what a .ssp may unpack to (the Gen2 system: about 4 MiB), and how much more than its compressed
-# size an entry above 1 MiB may unpack to (FMUs are zips already; XML deflates about 10 times)
+# what a .ssp may unpack to (the Gen2 system: about 17 MiB, its FMUs carrying CPython), and how much
+# more than its compressed size an entry above 1 MiB may unpack to (FMUs are zips already; XML
+# deflates about 10 times)
 MAX_UNPACKED_BYTES = 512 * 2**20
 MAX_COMPRESSION_RATIO = 100
 RATIO_CHECKED_ABOVE = 2**20

@@ -93,7 +93,7 @@ def test_a_zip_bomb_is_refused_before_anything_is_extracted(tmp_path):
 def test_an_archive_unpacking_past_the_cap_is_refused(ssp, tmp_path, monkeypatch):
     unpacked = sum(entry.file_size for entry in zipfile.ZipFile(ssp).infolist())
     monkeypatch.setattr(ssd, "MAX_UNPACKED_BYTES", unpacked - 1)
-    with pytest.raises(SystemDescriptionError, match=r"unpacks to \d+ MiB, more than the 1 MiB a system may take"):
+    with pytest.raises(SystemDescriptionError, match=r"unpacks to \d+ MiB, more than the \d+ MiB a system may take"):
         load_system(ssp, extract_dir=tmp_path / "out")
     monkeypatch.setattr(ssd, "MAX_UNPACKED_BYTES", unpacked)
     assert load_system(ssp, extract_dir=tmp_path / "ok").components   # at the cap: read

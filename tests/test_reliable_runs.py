@@ -189,13 +189,14 @@ def test_a_full_disk_keeps_the_earlier_result_and_leaves_no_torn_file(
 
 def test_a_build_on_a_full_disk_keeps_the_earlier_archives_whole(small_disk, capsys):
     out = small_disk / "build"
-    assert cli.main(["build", "--out", str(out)]) == 0
+    lean = ["--python", "system"]  # FMUs without their runtimes: two builds' worth fit on the small disk
+    assert cli.main(["build", "--out", str(out), *lean]) == 0
     archives = sorted([out / "gen2_uuv.ssp", *(out / "fmus").glob("*.fmu")])
     assert len(archives) == 6
     earlier = {path: path.read_bytes() for path in archives}
     capsys.readouterr()
     fill(small_disk)
-    assert cli.main(["build", "--out", str(out)]) == 1
+    assert cli.main(["build", "--out", str(out), *lean]) == 1
     stderr = capsys.readouterr().err
     assert "error: could not write " in stderr and "(No space left on device)" in stderr
     assert "Traceback" not in stderr and stderr.count("\n") == 1

@@ -143,18 +143,20 @@ def _stripped(path):
 
 def _needed_libraries(paths):
     """{soname: path} of the libraries beyond glibc that the shared objects ``paths`` need."""
-    return dict(item for path in paths for item in _libraries_of(path))
+    return dict(_libraries_of(tuple(sorted(str(path) for path in paths))))
 
 
-@functools.lru_cache(maxsize=256)
-def _libraries_of(path):
-    done = subprocess.run(["ldd", str(path)], capture_output=True, text=True)
+@functools.lru_cache(maxsize=16)
+def _libraries_of(paths):
+    if not paths:
+        return ()
+    done = subprocess.run(["ldd", *paths], capture_output=True, text=True)  # one call: ldd takes many files
     needed = []
     for line in done.stdout.splitlines():
         name, arrow, rest = line.strip().partition(" => ")
         if arrow and not name.startswith(GLIBC) and rest.split(" (")[0].startswith("/"):
             needed.append((name, Path(rest.split(" (")[0])))
-    return tuple(needed)
+    return tuple(sorted(set(needed)))
 
 
 def _zip(files):

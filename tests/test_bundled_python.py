@@ -25,11 +25,12 @@ from test_portable import (
     BLOCK_OUTPUT,
     STEP,
     STOP,
-    compile_host,
+    compile_hosts,
     read_ecos_csv,
     run_clean,
     site_packages,
     under_valgrind,
+    unpack,
     values_printed,
 )
 
@@ -107,26 +108,13 @@ def hosts(place):
     shutil.copytree(site_packages("ecospy") / "binaries", ecos_binaries)
     ecos = ecos_binaries / "ecos"
     ecos.chmod(ecos.stat().st_mode | stat.S_IXUSR)  # the wheel ships the CLI without its execute bit
-    return {
-        "libcosim": compile_host("libcosim_host.c", out, libcosimc, "libcosimc.so"),
-        "ecos_c": compile_host("ecos_host.c", out, ecos_binaries, "libecosc.so"),
-        "instantiate": compile_host("fmi2_instantiate.c", out),
-        "fmi3": compile_host("fmi3_host.c", out),
-        "ecos": ecos,
-    }
+    return compile_hosts(out, libcosimc, ecos_binaries, ecos)
 
 
 @pytest.fixture(scope="module")
 def ours(built):
     ssp, _ = built
     return cosim.run("dive", stop_time=STOP, algorithm="jacobi", ssp=ssp).results
-
-
-def unpack(fmu, folder):
-    """(the unpacked folder, the model identifier, the GUID) of an FMI 2.0 FMU."""
-    with zipfile.ZipFile(fmu) as archive:
-        archive.extractall(folder)
-    return folder, fmu.stem, read_model_description(fmu).guid
 
 
 def instantiate(hosts, unpacked, place, *steps, check=True):

@@ -99,6 +99,11 @@ def hosts(tmp_path_factory):
     ecos = out / "ecos"
     shutil.copy2(ecos_binaries / "ecos", ecos)
     ecos.chmod(ecos.stat().st_mode | stat.S_IXUSR)
+    return compile_hosts(out, libcosimc, ecos_binaries, ecos)
+
+
+def compile_hosts(out, libcosimc, ecos_binaries, ecos):
+    """{name: executable} of the C hosts, linked to the libraries in the folders given."""
     return {
         "libcosim": compile_host("libcosim_host.c", out, libcosimc, "libcosimc.so"),
         "ecos_c": compile_host("ecos_host.c", out, ecos_binaries, "libecosc.so"),

@@ -43,9 +43,9 @@ static void config_paths(char *out, size_t size, const char *resources, const ch
     size_t used = 0;
     out[0] = '\0';
     snprintf(copy, sizeof copy, "%s", value);
-    for (char *item = strtok_r(copy, " :", &save); item; item = strtok_r(NULL, " :", &save)) {
+    for (char *item = strtok_r(copy, " :", &save); item && used < size; item = strtok_r(NULL, " :", &save)) {
         config_path(path, sizeof path, resources, item);
-        used += (size_t)snprintf(out + used, used < size ? size - used : 0, "%s%s", used ? ":" : "", path);
+        used += (size_t)snprintf(out + used, size - used, "%s%s", used ? ":" : "", path);
     }
 }
 

@@ -20,6 +20,8 @@ instantiation token) derived from the interface and a fixed generation date,
 and the archive is rewritten with sorted entries and fixed timestamps, so the
 same sources give the same bytes.
 """
+import importlib.metadata
+import importlib.util
 import shutil
 import sys
 import tempfile
@@ -95,16 +97,36 @@ def _finish(path, recipe, loader, fmi):
     write_archive(path, make_portable(entries, recipe.identifier, loader, fmi))
 
 
+def installed_builder(exporter):
+    """The ``FmuBuilder`` of the installed ``exporter`` package (pythonfmu or pythonfmu3).
+
+    Every FMU the exporter writes bundles the exporter's own Python files in its resources,
+    which its binary puts first on ``sys.path``: in a process that instantiates such an FMU
+    before its first build (a run of a built .ssp, fmpy.simulate_fmu of Gen2Uuv.fmu), the
+    exporter is imported from that unpacked copy and stays in ``sys.modules`` after the host
+    removes the folder. A builder from there finds no binaries beside it and writes FMUs
+    without any, so a copy from anywhere but the installed package is set aside first."""
+    installed = Path(importlib.metadata.distribution(exporter).locate_file(exporter)).resolve()
+    cached = sys.modules.get(exporter)
+    if cached is not None and Path(cached.__file__).resolve().parent != installed:
+        for name in [m for m in sys.modules if m == exporter or m.startswith(exporter + ".")]:
+            del sys.modules[name]
+    if exporter not in sys.modules:
+        # by its file, not by sys.path, whose first folders may be live FMUs' resources with copies
+        spec = importlib.util.spec_from_file_location(exporter, installed / "__init__.py",
+                                                      submodule_search_locations=[str(installed)])
+        module = importlib.util.module_from_spec(spec)
+        sys.modules[exporter] = module
+        spec.loader.exec_module(module)
+    return importlib.import_module(f"{exporter}.builder").FmuBuilder
+
+
 def build_fmu(recipe, out_dir, fmi=2):
     """Build one FMU of FMI version ``fmi`` (2 or 3) into ``out_dir``; returns its path
     (``<identifier>.fmu``). Its Linux binary is the portable loader (:mod:`cosim.fmu.portable`,
     compiled once per process and FMI version) where a C compiler exists."""
     fmi = fmi_version(fmi)
-    if fmi == 3:
-        from pythonfmu3.builder import FmuBuilder
-    else:
-        from pythonfmu.builder import FmuBuilder
-
+    FmuBuilder = installed_builder("pythonfmu3" if fmi == 3 else "pythonfmu")
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     destination = out_dir / f"{recipe.identifier}.fmu"

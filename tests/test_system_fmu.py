@@ -4,6 +4,8 @@ same (Gauss-Seidel) stepping order. fmpy simulates the container in this process
 single-FMU user's script would, and our runs share the process with it; libcosim's C API and
 ecos's CLI run it as a single FMU, with no Python of theirs (tests/test_portable.py's hosts)."""
 import csv
+import hashlib
+import json
 import shutil
 import stat
 import sys
@@ -22,7 +24,9 @@ from test_readme import run as run_readme_command
 import cosim
 from cosim.cli import main as cli
 from cosim.cli.build import gauss_seidel_order
-from cosim.errors import SystemDescriptionError
+from cosim.cli.console import EXIT_BAD_INPUT
+from cosim.errors import ScenarioError, SystemDescriptionError, VariantError
+from cosim.scenario.definition import load as load_scenario
 from cosim.system import container
 from cosim.system.ssd import load_system
 from cosim.system.ssv import bound_parameter_file, read_ssv
@@ -179,8 +183,94 @@ def test_a_wrong_order_and_a_missing_toolbox_are_refused_in_one_line(system_fmu,
 
 
 @pytest.fixture(scope="module")
-def our_gauss_seidel_dive():
-    return ours()
+def five_fmu_run():
+    """Our master's dive on the five FMUs, stepped as the container steps them (Gauss-Seidel)."""
+    return cosim.run("dive", algorithm="gauss-seidel")
+
+
+@pytest.fixture(scope="module")
+def our_gauss_seidel_dive(five_fmu_run):
+    return five_fmu_run.results["time"], five_fmu_run.results["vehicle.depth"], five_fmu_run.metrics
+
+
+@pytest.fixture(scope="module")
+def fmu_dive(system_fmu, tmp_path_factory):
+    """The output folder of `uuv-cosim run dive --fmu Gen2Uuv.fmu`."""
+    out = tmp_path_factory.mktemp("fmu_dive")
+    assert cli.main(["run", "dive", "--fmu", str(system_fmu), "--out", str(out)]) == 0
+    return out
+
+
+def read_columns(path):
+    """{column name: values} of a run's CSV (header cells ``name [unit]``)."""
+    with open(path, newline="") as handle:
+        rows = list(csv.reader(handle))
+    names = [cell.split(" [")[0] for cell in rows[0]]
+    return {name: np.array([float(row[i]) for row in rows[1:]]) for i, name in enumerate(names)}
+
+
+def test_our_run_of_the_fmu_is_the_five_fmu_dive(system_fmu, fmu_dive, five_fmu_run):
+    columns = read_columns(fmu_dive / "dive.csv")
+    assert list(columns) == list(five_fmu_run.results.dtype.names)  # the columns users know, in our order
+    t, depth, z_com = columns["time"], columns["vehicle.depth"], columns["controller.z_com"]
+    ours_t, ours_depth = five_fmu_run.results["time"], five_fmu_run.results["vehicle.depth"]
+    assert abs(time_to_90_percent(t, depth, DIVE_DEPTH) - five_fmu_run.metrics["dive: time to 90 % of z_com"]) <= 0.01
+    manifest = json.loads((fmu_dive / "dive_manifest.json").read_text())
+    assert manifest["metrics"]["dive: time to 90 % of z_com"] == pytest.approx(14.07, abs=0.01)
+    assert abs(at(t, depth, 30.0) - at(ours_t, ours_depth, 30.0)) <= 1e-9  # the CSV's 17 digits
+    # the resurfacing applied at 30 s (after that row is recorded), as on the five FMUs; the vehicle follows it up
+    assert np.all(z_com[t <= RESURFACING_TIME + 1e-9] == DIVE_DEPTH) and np.all(z_com[t > RESURFACING_TIME + 1e-9] == 0)
+    np.testing.assert_array_equal(z_com, five_fmu_run.results["controller.z_com"])
+    assert abs(at(t, depth, 30.0) - DIVE_DEPTH) < 0.005 and abs(depth[-1]) < 0.005
+    digest = hashlib.sha256(system_fmu.read_bytes()).hexdigest()
+    assert manifest["fmus"] == {"Gen2Uuv": {"file": "Gen2Uuv.fmu", "sha256": digest, "fmi_version": "2.0"}}
+    assert manifest["variants"] == five_fmu_run.variants and manifest["algorithm"] == "gauss-seidel"
+    assert (fmu_dive / "dive.png").stat().st_size > 10_000
+    assert "dive: time to 90 % of z_com: 14.070 s" in (fmu_dive / "dive_summary.txt").read_text()
+
+
+def test_a_parameter_set_and_an_override_on_the_fmu_are_those_of_the_ssp(system_fmu, fmu_dive):
+    ssp = system_fmu.parent / "gen2_uuv.ssp"
+    gen2_depth = at(*(read_columns(fmu_dive / "dive.csv")[c] for c in ("time", "vehicle.depth")), 20.0)
+    for choice in ({"parameter_set": "gen1"}, {"overrides": {"controller.K_z": "1.5 deg/cm"}}):
+        on_fmu = cosim.run("dive", fmu=system_fmu, write_files=False, **choice)
+        on_ssp = cosim.run("dive", ssp=ssp, write_files=False, **choice)
+        depth = at(on_fmu.results["time"], on_fmu.results["vehicle.depth"], 20.0)
+        assert abs(depth - at(on_ssp.results["time"], on_ssp.results["vehicle.depth"], 20.0)) <= 1e-9, choice
+        assert abs(depth - gen2_depth) > 1e-5, choice  # it changed the run (gen1: by 0.18 mm), so it was applied
+        assert on_fmu.overrides == on_ssp.overrides and on_fmu.scenario.parameter_set == on_ssp.scenario.parameter_set
+
+
+def test_bad_input_on_the_fmu_is_one_line_naming_the_file_the_variable_and_the_value(system_fmu, tmp_path,
+                                                                                     capsys):
+    not_an_fmu = tmp_path / "notes.fmu"
+    not_an_fmu.write_text("not a zip")
+    vehicle_alone = system_fmu.parent / "fmus" / "UuvVehicle.fmu"  # names its variables depth, u, ...
+    for arguments, line in (
+            (["--fmu", str(not_an_fmu)], f"--fmu {not_an_fmu}: is not an FMU (not a zip archive)"),
+            (["--fmu", str(vehicle_alone)], f"--fmu {vehicle_alone}: has no parameter or input controller.z_com, "
+                                            f"which {load_scenario('dive').path} [[schedule]] #1 sets to 0.0 at 30 s"),
+            (["--fmu", str(system_fmu), "--set", "vehicle.depth=3"],
+             f"--fmu {system_fmu}: vehicle.depth is an output, not a parameter or input, which --set "
+             "vehicle.depth=3 sets to 3.0"),
+            (["--fmu", str(system_fmu), "--set", "vehicle.M=3"],
+             f"--fmu {system_fmu}: has no parameter or input vehicle.M, which --set vehicle.M=3 sets to 3.0")):
+        assert cli.main(["run", "dive", *arguments, "--out", str(tmp_path)]) == EXIT_BAD_INPUT
+        errors = [e for e in capsys.readouterr().err.splitlines() if e.startswith("error")]
+        assert len(errors) == 1 and errors[0].startswith(f"error: {line}"), errors
+    assert not list(tmp_path.glob("dive*"))
+
+
+def test_the_fmu_runs_at_its_own_stepping_only(system_fmu):
+    with pytest.raises(ScenarioError, match=r"^algorithm jacobi: fmu .*Gen2Uuv.fmu steps its blocks itself, "
+                                            r"gauss-seidel in the order sensors, controller, fins, environment, "
+                                            r"vehicle"):
+        cosim.run("dive", fmu=system_fmu, algorithm="jacobi", write_files=False)
+    with pytest.raises(ScenarioError, match=r"^step_size 0.02: fmu .*Gen2Uuv.fmu steps its blocks every 0.01 s"):
+        cosim.run("dive", fmu=system_fmu, step_size=0.02, write_files=False)
+    for choice in ({"ssp": system_fmu.parent / "gen2_uuv.ssp"}, {"use": ["sensors=realistic"]}, {"fmi": 3}):
+        with pytest.raises(VariantError, match=f"cannot apply to fmu {system_fmu}: the FMU is the whole system"):
+            cosim.run("dive", fmu=system_fmu, write_files=False, **choice)
 
 
 def test_the_libcosim_c_host_runs_it_as_one_fmu(system_fmu, our_gauss_seidel_dive, tmp_path):

@@ -14,7 +14,7 @@ HELP = "run a scenario (built-in name or .toml file)"
 FLAG_NAMES = {"stop_time": "--stop-time", "step_size": "--step", "algorithm": "--algorithm",
               "parameter_set": "--parameter-set", "out_dir": "--out", "data_format": "--format",
               "ssp": "--ssp", "use": "--use", "build": "uuv-cosim build --use ...",
-              "output_interval": "--output-interval"}
+              "output_interval": "--output-interval", "fmi": "--fmi", "fmu": "--fmu"}
 
 
 def add_arguments(parser):
@@ -28,6 +28,8 @@ def add_arguments(parser):
                              "[record] interval, in steps)")
     parser.add_argument("--algorithm", choices=ALGORITHMS, help="stepping (default: the scenario's)")
     parser.add_argument("--ssp", help="a built .ssp to run (default: build afresh)")
+    parser.add_argument("--fmu", help="one FMU that is the whole system to run instead, e.g. Gen2Uuv.fmu "
+                        "(uuv-cosim build --system-fmu)")
     parser.add_argument("--use", action="append", metavar="BLOCK=VARIANT", help=USE_HELP)
     parser.add_argument("--fmi", action="append", metavar="VERSION|BLOCK=VERSION", help=FMI_HELP)
     parser.add_argument("--out", default="out", help="output folder (default: out)")
@@ -49,7 +51,7 @@ def run(args):
                             output_interval=args.output_interval,
                             ssp=args.ssp, use=args.use, out_dir=args.out, progress=True,
                             overwrite=args.overwrite, parameter_set=args.parameter_set, data_format=args.format,
-                            plot_panels=panels, fmi=args.fmi, names=FLAG_NAMES)
+                            plot_panels=panels, fmi=args.fmi, names=FLAG_NAMES, fmu=args.fmu)
     except RunError as error:
         if error.results is not None:
             print_summary(error.results)

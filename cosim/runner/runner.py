@@ -32,18 +32,21 @@ from .budget import check_disk_space, record_interval_steps
 from .checks import check_plot_panels, check_targets, late_changes, record_list
 from .outputs import check_format, check_output_folder, now, refuse_links, write_outputs
 from .results import RunResult, fmu_checksums, recorded_descriptions, recorded_units, variants_of
+from .single_fmu import refuse_system_choices, run_on_fmu
 from .start_values import check_parameter_set, start_values
 
 # what run()'s messages call its arguments unless the caller names them (the CLI gives its flags);
 # "build" is how the caller builds a system with variants, named when they come too late for one
 ARGUMENT_NAMES = {"stop_time": "stop_time", "step_size": "step_size", "algorithm": "algorithm",
                   "parameter_set": "parameter_set", "out_dir": "out_dir", "data_format": "data_format",
-                  "ssp": "ssp", "use": "use", "build": "cosim.build(use=...)", "output_interval": "output_interval"}
+                  "ssp": "ssp", "use": "use", "build": "cosim.build(use=...)", "output_interval": "output_interval",
+                  "fmi": "fmi", "fmu": "fmu"}
 
 
 def run(scenario="dive", overrides=None, stop_time=None, step_size=None, algorithm=None,
         ssp=None, use=None, out_dir=None, progress=False, write_files=True, overwrite=False,
-        parameter_set=None, data_format="csv", plot_panels=None, fmi=None, names=None, output_interval=None):
+        parameter_set=None, data_format="csv", plot_panels=None, fmi=None, names=None, output_interval=None,
+        fmu=None):
     """Run a scenario and return a :class:`RunResult`.
 
     scenario   built-in name ("dive", ...), path to a .toml file, or a Scenario
@@ -54,6 +57,9 @@ def run(scenario="dive", overrides=None, stop_time=None, step_size=None, algorit
                ``output_interval``); None: the scenario's ``[record] interval`` (in steps)
     algorithm  "gauss-seidel" or "jacobi"; None: the scenario's
     ssp        path of a built .ssp or an SSD; None: build the system afresh (seconds)
+    fmu        path of one FMU that is the whole system (Gen2Uuv.fmu of ``uuv-cosim build
+               --system-fmu``) to run instead of a .ssp: its variables are the scenario's
+               (``vehicle.depth``); the algorithm and step must be the container's own
     use        {block: variant or .fmu path} (or ["block=variant"]) on top of the
                scenario's ``use``; only when ssp is None
     fmi        FMI version of the FMUs built: 2 (None: the default) or 3, or
@@ -94,12 +100,19 @@ def run(scenario="dive", overrides=None, stop_time=None, step_size=None, algorit
             refuse_links(out_dir, scenario.name, data_format, names["out_dir"])
     check_parameter_set(scenario.parameter_set, names["parameter_set"] if parameter_set is not None
                         else str(scenario.path))
-    choices, versions = _what_to_build(scenario, ssp, use, fmi, names)
+    if fmu is None:
+        choices, versions = _what_to_build(scenario, ssp, use, fmi, names)
+    else:
+        refuse_system_choices(fmu, scenario, ssp, use, fmi, names)
     late = late_changes(scenario)
     for message in late:
         python_warnings.warn(message, ScenarioWarning, stacklevel=2)
     space = {"out_dir": Path(out_dir) if writes else None, "data_format": data_format, "names": names}
-    result, failure = _run_on_a_fresh_system(scenario, ssp, choices, versions, plot_panels, progress, space)
+    if fmu is None:
+        result, failure = _run_on_a_fresh_system(scenario, ssp, choices, versions, plot_panels, progress, space)
+    else:
+        given = [name for name, value in (("algorithm", algorithm), ("step_size", step_size)) if value is not None]
+        result, failure = run_on_fmu(fmu, scenario, execute, names, given, plot_panels, progress, space)
     result.warnings[:0] = late
     if writes:
         result.files = write_outputs(result, Path(out_dir), overwrite, data_format, plot_panels)

@@ -20,7 +20,9 @@ import logging
 import shutil
 import tempfile
 import zipfile
+from dataclasses import dataclass
 from pathlib import Path
+from typing import Dict, Optional
 
 from lxml import etree
 
@@ -30,6 +32,8 @@ from .ssd import load_system
 from .ssv import bound_parameter_file, read_ssv
 
 SYSTEM_FMU_NAME = "Gen2Uuv.fmu"
+CONFIGURATION = "resources/container.txt"  # the toolbox runtime's configuration inside the container
+EMBEDDED_SUFFIX = "_block.fmu"
 # the attributes of a variable's type element the container leaves out and we copy back
 TYPE_ATTRIBUTES = ("unit", "min", "max", "nominal")
 MISSING_TOOLBOX = ("uuv-cosim build --system-fmu needs fmu-manipulation-toolbox: "
@@ -86,8 +90,7 @@ def _assembly(system, staging, order, parameter_set):
     for c in system.connections:
         node.add_link(_embedded(c.start_element), c.start_connector, _embedded(c.end_element), c.end_connector)
         driven.add((c.end_element, c.end_connector))
-    for name in order:
-        component = system.components[name]
+    for name, component in system.components.items():  # exposed in the SSD's order, as a run records them
         for variable in component.variables.values():
             exposed = f"{name}.{variable.name}"
             if variable.causality == "parameter" or (variable.causality == "input"
@@ -103,7 +106,44 @@ def _assembly(system, staging, order, parameter_set):
 def _embedded(component):
     """The file name of a block inside the container: the toolbox names its internal link
     variables after it (``vehicle_block.u``), apart from the exposed ``vehicle.u``."""
-    return f"{component}_block.fmu"
+    return f"{component}{EMBEDDED_SUFFIX}"
+
+
+@dataclass
+class ContainerLayout:
+    """What a container's runtime configuration says of its stepping: sequential (each block
+    with the outputs just computed before it: Gauss-Seidel) or not (every block with the
+    previous step's outputs: Jacobi), the internal step (s), and its blocks in stepping
+    order, {component: model identifier}."""
+    sequential: bool
+    step_size: float
+    blocks: Dict[str, str]
+
+    @property
+    def algorithm(self):
+        """The stepping as our master names it (cosim.scenario.definition.ALGORITHMS)."""
+        return "gauss-seidel" if self.sequential else "jacobi"
+
+
+def read_layout(fmu) -> Optional[ContainerLayout]:
+    """The layout of an fmu-manipulation-toolbox container (the configuration's version 7
+    layout: flags ``<MT> <Profiling> <Sequential>``, the step, the number of blocks, then
+    each block's file, identifier and GUID lines), or None for an FMU that is no container."""
+    with zipfile.ZipFile(fmu) as archive:
+        if CONFIGURATION not in archive.namelist():
+            return None
+        text = archive.read(CONFIGURATION).decode("utf-8", errors="replace")
+    lines = [line.strip() for line in text.splitlines() if line.strip() and not line.startswith("#")]
+    try:
+        sequential = lines[0].split()[2] == "1"
+        step_size = float(lines[1])
+        count = int(lines[2].split()[0])
+        entries = [(lines[3 + 3 * i].split()[0], lines[4 + 3 * i]) for i in range(count)]
+    except (IndexError, ValueError):
+        raise SystemDescriptionError([f"{fmu}: {CONFIGURATION} is not a configuration this version of "
+                                      "fmu-manipulation-toolbox writes"]) from None
+    blocks = {name.removesuffix(EMBEDDED_SUFFIX).removesuffix(".fmu"): identifier for name, identifier in entries}
+    return ContainerLayout(sequential, step_size, blocks)
 
 
 def _parameter_values(system, name, parameter_set):

@@ -311,7 +311,7 @@ def test_the_readme_commands_run_as_typed_and_give_what_it_says(tmp_path):
     text = section("## One FMU for single-FMU tools")
     first_block = "```sh\n" + blocks(text, "sh")[0] + "```"  # the second needs the C hosts of test_portable
     commands = command_lines(first_block)
-    assert commands[0].startswith("uuv-cosim build --system-fmu") and len(commands) == 5
+    assert commands[0].startswith("uuv-cosim build --system-fmu") and len(commands) == 6
     for command in commands:
         done = run_readme_command(command, tmp_path)
         assert done.returncode == 0, f"{command}\n{done.stdout}\n{done.stderr}"
@@ -325,3 +325,20 @@ def test_the_readme_commands_run_as_typed_and_give_what_it_says(tmp_path):
     slower = time_to_90_percent(np.array([float(r["time"]) for r in rows]),
                                 np.array([float(r["vehicle.depth"]) for r in rows]), DIVE_DEPTH)
     assert f"half the depth gain, at {slower:.2f} s" in " ".join(text.split())
+    ours_on_it = read_columns(tmp_path / "fmu_run" / "dive.csv")
+    at_90 = time_to_90_percent(ours_on_it["time"], ours_on_it["vehicle.depth"], DIVE_DEPTH)
+    assert f"Its dive reaches 90 % of 40 cm at {at_90:.2f} s" in " ".join(text.split())
+    assert json.loads((tmp_path / "fmu_run" / "dive_manifest.json").read_text())["fmus"]["Gen2Uuv"]["file"] \
+        == "Gen2Uuv.fmu"
+    refused = run_readme_command("uuv-cosim run dive --fmu fmus/UuvVehicle.fmu", tmp_path)
+    printed = next(line for line in text.splitlines() if line.startswith("error: --fmu"))
+    printed = printed.replace(".../dive.toml", str(load_scenario("dive").path))
+    assert refused.returncode == EXIT_BAD_INPUT and refused.stderr.strip().splitlines()[-1] == printed
+
+
+def test_the_readme_counts_the_ports_a_simulink_user_would_see(system_fmu):
+    causalities = [v.causality for v in read_model_description(str(system_fmu)).modelVariables]
+    text = " ".join(section("## One FMU for single-FMU tools").split())
+    assert f"one block with {causalities.count('input')} input ports" in text
+    assert f"{causalities.count('output')} output ports" in text
+    assert f"and the {causalities.count('parameter')} parameters in the block's parameter dialog" in text

@@ -266,6 +266,10 @@ def test_the_fmu_runs_at_its_own_stepping_only(system_fmu):
                                             r"gauss-seidel in the order sensors, controller, fins, environment, "
                                             r"vehicle"):
         cosim.run("dive", fmu=system_fmu, algorithm="jacobi", write_files=False)
+    asking = load_scenario("dive")
+    asking.algorithm = "jacobi"  # as a scenario file's algorithm = "jacobi"
+    with pytest.raises(ScenarioError, match=f"^{asking.path}: algorithm jacobi: fmu .*Gen2Uuv.fmu steps its blocks"):
+        cosim.run(asking, fmu=system_fmu, write_files=False)
     with pytest.raises(ScenarioError, match=r"^step_size 0.02: fmu .*Gen2Uuv.fmu steps its blocks every 0.01 s"):
         cosim.run("dive", fmu=system_fmu, step_size=0.02, write_files=False)
     for choice in ({"ssp": system_fmu.parent / "gen2_uuv.ssp"}, {"use": ["sensors=realistic"]}, {"fmi": 3}):

@@ -57,8 +57,8 @@ def load_fmu_system(path, label, parameter_folder):
     if not path.is_file():
         raise SystemDescriptionError([f"{label}: {'is a folder' if path.is_dir() else 'no such file'}"])
     problem = fmu_archive_problem(path)
-    if problem:
-        raise SystemDescriptionError([f"{label}: {problem.replace(f'{path} ', '').replace(f'{path}: ', '')}"])
+    if problem:  # it names the file first ("X is not an FMU", "X: cannot read"): the label names it here
+        raise SystemDescriptionError([f"{label}: {problem.replace(f'{path}: ', '').replace(f'{path} ', '')}"])
     md = read_description(path)
     if md.coSimulation is None:
         raise SystemDescriptionError([f"{label}: a model-exchange FMU; a run needs a co-simulation FMU"])

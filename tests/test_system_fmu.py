@@ -162,6 +162,9 @@ def test_fmi3_container_of_fmi3_blocks_and_a_mixed_one_dive_the_same(system_fmu,
     for fmu in (fmu3, mixed):
         t, depth = simulate(fmu)
         assert abs(at(t, depth, 30.0) - at(t2, depth2, 30.0)) <= 1e-9, fmu
+    on_fmu3 = cosim.run("dive", fmu=fmu3, write_files=False)  # our master on the FMI 3.0 container
+    assert abs(at(on_fmu3.results["time"], on_fmu3.results["vehicle.depth"], 30.0) - at(t2, depth2, 30.0)) <= 1e-9
+    assert on_fmu3.fmi_label == "FMI 3.0"
 
 
 def test_the_container_steps_in_our_masters_order(system_fmu):

@@ -1,17 +1,18 @@
 """Gen2Uuv.fmu, the closed loop as one FMU (`uuv-cosim build --system-fmu`): its interface
 against the blocks it embeds, fmpy's validation, and its dive against our master's with the
-same (Gauss-Seidel) stepping order. The container is simulated by fmpy in a child process
-(tests/hosts/simulate_system_fmu.py), as a single-FMU tool would load it, and by libcosim's
-C API and ecos's CLI as a single FMU, with no Python of theirs (tests/test_portable.py's hosts)."""
+same (Gauss-Seidel) stepping order. fmpy simulates the container in this process, as a
+single-FMU user's script would, and our runs share the process with it; libcosim's C API and
+ecos's CLI run it as a single FMU, with no Python of theirs (tests/test_portable.py's hosts)."""
 import csv
+import hashlib
 import json
 import shutil
 import stat
-import subprocess
 import sys
 import zipfile
 from pathlib import Path
 
+import fmpy
 import numpy as np
 import pytest
 from fmpy import read_model_description
@@ -23,13 +24,15 @@ from test_readme import run as run_readme_command
 import cosim
 from cosim.cli import main as cli
 from cosim.cli.build import gauss_seidel_order
-from cosim.errors import SystemDescriptionError
+from cosim.cli.console import EXIT_BAD_INPUT
+from cosim.errors import ScenarioError, SystemDescriptionError, VariantError
+from cosim.scenario.definition import load as load_scenario
 from cosim.system import container
 from cosim.system.ssd import load_system
 from cosim.system.ssv import bound_parameter_file, read_ssv
 
-CHILD = Path(__file__).resolve().parent / "hosts" / "simulate_system_fmu.py"
 DIVE_DEPTH = 0.4  # m, the Gen2 set's controller.z_com
+RESURFACING_TIME = 30.0  # s, the dive scenario's [[schedule]] controller.z_com = 0
 
 
 def build(out, *flags):
@@ -42,13 +45,20 @@ def system_fmu(tmp_path_factory):
     return build(tmp_path_factory.mktemp("system_fmu"))
 
 
-def simulate(fmu, tmp_path, start_values=None):
-    """(time, depth) of the container's 60 s dive and resurfacing, run by fmpy in a child process."""
-    out = tmp_path / "depth.npy"
-    subprocess.run([sys.executable, str(CHILD), str(fmu), str(out), json.dumps(start_values or {})],
-                   check=True, capture_output=True, text=True, timeout=600)
-    table = np.load(out)
-    return table[:, 0], table[:, 1]
+def resurfacing_input(z_com):
+    """controller.z_com held at ``z_com``, stepped to 0 at 30 s (two rows at one time: a step)."""
+    return np.array([(0.0, z_com), (RESURFACING_TIME, z_com), (RESURFACING_TIME, 0.0), (60.0, 0.0)],
+                    dtype=[("time", float), ("controller.z_com", float)])
+
+
+def simulate(fmu, start_values=None):
+    """(time, depth) of the container's 60 s dive and resurfacing, as a single-FMU user runs it:
+    fmpy.simulate_fmu, the resurfacing command given as an input table."""
+    start_values = dict(start_values or {})
+    z_com = start_values.pop("controller.z_com", DIVE_DEPTH)
+    result = fmpy.simulate_fmu(str(fmu), stop_time=60.0, output_interval=0.01, input=resurfacing_input(z_com),
+                               start_values=start_values, output=["vehicle.depth"])
+    return result["time"], result["vehicle.depth"]
 
 
 def time_to_90_percent(t, depth, target):
@@ -109,9 +119,9 @@ def test_parameter_starts_are_the_chosen_parameter_set(tmp_path):
     assert checked > 20
 
 
-def test_the_dive_is_ours_with_gauss_seidel(system_fmu, tmp_path):
+def test_the_dive_is_ours_with_gauss_seidel(system_fmu):
     t_ours, depth_ours, metrics = ours()
-    t, depth = simulate(system_fmu, tmp_path)
+    t, depth = simulate(system_fmu)
     assert abs(time_to_90_percent(t, depth, DIVE_DEPTH) - metrics["dive: time to 90 % of z_com"]) <= 0.01
     assert abs(at(t, depth, 30.0) - at(t_ours, depth_ours, 30.0)) <= 1e-9
     # the physics: settled on the command before the resurfacing, back at the surface by 60 s
@@ -119,10 +129,25 @@ def test_the_dive_is_ours_with_gauss_seidel(system_fmu, tmp_path):
     assert abs(depth[-1]) < 0.005
 
 
-def test_a_parameter_set_on_the_fmu_acts_as_our_set(system_fmu, tmp_path):
+def test_our_runs_after_the_container_in_one_process(system_fmu, monkeypatch):
+    """In a fresh process the container's blocks are the first to import pythonfmu, from the
+    copy each FMU bundles, in the folder fmpy unpacks the container into and removes after the
+    run. A build after that must still take pythonfmu's binaries from the installed package
+    (it wrote FMUs without any, which then failed to load: "Cannot find shared library")."""
+    for name in [m for m in sys.modules if m.partition(".")[0] in ("pythonfmu", "pythonfmu3")]:
+        monkeypatch.delitem(sys.modules, name)  # as in a process that has built nothing yet
+    t, depth = simulate(system_fmu)
+    bundled = Path(sys.modules["pythonfmu"].__file__)
+    assert "site-packages" not in bundled.parts and not bundled.exists()  # the state the bug needs
+    t_ours, depth_ours, metrics = ours()  # builds its FMUs afresh, then loads them
+    assert abs(at(t, depth, 30.0) - at(t_ours, depth_ours, 30.0)) <= 1e-9
+    assert abs(time_to_90_percent(t, depth, DIVE_DEPTH) - metrics["dive: time to 90 % of z_com"]) <= 0.01
+
+
+def test_a_parameter_set_on_the_fmu_acts_as_our_set(system_fmu):
     gain = 150.0  # deg/m: half the paper's K_z, a slower dive
     t_ours, depth_ours, metrics = ours({"controller.K_z": gain})
-    t, depth = simulate(system_fmu, tmp_path, {"controller.K_z": gain})
+    t, depth = simulate(system_fmu, {"controller.K_z": gain})
     assert abs(at(t, depth, 30.0) - at(t_ours, depth_ours, 30.0)) <= 1e-9
     assert time_to_90_percent(t, depth, DIVE_DEPTH) > 14.07 + 0.5  # half the gain: clearly slower
 
@@ -133,10 +158,13 @@ def test_fmi3_container_of_fmi3_blocks_and_a_mixed_one_dive_the_same(system_fmu,
     assert validate_fmu(str(fmu3)) == []
     mixed = build(tmp_path / "mixed", "--fmi", "fins=3")  # one FMI 3.0 block: an FMI 2.0 container
     assert read_model_description(str(mixed)).fmiVersion == "2.0"
-    t2, depth2 = simulate(system_fmu, tmp_path)
+    t2, depth2 = simulate(system_fmu)
     for fmu in (fmu3, mixed):
-        t, depth = simulate(fmu, tmp_path)
+        t, depth = simulate(fmu)
         assert abs(at(t, depth, 30.0) - at(t2, depth2, 30.0)) <= 1e-9, fmu
+    on_fmu3 = cosim.run("dive", fmu=fmu3, write_files=False)  # our master on the FMI 3.0 container
+    assert abs(at(on_fmu3.results["time"], on_fmu3.results["vehicle.depth"], 30.0) - at(t2, depth2, 30.0)) <= 1e-9
+    assert on_fmu3.fmi_label == "FMI 3.0"
 
 
 def test_the_container_steps_in_our_masters_order(system_fmu):
@@ -158,8 +186,98 @@ def test_a_wrong_order_and_a_missing_toolbox_are_refused_in_one_line(system_fmu,
 
 
 @pytest.fixture(scope="module")
-def our_gauss_seidel_dive():
-    return ours()
+def five_fmu_run():
+    """Our master's dive on the five FMUs, stepped as the container steps them (Gauss-Seidel)."""
+    return cosim.run("dive", algorithm="gauss-seidel")
+
+
+@pytest.fixture(scope="module")
+def our_gauss_seidel_dive(five_fmu_run):
+    return five_fmu_run.results["time"], five_fmu_run.results["vehicle.depth"], five_fmu_run.metrics
+
+
+@pytest.fixture(scope="module")
+def fmu_dive(system_fmu, tmp_path_factory):
+    """The output folder of `uuv-cosim run dive --fmu Gen2Uuv.fmu`."""
+    out = tmp_path_factory.mktemp("fmu_dive")
+    assert cli.main(["run", "dive", "--fmu", str(system_fmu), "--out", str(out)]) == 0
+    return out
+
+
+def read_columns(path):
+    """{column name: values} of a run's CSV (header cells ``name [unit]``)."""
+    with open(path, newline="") as handle:
+        rows = list(csv.reader(handle))
+    names = [cell.split(" [")[0] for cell in rows[0]]
+    return {name: np.array([float(row[i]) for row in rows[1:]]) for i, name in enumerate(names)}
+
+
+def test_our_run_of_the_fmu_is_the_five_fmu_dive(system_fmu, fmu_dive, five_fmu_run):
+    columns = read_columns(fmu_dive / "dive.csv")
+    assert list(columns) == list(five_fmu_run.results.dtype.names)  # the columns users know, in our order
+    t, depth, z_com = columns["time"], columns["vehicle.depth"], columns["controller.z_com"]
+    ours_t, ours_depth = five_fmu_run.results["time"], five_fmu_run.results["vehicle.depth"]
+    assert abs(time_to_90_percent(t, depth, DIVE_DEPTH) - five_fmu_run.metrics["dive: time to 90 % of z_com"]) <= 0.01
+    manifest = json.loads((fmu_dive / "dive_manifest.json").read_text())
+    assert manifest["metrics"]["dive: time to 90 % of z_com"] == pytest.approx(14.07, abs=0.01)
+    assert abs(at(t, depth, 30.0) - at(ours_t, ours_depth, 30.0)) <= 1e-9  # the CSV's 17 digits
+    # the resurfacing applied at 30 s (after that row is recorded), as on the five FMUs; the vehicle follows it up
+    assert np.all(z_com[t <= RESURFACING_TIME + 1e-9] == DIVE_DEPTH) and np.all(z_com[t > RESURFACING_TIME + 1e-9] == 0)
+    np.testing.assert_array_equal(z_com, five_fmu_run.results["controller.z_com"])
+    assert abs(at(t, depth, 30.0) - DIVE_DEPTH) < 0.005 and abs(depth[-1]) < 0.005
+    digest = hashlib.sha256(system_fmu.read_bytes()).hexdigest()
+    assert manifest["fmus"] == {"Gen2Uuv": {"file": "Gen2Uuv.fmu", "sha256": digest, "fmi_version": "2.0"}}
+    assert manifest["variants"] == five_fmu_run.variants and manifest["algorithm"] == "gauss-seidel"
+    assert (fmu_dive / "dive.png").stat().st_size > 10_000
+    assert "dive: time to 90 % of z_com: 14.070 s" in (fmu_dive / "dive_summary.txt").read_text()
+
+
+def test_a_parameter_set_and_an_override_on_the_fmu_are_those_of_the_ssp(system_fmu, fmu_dive):
+    ssp = system_fmu.parent / "gen2_uuv.ssp"
+    gen2_depth = at(*(read_columns(fmu_dive / "dive.csv")[c] for c in ("time", "vehicle.depth")), 20.0)
+    for choice in ({"parameter_set": "gen1"}, {"overrides": {"controller.K_z": "1.5 deg/cm"}}):
+        on_fmu = cosim.run("dive", fmu=system_fmu, write_files=False, **choice)
+        on_ssp = cosim.run("dive", ssp=ssp, write_files=False, **choice)
+        depth = at(on_fmu.results["time"], on_fmu.results["vehicle.depth"], 20.0)
+        assert abs(depth - at(on_ssp.results["time"], on_ssp.results["vehicle.depth"], 20.0)) <= 1e-9, choice
+        assert abs(depth - gen2_depth) > 1e-5, choice  # it changed the run (gen1: by 0.18 mm), so it was applied
+        assert on_fmu.overrides == on_ssp.overrides and on_fmu.scenario.parameter_set == on_ssp.scenario.parameter_set
+
+
+def test_bad_input_on_the_fmu_is_one_line_naming_the_file_the_variable_and_the_value(system_fmu, tmp_path,
+                                                                                     capsys):
+    not_an_fmu = tmp_path / "notes.fmu"
+    not_an_fmu.write_text("not a zip")
+    vehicle_alone = system_fmu.parent / "fmus" / "UuvVehicle.fmu"  # names its variables depth, u, ...
+    for arguments, line in (
+            (["--fmu", str(not_an_fmu)], f"--fmu {not_an_fmu}: is not an FMU (not a zip archive)"),
+            (["--fmu", str(vehicle_alone)], f"--fmu {vehicle_alone}: has no parameter or input controller.z_com, "
+                                            f"which {load_scenario('dive').path} [[schedule]] #1 sets to 0.0 at 30 s"),
+            (["--fmu", str(system_fmu), "--set", "vehicle.depth=3"],
+             f"--fmu {system_fmu}: vehicle.depth is an output, not a parameter or input, which --set "
+             "vehicle.depth=3 sets to 3.0"),
+            (["--fmu", str(system_fmu), "--set", "vehicle.M=3"],
+             f"--fmu {system_fmu}: has no parameter or input vehicle.M, which --set vehicle.M=3 sets to 3.0")):
+        assert cli.main(["run", "dive", *arguments, "--out", str(tmp_path)]) == EXIT_BAD_INPUT
+        errors = [e for e in capsys.readouterr().err.splitlines() if e.startswith("error")]
+        assert len(errors) == 1 and errors[0].startswith(f"error: {line}"), errors
+    assert not list(tmp_path.glob("dive*"))
+
+
+def test_the_fmu_runs_at_its_own_stepping_only(system_fmu):
+    with pytest.raises(ScenarioError, match=r"^algorithm jacobi: fmu .*Gen2Uuv.fmu steps its blocks itself, "
+                                            r"gauss-seidel in the order sensors, controller, fins, environment, "
+                                            r"vehicle"):
+        cosim.run("dive", fmu=system_fmu, algorithm="jacobi", write_files=False)
+    asking = load_scenario("dive")
+    asking.algorithm = "jacobi"  # as a scenario file's algorithm = "jacobi"
+    with pytest.raises(ScenarioError, match=f"^{asking.path}: algorithm jacobi: fmu .*Gen2Uuv.fmu steps its blocks"):
+        cosim.run(asking, fmu=system_fmu, write_files=False)
+    with pytest.raises(ScenarioError, match=r"^step_size 0.02: fmu .*Gen2Uuv.fmu steps its blocks every 0.01 s"):
+        cosim.run("dive", fmu=system_fmu, step_size=0.02, write_files=False)
+    for choice in ({"ssp": system_fmu.parent / "gen2_uuv.ssp"}, {"use": ["sensors=realistic"]}, {"fmi": 3}):
+        with pytest.raises(VariantError, match=f"cannot apply to fmu {system_fmu}: the FMU is the whole system"):
+            cosim.run("dive", fmu=system_fmu, write_files=False, **choice)
 
 
 def test_the_libcosim_c_host_runs_it_as_one_fmu(system_fmu, our_gauss_seidel_dive, tmp_path):
@@ -200,7 +318,7 @@ def test_the_readme_commands_run_as_typed_and_give_what_it_says(tmp_path):
     text = section("## One FMU for single-FMU tools")
     first_block = "```sh\n" + blocks(text, "sh")[0] + "```"  # the second needs the C hosts of test_portable
     commands = command_lines(first_block)
-    assert commands[0].startswith("uuv-cosim build --system-fmu") and len(commands) == 5
+    assert commands[0].startswith("uuv-cosim build --system-fmu") and len(commands) == 6
     for command in commands:
         done = run_readme_command(command, tmp_path)
         assert done.returncode == 0, f"{command}\n{done.stdout}\n{done.stderr}"
@@ -214,3 +332,20 @@ def test_the_readme_commands_run_as_typed_and_give_what_it_says(tmp_path):
     slower = time_to_90_percent(np.array([float(r["time"]) for r in rows]),
                                 np.array([float(r["vehicle.depth"]) for r in rows]), DIVE_DEPTH)
     assert f"half the depth gain, at {slower:.2f} s" in " ".join(text.split())
+    ours_on_it = read_columns(tmp_path / "fmu_run" / "dive.csv")
+    at_90 = time_to_90_percent(ours_on_it["time"], ours_on_it["vehicle.depth"], DIVE_DEPTH)
+    assert f"Its dive reaches 90 % of 40 cm at {at_90:.2f} s" in " ".join(text.split())
+    assert json.loads((tmp_path / "fmu_run" / "dive_manifest.json").read_text())["fmus"]["Gen2Uuv"]["file"] \
+        == "Gen2Uuv.fmu"
+    refused = run_readme_command("uuv-cosim run dive --fmu fmus/UuvVehicle.fmu", tmp_path)
+    printed = next(line for line in text.splitlines() if line.startswith("error: --fmu"))
+    printed = printed.replace(".../dive.toml", str(load_scenario("dive").path))
+    assert refused.returncode == EXIT_BAD_INPUT and refused.stderr.strip().splitlines()[-1] == printed
+
+
+def test_the_readme_counts_the_ports_a_simulink_user_would_see(system_fmu):
+    causalities = [v.causality for v in read_model_description(str(system_fmu)).modelVariables]
+    text = " ".join(section("## One FMU for single-FMU tools").split())
+    assert f"one block with {causalities.count('input')} input ports" in text
+    assert f"{causalities.count('output')} output ports" in text
+    assert f"and the {causalities.count('parameter')} parameters in the block's parameter dialog" in text

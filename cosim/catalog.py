@@ -1,7 +1,7 @@
 """What can be built and run: the blocks, their variants, the parameter sets, the FMI versions.
 
 Block variants swap the fidelity of one block and keep the topology. Each SSD component is
-one block (vehicle, fins, sensors, controller, environment); a run or a build chooses one
+one block (vehicle, fins, sensors, controller, environment, guidance); a run or a build chooses one
 variant per block, by name or as a path to the user's own FMU (``--use fins=flapping``,
 ``--use sensors=my_imu.fmu``). The SSD itself never forks: only the chosen component's FMU
 changes, and it is checked against the block's interface (:mod:`cosim.system.interface`)
@@ -41,6 +41,7 @@ BLOCK_VARIANTS = {
     "sensors": ("ideal", "realistic"),
     "controller": ("paper", "gait"),
     "environment": ("still_water", "constant", "gauss_markov"),
+    "guidance": ("setpoints", "waypoints"),
 }
 
 

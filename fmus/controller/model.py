@@ -22,6 +22,13 @@ With kappa_turn = kappa_balance - kappa_hover a saturated turn in hover is the
 paper's yaw test gait (left forward at kappa_balance, right full reverse).
 Every Phi saturates at +-Phi_max. In open-loop mode the commands come from
 the *_cmd inputs, saturated the same way.
+
+The set points are the tunable parameters z_com, psi_com, u_com unless the
+input ``guided`` is 1 (above one half): then they are the inputs z_cmd,
+psi_cmd, u_cmd, the commands of a guidance block (fmus/guidance). With
+guided = 0 (its start value, and what the set-point guidance outputs) the
+inputs are not read at all, so a standalone controller, the single-FMU build
+and every schedule of z_com keep the parameters' behaviour exactly.
 """
 import math
 from pathlib import Path
@@ -86,15 +93,24 @@ class Controller:
         return (tuple(clip(float(phi), -limit, limit) for phi in stroke_bias_cmd),
                 tuple(clip(float(kappa), 0.0, 1.0) for kappa in curvature_cmd))
 
+    def set_points(self, u):
+        """(z_com, psi_com, u_com): the guidance's commands in ``u`` if ``u["guided"]`` is
+        above one half, else the tunable parameters."""
+        if u.get("guided", 0.0) > 0.5:
+            return u["z_cmd"], u["psi_cmd"], u["u_cmd"]
+        k = self.params
+        return k["z_com"], k["psi_com"], k["u_com"]
+
     def compute(self, u):
         """Fin commands from the input dict ``u`` (sensor readings, open-loop
-        commands); the set points z_com, psi_com, u_com are tunable parameters."""
+        commands, guidance commands)."""
         k = self.params
         if k["open_loop"]:
             return self.open_loop([u[f"Phi_cmd_{f}"] for f in FIN_NAMES],
                                   [u[f"kappa_cmd_{f}"] for f in FIN_NAMES])
-        return (self.depth_law(u["depth"], u["roll"], u["pitch"], u["p"], u["q"], k["z_com"]),
-                self.heading_law(u["heading"], u["r"], k["psi_com"], k["u_com"]))
+        z_com, psi_com, u_com = self.set_points(u)
+        return (self.depth_law(u["depth"], u["roll"], u["pitch"], u["p"], u["q"], z_com),
+                self.heading_law(u["heading"], u["r"], psi_com, u_com))
 
     def sample(self, t, u):
         """At a sample instant (every Ts from the first call) recompute the held commands."""

@@ -11,6 +11,11 @@ OPEN_LOOP_INPUTS = tuple(
     Port(f"Phi_cmd_{fin}", "deg", f"open-loop stroke-bias command of fin {fin}") for fin in FIN_NAMES) + tuple(
     Port(f"kappa_cmd_{fin}", "1", f"open-loop curvature command of fin {fin}",
          start=SPECS["kappa_hover"].default) for fin in FIN_NAMES)
+GUIDANCE_INPUTS = (
+    Port("z_cmd", "m", "guidance's commanded depth (read while guided = 1)"),
+    Port("psi_cmd", "rad", "guidance's commanded heading (read while guided = 1)"),
+    Port("u_cmd", "m/s", "guidance's commanded forward speed (read while guided = 1)"),
+    Port("guided", "1", "1: the set points are z_cmd, psi_cmd, u_cmd; 0: the parameters z_com, psi_com, u_com"))
 OUTPUTS = tuple(Port(f"Phi_bias_{fin}", "deg", f"stroke-angle bias command of fin {fin}") for fin in FIN_NAMES) \
     + tuple(Port(f"kappa_{fin}", "1", f"curvature command of fin {fin}",
                  start=SPECS["kappa_hover"].default) for fin in FIN_NAMES)
@@ -22,7 +27,7 @@ class ControllerSlave(BlockSlave):
 
     description = "Gen2 fin controller: depth/pitch/roll law (7) to stroke biases, heading law (8) to curvatures"
     specs = SPECS
-    inputs = SENSOR_INPUTS + OPEN_LOOP_INPUTS
+    inputs = SENSOR_INPUTS + OPEN_LOOP_INPUTS + GUIDANCE_INPUTS
     outputs = OUTPUTS
 
     def make_model(self, values):

@@ -53,10 +53,10 @@ from fmus.vehicle.model import FORCE_NAMES, Vehicle
 
 REPO = Path(__file__).resolve().parents[1]
 HOSTS = Path(__file__).with_name("hosts")  # the child-process hosts
-BLOCKS = ("vehicle", "fins", "sensors", "controller", "environment")
+BLOCKS = ("vehicle", "fins", "sensors", "controller", "environment", "guidance")
 FILE_NAMES = {"vehicle": "UuvVehicle.fmu", "fins": "UuvFins.fmu",
               "sensors": "UuvSensors.fmu", "controller": "UuvController.fmu",
-              "environment": "UuvEnvironment.fmu"}
+              "environment": "UuvEnvironment.fmu", "guidance": "UuvGuidance.fmu"}
 TOL = 1e-12
 ABANDONED = []  # instances that returned fmi2Fatal (see the module docstring)
 

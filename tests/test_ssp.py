@@ -14,6 +14,7 @@ from lxml import etree
 
 import cosim
 import cosim.master.execution
+from cosim.catalog import DEFAULT_VARIANTS, VARIANTS
 from cosim.errors import ScenarioError, SystemDescriptionError
 from cosim.scenario.definition import Scenario
 from cosim.system.ssd import SCHEMA_DIR, SSD_TEMPLATE, load_system, parse_ssd
@@ -97,7 +98,9 @@ def test_parameter_sets_pass_schema_and_bind_every_component(extracted):
         for source in component.binding_sources:
             path = extracted / source
             assert schema.validate(etree.parse(str(path))), f"{path}: {schema.error_log}"
-            assert read_ssv(path), f"{path} is empty"
+            # empty only for a block without parameters (the set-point guidance)
+            assert read_ssv(path) or not VARIANTS[component.name][DEFAULT_VARIANTS[component.name]].specs(), \
+                f"{path} is empty"
     assert read_ssv(extracted / "resources" / "gen2_controller.ssv")["z_com"] == pytest.approx(0.4)
 
 
@@ -125,7 +128,7 @@ def test_fmpy_reads_built_ssp_with_validation(built, extracted):
 
 def test_built_ssp_loads_and_checks_clean(built):
     system = load_system(built)
-    assert list(system.components) == ["sensors", "controller", "fins", "vehicle", "environment"]
+    assert list(system.components) == ["sensors", "guidance", "controller", "fins", "vehicle", "environment"]
     assert system.step_size == pytest.approx(0.01)
     for component in system.components.values():
         assert component.model_description is not None
@@ -270,11 +273,11 @@ def test_schedule_entry_with_unknown_key_is_refused(built, tmp_path, no_run):
 
 def test_schedule_targeting_missing_variable_is_refused(built, tmp_path, no_run):
     path = tmp_path / "bad_target.toml"
-    path.write_text('stop_time = 1.0\n[[schedule]]\ntime = 0.5\nset = "controller.z_cmd"\nvalue = 0.1\n',
+    path.write_text('stop_time = 1.0\n[[schedule]]\ntime = 0.5\nset = "controller.z_target"\nvalue = 0.1\n',
                     encoding="utf-8")
     with pytest.raises(ScenarioError) as caught:
         cosim.run(str(path), ssp=built)
-    assert str(caught.value) == (f"{path}: schedule sets controller.z_cmd, "
+    assert str(caught.value) == (f"{path}: schedule sets controller.z_target, "
                                  "which is not an input or tunable parameter of any component")
 
 

@@ -23,6 +23,7 @@ import numpy as np
 
 from ..errors import OutputError
 from ..files import WriteFailed, files_in_place
+from ..scenario import metrics
 from .plots import plot
 
 FORMATS = ("csv", "mat", "npz")  # the first is the default, whose companions carry no format
@@ -200,7 +201,7 @@ def summary(result, with_error=True, with_warnings=True):
         lines += [f"  warning: {w}" for w in result.warnings]
     for metric in scenario.metrics:
         value = result.metrics.get(metric["name"], float("nan"))
-        line = f"  {metric['name']}: {value:.3f} {metric.get('unit', '')}".rstrip()
+        line = f"  {metric['name']}: {metrics.display(metric, value)}"
         if metric["name"] in result.metric_notes:
             line += f" ({result.metric_notes[metric['name']]})"
         lines.append(line)

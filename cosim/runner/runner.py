@@ -26,6 +26,7 @@ from ..progress import progress_reporter
 from ..readers import check_times, variable_name
 from ..scenario.definition import ALGORITHMS, Scenario, for_run, load, start_value_lookup
 from ..scenario.metrics import evaluate_metrics
+from ..scenario.mission import set_mission
 from ..system.packaging import build
 from ..system.ssd import load_system
 from .budget import check_disk_space, record_interval_steps
@@ -38,12 +39,14 @@ from .start_values import check_parameter_set, start_values
 # "build" is how the caller builds a system with variants, named when they come too late for one
 ARGUMENT_NAMES = {"stop_time": "stop_time", "step_size": "step_size", "algorithm": "algorithm",
                   "parameter_set": "parameter_set", "out_dir": "out_dir", "data_format": "data_format",
-                  "ssp": "ssp", "use": "use", "build": "cosim.build(use=...)", "output_interval": "output_interval"}
+                  "ssp": "ssp", "use": "use", "build": "cosim.build(use=...)", "output_interval": "output_interval",
+                  "waypoints": "waypoints"}
 
 
 def run(scenario="dive", overrides=None, stop_time=None, step_size=None, algorithm=None,
         ssp=None, use=None, out_dir=None, progress=False, write_files=True, overwrite=False,
-        parameter_set=None, data_format="csv", plot_panels=None, fmi=None, names=None, output_interval=None):
+        parameter_set=None, data_format="csv", plot_panels=None, fmi=None, names=None, output_interval=None,
+        waypoints=None):
     """Run a scenario and return a :class:`RunResult`.
 
     scenario   built-in name ("dive", ...), path to a .toml file, or a Scenario
@@ -68,6 +71,9 @@ def run(scenario="dive", overrides=None, stop_time=None, step_size=None, algorit
     data_format    "csv" (units in the header), "mat" (MATLAB, scipy.io) or "npz"
     plot_panels    signals to plot, e.g. ["vehicle.depth", "vehicle.theta"]; None:
                those that change in the run and the metrics' signals
+    waypoints  a mission for the waypoint guidance, replacing the scenario's [[waypoint]]s:
+               [{"north": 10, "east": 0, "depth": "50 cm", "speed": 0.3}, ...] or
+               [(north, east, depth, speed), ...] in SI (cosim.scenario.mission)
     names      {argument: what the caller calls it} for the messages (keys of
                ARGUMENT_NAMES; the CLI gives its flags, {"stop_time": "--stop-time"})
 
@@ -83,6 +89,8 @@ def run(scenario="dive", overrides=None, stop_time=None, step_size=None, algorit
     """
     names = {**ARGUMENT_NAMES, **(names or {})}
     scenario = _with_arguments(scenario, overrides, stop_time, step_size, algorithm, parameter_set, names)
+    if waypoints is not None:
+        set_mission(scenario, waypoints, names["waypoints"])
     if output_interval is not None:
         scenario.record_interval = record_interval_steps(output_interval, scenario.step_size,
                                                          names["output_interval"])

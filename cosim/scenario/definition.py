@@ -31,6 +31,11 @@ Keys (all optional except ``stop_time``)::
                                       #   value in the run is taken
     unit = "s"
     scale = 1.0                       # factor applied to the value for display (e.g. 100 for cm)
+    [[waypoint]]                      # a mission for the waypoint guidance (cosim.scenario.mission):
+    north = 0.0                       #   m (or "50 cm", any length)
+    east = 0.0                        #   m
+    depth = 1.0                       #   m
+    speed = 0.3                       #   m/s, on the leg towards this waypoint
 """
 import dataclasses
 import re
@@ -44,6 +49,7 @@ from ..errors import ScenarioError, did_you_mean
 from ..master.manipulators import Change
 from ..quantities import convert, pint_expression
 from . import metrics
+from .mission import set_mission
 
 BUILTIN_DIR = Path(__file__).resolve().parent / "builtins"
 
@@ -59,7 +65,7 @@ def resolve_path(name_or_path):
 
 
 TOP_KEYS = {"description", "parameter_set", "stop_time", "step_size", "algorithm", "use", "parameters",
-            "schedule", "record", "metric"}
+            "schedule", "record", "metric", "waypoint"}
 SCHEDULE_KEYS = {"time", "set", "value", "ramp"}
 RECORD_KEYS = {"interval", "variables"}
 ALGORITHMS = ("gauss-seidel", "jacobi")
@@ -83,6 +89,7 @@ class Scenario:
     record_variables: Optional[List[str]] = None
     metrics: List[dict] = field(default_factory=list)
     sources: Dict[str, str] = field(default_factory=dict)  # "component.variable" -> where its value was set
+    waypoints: List[tuple] = field(default_factory=list)    # the mission, (north, east, depth, speed) in SI
 
 
 def read_metric(where, metric):
@@ -171,6 +178,8 @@ def load(name_or_path):
         scenario.record_variables = list(record["variables"])
     for i, metric in enumerate(readers.list_of_tables(f"{path}: metric", data.get("metric", []))):
         scenario.metrics.append(read_metric(f"{path}: [[metric]] #{i + 1}", metric))
+    if "waypoint" in data:
+        set_mission(scenario, readers.list_of_tables(f"{path}: waypoint", data["waypoint"]), f"{path}: [[waypoint]]")
     readers.check_times(scenario.stop_time, scenario.step_size, scenario.record_interval,
                 names=("stop_time", "step_size", "[record] interval"), where=str(path))
     return scenario

@@ -88,9 +88,52 @@ def mean_abs_error(t, y, reference, window):
     return float(np.mean(np.abs(y[mask] - reference[mask])))
 
 
+def _in_window(t, y, window):
+    """(t, y) inside the window (t_start, t_end), or all of them for no window."""
+    if window is None:
+        return t, y
+    mask = (t >= window[0]) & (t <= window[1])
+    return t[mask], y[mask]
+
+
+def rms(t, y, window=None):
+    """Root mean square of y over the window (the whole run without one), by sample."""
+    _, y = _in_window(t, y, window)
+    if y.size == 0:
+        raise ValueError("rms: no samples" + (f" in window {tuple(window)}" if window else ""))
+    return float(np.sqrt(np.mean(np.square(y))))
+
+
+def max_abs(t, y, window=None):
+    """Largest |y| over the window (the whole run without one)."""
+    _, y = _in_window(t, y, window)
+    if y.size == 0:
+        raise ValueError("max_abs: no samples" + (f" in window {tuple(window)}" if window else ""))
+    return float(np.max(np.abs(y)))
+
+
+def final_value(t, y):
+    """y at the end of the run."""
+    return float(y[-1])
+
+
+def leg_time(t, y, leg):
+    """Time spent on leg ``leg`` (1, 2, ...) of a mission, y the count of waypoints reached:
+    from the first sample with y >= leg - 1 (the run's start for leg 1) to the first with
+    y >= leg (s); NaN if the leg's end is never reached."""
+    started, ended = np.nonzero(y >= leg - 1)[0], np.nonzero(y >= leg)[0]
+    if ended.size == 0 or started.size == 0:
+        return float("nan")
+    return float(t[ended[0]] - (t[0] if leg == 1 else t[started[0]]))
+
+
 def _never_completed(metric, end):
     fraction = metric.get("fraction", 0.9)
     return f"never reached {100 * fraction:g} % of the change within {end - metric['t_command']:g} s of the command"
+
+
+def _leg_not_flown(metric, end):
+    return f"waypoint {metric['leg']} of the leg was not reached by t = {end:g} s"
 
 
 def _never_near_the_target(metric, end):
@@ -113,8 +156,16 @@ class MetricKind:
         """Every key a scenario may give a metric of this kind, besides the common ones."""
         return self.required | self.optional | self.noted
 
-    def value(self, metric, t, y):
-        """The function on one recorded signal, with the metric's arguments."""
+    def value(self, metric, t, y, results=None):
+        """The function on one recorded signal, with the metric's arguments; with ``while_below``
+        = ["component.variable", value] only on the samples where that signal (read from
+        ``results``) is below the value (a mission's samples until its last waypoint)."""
+        if "while_below" in metric:
+            signal, bound = metric["while_below"]
+            running = results[signal] < bound
+            t, y = t[running], y[running]
+            if t.size == 0:
+                raise ValueError(f"no samples while {signal} < {bound:g}")
         return self.function(t, y, **{key: metric[key] for key in self.required | self.optional if key in metric})
 
 
@@ -126,6 +177,10 @@ KINDS = {
     "steady_rate": MetricKind(steady_rate, frozenset({"window"})),
     "steady_value": MetricKind(steady_value, frozenset({"window"})),
     "settling_error": MetricKind(settling_error, frozenset({"target", "window"})),
+    "rms": MetricKind(rms, frozenset(), frozenset({"window"}), frozenset({"while_below"})),
+    "max_abs": MetricKind(max_abs, frozenset(), frozenset({"window"}), frozenset({"while_below"})),
+    "final_value": MetricKind(final_value, frozenset(), noted=frozenset({"out_of"})),
+    "leg_time": MetricKind(leg_time, frozenset({"leg"}), why_nan=_leg_not_flown),
 }
 
 
@@ -150,13 +205,35 @@ def _number_or_variable(where, value):
     return readers.number(where, value)
 
 
+def _leg(where, value):
+    if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+        raise ScenarioError(f"{where} = {value!r} must be a whole number >= 1")
+    return value
+
+
+def _signal_bound(where, value):
+    """["component.variable", number]: a recorded signal and a bound on it."""
+    if not isinstance(value, list) or len(value) != 2:
+        raise ScenarioError(f"{where} = {value!r} must be [\"component.variable\", number]")
+    readers.variable_name(where, value[0])
+    return [value[0], readers.number(where, value[1])]
+
+
+def display(metric, value):
+    """The value as the summary prints it: ``4/4`` for a count ``out_of`` a total,
+    else three decimals and the unit."""
+    if "out_of" in metric and math.isfinite(value):
+        return f"{value:.0f}/{metric['out_of']}"
+    return f"{value:.3f} {metric.get('unit', '')}".rstrip()
+
+
 # the arguments that may name a variable instead of a number: the run's start value is taken
 FOLLOWING = ("target", "start")
 
 # every argument of any kind: (where, value) -> the checked value
 ARGUMENT_READERS = {"t_command": readers.number, "target": _number_or_variable, "start": _number_or_variable,
                     "t_end": readers.number, "fraction": _fraction, "either_way": _true_or_false,
-                    "window": readers.window}
+                    "window": readers.window, "leg": _leg, "while_below": _signal_bound, "out_of": _leg}
 
 
 def for_run(metric, start_value):
@@ -195,7 +272,7 @@ def evaluate_metrics(scenario, results):
     for metric in scenario.metrics:
         name, y = metric["name"], results[metric["signal"]]
         try:
-            values[name] = KINDS[metric["kind"]].value(metric, t, y) * metric.get("scale", 1.0)
+            values[name] = KINDS[metric["kind"]].value(metric, t, y, results) * metric.get("scale", 1.0)
         except ValueError as error:  # the run is too short for the metric's window, or the like
             values[name] = float("nan")
             notes[name] = str(error)

@@ -69,18 +69,19 @@ def format_waypoints(points):
 
 
 def mission_problem(points, max_depth, max_speed):
-    """Why ``points`` is not a mission this vehicle can fly, or None: fewer than two
-    waypoints, a depth above the surface or below ``max_depth``, a speed outside
-    (0, ``max_speed``], or two successive waypoints at the same place (no leg)."""
+    """Why ``points`` is not a mission this vehicle can fly, as (waypoint number from 1 or
+    None, field, reason), or None: fewer than two waypoints, a depth above the surface or
+    below ``max_depth``, a speed outside (0, ``max_speed``], two successive waypoints at
+    the same place (no leg between them)."""
     if len(points) < 2:
-        return f"a mission needs at least 2 waypoints, not {len(points)}"
+        return None, "waypoints", f"a mission needs at least 2 waypoints, not {len(points)}"
     for number, (north, east, depth, speed) in enumerate(points, start=1):
         if not 0.0 <= depth <= max_depth:
-            return f"waypoint {number}: depth {depth:g} m is outside 0 ... {max_depth:g} m (max_depth)"
+            return number, "depth", f"outside 0 ... {max_depth:g} m (the declared limit max_depth)"
         if not 0.0 < speed <= max_speed:
-            return f"waypoint {number}: speed {speed:g} m/s is outside the envelope (0, {max_speed:g}] m/s"
+            return number, "speed", f"outside the vehicle's envelope (0, {max_speed:g}] m/s (max_speed)"
         if number > 1 and (north, east) == points[number - 2][:2]:
-            return f"waypoint {number}: at the same north and east as waypoint {number - 1} (no leg between them)"
+            return number, "east", f"the same north and east as waypoint {number - 1}: no leg between them"
     return None
 
 
@@ -118,7 +119,11 @@ class WaypointGuidance:
             raise ValueError(f"parameter waypoints: {error}") from None
         problem = mission_problem(self.points, p["max_depth"], p["max_speed"])
         if problem:
-            raise ValueError(f"parameter waypoints: {problem}")
+            number, key, reason = problem
+            if number is not None:
+                value = self.points[number - 1][WAYPOINT_FIELDS.index(key)]
+                reason = f"waypoint {number}: {key} = {value:g}: {reason}"
+            raise ValueError(f"parameter waypoints: {reason}")
         self.clock = SampleClock()
         self.leg = 1                 # active leg: from points[leg - 1] to points[leg]
         self.integral = 0.0          # e_int of integral LOS, s (the unit that makes sigma e_int a length)

@@ -14,6 +14,8 @@ from typing import Optional
 
 import numpy as np
 
+from .plan_view import beside
+
 RAD_TO_DEG = 180 / math.pi
 FIGURE_WIDTH_IN = 7.0
 TITLE_FONT_PT = 9
@@ -106,6 +108,7 @@ def figure(result, panels=None):
     axes[-1].set_xlabel("time (s)")
     axes[0].set_title(heading, fontsize=TITLE_FONT_PT)
     made.tight_layout()
+    beside(made, result)  # a mission's plan view, when the run flew one
     return made
 
 

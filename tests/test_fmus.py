@@ -238,8 +238,10 @@ def test_model_description_valid_with_units_and_descriptions(built_fmus, block):
             used.add(variable.unit)
     assert defined == used, f"unused unit definitions {defined - used}"
     causalities = {v.causality for v in md.modelVariables}
-    # the environment is the only block without inputs: the water depends on nothing of the vehicle's
-    assert ({"output", "parameter"} if block == "environment" else {"input", "output", "parameter"}) <= causalities
+    # the environment is the only block without inputs: the water depends on nothing of the vehicle's;
+    # the set-point guidance the only one without parameters: it leaves the set points to the controller
+    assert {"environment": {"output", "parameter"}, "guidance": {"input", "output"}}.get(
+        block, {"input", "output", "parameter"}) <= causalities
 
 
 # -- 2. FMU == pure model -------------------------------------------------------

@@ -23,8 +23,8 @@ class GuidanceSlave(BlockSlave):
         return SetPoints(**values)
 
     def evaluate(self, initializing):
-        if initializing:  # the first sample, from the position at the start time
-            return self.make_model(dict(self.parameters)).sample(self.start_time, **self.input_values)
+        if initializing:  # the first sample, from the position at the start time (held until the next)
+            return self.model.sample(self.start_time, **self.input_values)
         return self.model.outputs()
 
     def advance(self, t, h):

@@ -12,7 +12,7 @@ from fmus.guidance.model_waypoints import WAYPOINT_FIELDS, format_waypoints, mis
 
 from .. import readers
 from ..catalog import VARIANTS
-from ..errors import ScenarioError
+from ..errors import ScenarioError, UnitError
 from ..quantities import convert
 
 GUIDANCE, VARIANT = "guidance", "waypoints"
@@ -32,8 +32,11 @@ def read_waypoint(where, entry):
     missing = [key for key in WAYPOINT_FIELDS if key not in entry]
     if missing:
         raise ScenarioError(f"{where}: {', '.join(missing)} is required (a waypoint has {', '.join(WAYPOINT_FIELDS)})")
-    return tuple(convert(entry[key], UNITS[key], f"{where}: {key}") if isinstance(entry[key], str)
-                 else readers.number(f"{where}: {key} = {entry[key]!r}", entry[key]) for key in WAYPOINT_FIELDS)
+    try:
+        return tuple(convert(entry[key], UNITS[key], f"{where}: {key}") if isinstance(entry[key], str)
+                     else readers.number(f"{where}: {key} = {entry[key]!r}", entry[key]) for key in WAYPOINT_FIELDS)
+    except UnitError as error:  # a mission is a scenario's: refused as the scenario is
+        raise ScenarioError(str(error)) from None
 
 
 def mission_metrics(count):

@@ -64,7 +64,7 @@ def _rows(section):
 
 
 def test_every_block_has_a_parameter_file_and_a_card_section():
-    blocks = ["controller", "environment", "fins", "sensors", "vehicle"]
+    blocks = ["controller", "environment", "fins", "guidance", "sensors", "vehicle"]
     assert sorted(p.parent.name for p in PARAMETER_FILES) == blocks
     assert sorted(b.name for b in modelcard.blocks()) == blocks
 

@@ -1,4 +1,4 @@
-"""Set-point guidance: the controller flies its own set points (today's closed loop).
+"""Set-point guidance: the controller flies its own set points (the closed loop of Fig. 7).
 
 This guidance block commands nothing: it tells the controller, through its output
 ``guided = 0``, to keep the set points it holds as tunable parameters (``z_com``,

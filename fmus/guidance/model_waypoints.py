@@ -1,8 +1,8 @@
 """Waypoint guidance: lookahead-based line-of-sight (LOS) steering along straight legs
 between 3-D waypoints, with a circle-of-acceptance switch and optional integral LOS
 (Fossen, Handbook of Marine Craft Hydrodynamics and Motion Control, 2nd ed. 2021,
-ch. 12: eqs. 12.55-12.57 and 12.108-12.111; the integral law of Borhaug, Pavlov and
-Pettersen, IEEE CDC 2008).
+ch. 12, lookahead-based steering; the integral law of Borhaug, Pavlov and Pettersen,
+IEEE CDC 2008).
 
 Waypoints p_0 ... p_N (north, east, depth, speed); the active leg k runs from p_(k-1)
 to p_k, its path-tangential angle pi_k = atan2(E_k - E_(k-1), N_k - N_(k-1)). From the

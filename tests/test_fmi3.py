@@ -297,7 +297,8 @@ def test_the_dive_in_fmi3_is_the_fmi2_dive(dives, label):
 def test_a_mixed_build_has_both_versions_in_its_ssp(tmp_path):
     system = load_system(cosim.build(tmp_path, fmi={"fins": 3}))
     versions = {name: c.model_description.fmiVersion for name, c in system.components.items()}
-    assert versions == {"vehicle": "2.0", "fins": "3.0", "sensors": "2.0", "controller": "2.0", "environment": "2.0"}
+    assert versions == {"vehicle": "2.0", "fins": "3.0", "sensors": "2.0", "controller": "2.0", "environment": "2.0",
+                        "guidance": "2.0"}
 
 
 def test_run_dive_fmi3_on_the_cli_writes_the_fmi2_result(tmp_path, capsys):

@@ -3,6 +3,8 @@ follows a guidance only when told, a mission is checked before the run with one 
 a survey flies its four legs, and a sweep runs over the LOS parameters."""
 import math
 import random
+import re
+from pathlib import Path
 
 import pytest
 
@@ -141,3 +143,13 @@ def test_a_sweep_over_lookahead_and_acceptance_radius(tmp_path):
     assert all(row["waypoints reached"] >= 1.0 for row in result.rows)
     rms = [row["cross-track error RMS"] for row in result.rows]
     assert rms[0] != rms[1]  # the lookahead reaches the run
+
+
+def test_the_readme_mission_example_runs(tmp_path, monkeypatch, capsys):
+    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text(encoding="utf-8")
+    section = readme.split("\n## Missions: waypoint guidance\n")[1].split("\n## ")[0]
+    example = re.findall(r"```python\n(.*?)```", section, re.S)[0]
+    monkeypatch.chdir(tmp_path)
+    exec(compile(example, "README.md", "exec"), {})
+    reached, rms = capsys.readouterr().out.split()
+    assert float(reached) == 2.0 and 0.0 < float(rms) < 1.0

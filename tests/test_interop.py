@@ -51,7 +51,7 @@ def run_libcosim(libcosim, ssp, stop=STOP):
     execution = CosimExecution.from_ssp_file(str(ssp), step_size=STEP_NS)
     # slave indices are not in SSD order: look every slave up by name
     index = {info.name.decode(): info.index for info in execution.slave_infos()}
-    assert sorted(index) == ["controller", "environment", "fins", "sensors", "vehicle"]
+    assert sorted(index) == ["controller", "environment", "fins", "guidance", "sensors", "vehicle"]
     reference = {name: {v.name.decode(): v.reference for v in execution.slave_variables(i)}
                  for name, i in index.items()}
     last = CosimObserver.create_last_value()

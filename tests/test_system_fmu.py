@@ -154,7 +154,8 @@ def test_a_wrong_order_and_a_missing_toolbox_are_refused_in_one_line(system_fmu,
         container.build_system_fmu(ssp, tmp_path, ["vehicle"])
     monkeypatch.setitem(sys.modules, "fmu_manipulation_toolbox.assembly", None)
     with pytest.raises(SystemDescriptionError, match="pip install fmu-manipulation-toolbox==2.0"):
-        container.build_system_fmu(ssp, tmp_path, ["environment", "controller", "fins", "vehicle", "sensors"])
+        container.build_system_fmu(ssp, tmp_path, ["environment", "guidance", "controller", "fins", "vehicle",
+                                                    "sensors"])
 
 
 @pytest.fixture(scope="module")

@@ -4,11 +4,14 @@ a survey flies its four legs, and a sweep runs over the LOS parameters."""
 import math
 import random
 import re
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
 
 import cosim
+from cosim.cli import main as cli
 from cosim.errors import ScenarioError
 from cosim.runner.outputs import summary
 from cosim.runner.plots import figure
@@ -153,3 +156,23 @@ def test_the_readme_mission_example_runs(tmp_path, monkeypatch, capsys):
     exec(compile(example, "README.md", "exec"), {})
     reached, rms = capsys.readouterr().out.split()
     assert float(reached) == 2.0 and 0.0 < float(rms) < 1.0
+
+
+SYSTEM_FMU_CHILD = """
+import sys, fmpy
+result = fmpy.simulate_fmu(sys.argv[1], stop_time=40.0, output_interval=0.01,
+                           start_values={"guidance.waypoints": sys.argv[2]},
+                           output=["vehicle.x", "vehicle.y", "guidance.waypoints_reached"])
+print(result["vehicle.x"][-1], result["vehicle.y"][-1], result["guidance.waypoints_reached"][-1])
+"""
+
+
+def test_the_whole_vehicle_fmu_flies_a_mission_as_our_master_does(tmp_path):
+    mission = "0,0,0.5,0.3;10,0,0.5,0.3;10,4,0.5,0.3"
+    assert cli.main(["build", "--system-fmu", "--use", "guidance=waypoints", "--out", str(tmp_path)]) == 0
+    done = subprocess.run([sys.executable, "-c", SYSTEM_FMU_CHILD, str(tmp_path / "Gen2Uuv.fmu"), mission],
+                          check=True, capture_output=True, text=True, timeout=600)  # a single-FMU tool's process
+    north, east, reached = map(float, done.stdout.splitlines()[-1].split())  # after the container's own lines
+    ours = cosim.run("survey_box", stop_time=40.0, waypoints=parse_waypoints(mission)).results
+    assert reached == ours["guidance.waypoints_reached"][-1] == 2.0
+    assert (north, east) == pytest.approx((ours["vehicle.x"][-1], ours["vehicle.y"][-1]), abs=1e-9)

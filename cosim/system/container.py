@@ -114,6 +114,8 @@ def _parameter_values(system, name, parameter_set):
 def _start_text(value):
     if isinstance(value, bool):
         return "1" if value else "0"
+    if isinstance(value, str):  # the text itself (repr would quote it: the block would read the quotes)
+        return value
     return repr(value)
 
 

@@ -44,7 +44,7 @@ def wrap_angle(angle):
 
 
 def parse_waypoints(text):
-    """``"N E D U; N E D U; ..."`` (m, m, m, m/s; commas or spaces between the four numbers)
+    """``"N,E,D,U;N,E,D,U;..."`` (m, m, m, m/s; commas or spaces between the four numbers)
     -> tuple of (north, east, depth, speed) tuples; ValueError naming the row at fault."""
     rows = [row.strip() for row in str(text).split(";") if row.strip()]
     points = []
@@ -64,8 +64,9 @@ def parse_waypoints(text):
 
 
 def format_waypoints(points):
-    """The parameter text of ``points`` [(north, east, depth, speed)], exact (repr) numbers."""
-    return "; ".join(" ".join(repr(float(value)) for value in point) for point in points)
+    """The parameter text of ``points`` [(north, east, depth, speed)], exact (repr) numbers,
+    without spaces (hosts that read a start value as space-separated tokens take it whole)."""
+    return ";".join(",".join(repr(float(value)) for value in point) for point in points)
 
 
 def mission_problem(points, max_depth, max_speed):

@@ -176,3 +176,27 @@ def test_the_whole_vehicle_fmu_flies_a_mission_as_our_master_does(tmp_path):
     ours = cosim.run("survey_box", stop_time=40.0, waypoints=parse_waypoints(mission)).results
     assert reached == ours["guidance.waypoints_reached"][-1] == 2.0
     assert (north, east) == pytest.approx((ours["vehicle.x"][-1], ours["vehicle.y"][-1]), abs=1e-9)
+
+
+def test_libcosim_flies_the_mission_of_a_built_ssp_as_our_jacobi_master(tmp_path):
+    libcosim = pytest.importorskip("libcosimpy.CosimExecution", reason="libcosimpy comes with the test extra")
+    from libcosimpy.CosimObserver import CosimObserver
+    ssp = cosim.build(tmp_path, use={"guidance": "waypoints"})  # the default mission: 20 m north at 1 m depth
+    execution = libcosim.CosimExecution.from_ssp_file(str(ssp), step_size=10_000_000)  # 10 ms in ns
+    index = {info.name.decode(): info.index for info in execution.slave_infos()}
+    reference = {name: {v.name.decode(): v.reference for v in execution.slave_variables(i)}
+                 for name, i in index.items()}
+    last = CosimObserver.create_last_value()
+    execution.add_observer(last)
+    execution.simulate_until(60 * 10**9)
+    reached = last.last_real_values(index["guidance"], [reference["guidance"]["waypoints_reached"]])[0]
+    north = last.last_real_values(index["vehicle"], [reference["vehicle"]["x"]])[0]
+    ours = cosim.run("dive", ssp=ssp, algorithm="jacobi").results  # libcosim steps Jacobi
+    assert reached == ours["guidance.waypoints_reached"][-1] == 1.0
+    assert north == pytest.approx(ours["vehicle.x"][-1], abs=1e-9)  # 5e-14 m apart
+
+
+def test_a_mission_in_fmi_3_is_the_fmi_2_mission_to_the_bit():
+    runs = [cosim.run("survey_box", stop_time=60.0, fmi=fmi).results for fmi in (2, 3)]
+    for name in ("vehicle.x", "vehicle.y", "guidance.cross_track_error", "guidance.waypoints_reached"):
+        assert (runs[0][name] == runs[1][name]).all(), name

@@ -93,16 +93,20 @@ def test_build_with_a_variant_changes_only_the_component_source(tmp_path):
         assert "resources/gen2_fins.ssv" in archive.namelist()  # the flapping parameters, bound
 
 
+APART = ("environment", "guidance")  # varied one at a time, with the default blocks
+
+
 def _combinations():
-    """Every combination of the four blocks of Fig. 7 in still water, then each other
-    environment with the default blocks (the water acts on the vehicle only through
-    the current, tested in tests/test_environment.py; a full product would be 3 times longer)."""
-    blocks = [b for b in VARIANTS if b != "environment"]
-    still = DEFAULT_VARIANTS["environment"]
-    combinations = [dict(zip(blocks, names), environment=still)
+    """Every combination of the four blocks of Fig. 7 in still water with the set-point
+    guidance, then each other environment and each other guidance with the default blocks
+    (the water acts on the vehicle only through the current, tested in tests/test_environment.py;
+    the guidance only through the controller's commands, tests/test_guidance*.py; a full
+    product would be 6 times longer)."""
+    blocks = [b for b in VARIANTS if b not in APART]
+    combinations = [dict(zip(blocks, names), **{b: DEFAULT_VARIANTS[b] for b in APART})
                     for names in itertools.product(*(VARIANTS[b] for b in blocks))]
-    return combinations + [dict(DEFAULT_VARIANTS, environment=name) for name in VARIANTS["environment"]
-                           if name != still]
+    return combinations + [dict(DEFAULT_VARIANTS, **{block: name}) for block in APART for name in VARIANTS[block]
+                           if name != DEFAULT_VARIANTS[block]]
 
 
 @pytest.mark.parametrize("use", _combinations(), ids=lambda u: "-".join(u.values()))
@@ -113,7 +117,9 @@ def test_every_combination_builds_and_runs_the_dive_and_the_turn(tmp_path, use):
     for result in (dive, turn):
         assert len(result.results) == 401
         assert all(np.all(np.isfinite(result.results[name])) for name in result.results.dtype.names)
-    if use["controller"] == "paper":
+    if use["guidance"] != DEFAULT_VARIANTS["guidance"]:  # its default mission, not the scenarios' set points
+        assert dive.results["vehicle.x"][-1] > 0.2 and turn.results["vehicle.x"][-1] > 0.2  # on its way north
+    elif use["controller"] == "paper":
         if use["vehicle"] != "planar":  # the planar vehicle keeps its depth by construction
             assert dive.results["vehicle.depth"][-1] > 0.03      # going down
         # turning; a 180 deg command is a tie between the two ways round, which sensor noise breaks

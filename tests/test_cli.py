@@ -50,7 +50,8 @@ def test_build_writes_the_fmus_and_the_ssp(tmp_path):
     assert done.returncode == 0, done.stderr
     assert (tmp_path / "b" / "gen2_uuv.ssp").stat().st_size > 10_000
     assert sorted(p.name for p in (tmp_path / "b" / "fmus").glob("*.fmu")) == [
-        "UuvController.fmu", "UuvEnvironment.fmu", "UuvFins.fmu", "UuvSensors.fmu", "UuvVehicle.fmu"]
+        "UuvController.fmu", "UuvEnvironment.fmu", "UuvFins.fmu", "UuvGuidance.fmu", "UuvSensors.fmu",
+        "UuvVehicle.fmu"]
     assert f"built {tmp_path / 'b' / 'gen2_uuv.ssp'}" in done.stdout
 
 

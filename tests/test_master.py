@@ -111,8 +111,9 @@ def test_gauss_seidel_order_of_real_system(built):
         execution.instantiate()
         # fins.X -> vehicle and vehicle.u_r -> fins.U both feed through (u_r depends on the current the
         # environment drives): the earlier connection, fins -> vehicle, orders them, as before the
-        # environment existed; the environment (no inputs) steps before the vehicle it feeds
-        order = ["sensors", "controller", "fins", "environment", "vehicle"]
+        # environment existed; the environment (no inputs) steps before the vehicle it feeds; the
+        # guidance just before the controller it commands (its position from the vehicle is the delayed edge)
+        order = ["sensors", "guidance", "controller", "fins", "environment", "vehicle"]
         assert gauss_seidel_order(system, execution.slaves) == order
         assert execution.algorithm.order == order
     finally:

@@ -90,7 +90,7 @@ def test_the_manifest_says_what_was_run(tmp_path):
     assert result.files["csv"].name == "dive_fins-flapping.csv"
     manifest = json.loads(result.files["manifest"].read_text())
     assert manifest["variants"] == {"sensors": "ideal", "controller": "paper", "fins": "flapping", "vehicle": "6dof",
-                                   "environment": "still_water"}
+                                   "environment": "still_water", "guidance": "setpoints"}
     assert manifest["overrides"]["controller.K_r"]["unit"] == "s/rad"
     for key in ("scenario", "parameter_set", "stop_time_s", "step_size_s", "algorithm", "package_version",
                 "started", "wall_time_s", "warnings"):

@@ -167,7 +167,7 @@ def test_a_variant_s_names_derive_from_its_one_name():
     assert full.slave_class().__name__ == "FullVehicleSlave"
     # a block's default variant is the block itself: the identifiers users' .ssp files name
     assert [VARIANTS[b][v].identifier for b, v in DEFAULT_VARIANTS.items()] == [
-        "UuvVehicle", "UuvFins", "UuvSensors", "UuvController", "UuvEnvironment"]
+        "UuvVehicle", "UuvFins", "UuvSensors", "UuvController", "UuvEnvironment", "UuvGuidance"]
     assert VARIANTS["environment"]["gauss_markov"].identifier == "UuvEnvironmentGaussMarkov"
 
 

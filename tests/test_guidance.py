@@ -97,6 +97,13 @@ def test_a_waypoint_with_an_unknown_key_or_a_bad_unit_is_refused(tmp_path):
         cosim.run("survey_box", waypoints=[(0, 0, 1, 0.3), {"north": 1, "east": 0, "depth": "3 s", "speed": 0.3}])
 
 
+def test_a_mission_with_the_set_point_guidance_is_refused(tmp_path):
+    path = _mission_file(tmp_path, [(0, 0, 1.0, 0.3), (10, 0, 1.0, 0.3)])
+    path.write_text('use = { guidance = "setpoints" }\n' + path.read_text(), encoding="utf-8")
+    with pytest.raises(ScenarioError, match=r"a mission needs the waypoints guidance, not use.guidance = 'setpoints'"):
+        definition.load(path)
+
+
 def test_the_api_mission_replaces_the_scenario_s(tmp_path):
     with pytest.raises(ScenarioError, match=r"^waypoints #2: speed = 0 m/s: outside the vehicle's envelope"):
         cosim.run("survey_box", waypoints=[(0, 0, 1, 0.3), (5, 0, 1, 0.0)])

@@ -71,6 +71,8 @@ def set_mission(scenario, entries, where):
         raise ScenarioError(f"{where}: expected a list of waypoints, not {entries!r}")
     points = [read_waypoint(f"{where} #{number}", entry) for number, entry in enumerate(entries, start=1)]
     chosen = scenario.use.setdefault(GUIDANCE, VARIANT)
+    if chosen in VARIANTS[GUIDANCE] and chosen != VARIANT:
+        raise ScenarioError(f"{where}: a mission needs the {VARIANT} guidance, not use.{GUIDANCE} = {chosen!r}")
     if chosen == VARIANT:  # a user's own guidance FMU checks its mission itself
         limits = _limits(scenario)
         problem = mission_problem(points, limits["max_depth"], limits["max_speed"])

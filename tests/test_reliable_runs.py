@@ -191,7 +191,7 @@ def test_a_build_on_a_full_disk_keeps_the_earlier_archives_whole(small_disk, cap
     out = small_disk / "build"
     assert cli.main(["build", "--out", str(out)]) == 0
     archives = sorted([out / "gen2_uuv.ssp", *(out / "fmus").glob("*.fmu")])
-    assert len(archives) == 6
+    assert len(archives) == 7  # the .ssp and the six blocks' FMUs
     earlier = {path: path.read_bytes() for path in archives}
     capsys.readouterr()
     fill(small_disk)
@@ -296,7 +296,7 @@ def test_concurrent_builds_into_one_folder_give_whole_archives(tmp_path, private
         _, stderr = process.communicate(timeout=300)
         assert process.returncode == 0, stderr
     archives = [out / "gen2_uuv.ssp", *sorted((out / "fmus").glob("*.fmu"))]
-    assert len(archives) == 6
+    assert len(archives) == 7  # the .ssp and the six blocks' FMUs
     for archive in archives:
         with zipfile.ZipFile(archive) as opened:
             assert opened.testzip() is None

@@ -267,7 +267,7 @@ def test_bad_input_on_the_fmu_is_one_line_naming_the_file_the_variable_and_the_v
 
 def test_the_fmu_runs_at_its_own_stepping_only(system_fmu):
     with pytest.raises(ScenarioError, match=r"^algorithm jacobi: fmu .*Gen2Uuv.fmu steps its blocks itself, "
-                                            r"gauss-seidel in the order sensors, controller, fins, environment, "
+                                            r"gauss-seidel in the order sensors, guidance, controller, fins, environment, "
                                             r"vehicle"):
         cosim.run("dive", fmu=system_fmu, algorithm="jacobi", write_files=False)
     asking = load_scenario("dive")

@@ -26,7 +26,7 @@ from ..master.algorithms import GaussSeidel
 from ..master.execution import Execution
 from ..system.container import ContainerLayout, read_layout
 from ..system.interface import read_description
-from ..system.ssd import Component, System
+from ..system.ssd import SSD_TEMPLATE, Component, System, parse_ssd
 from ..system.ssv import ssv_file_name, write_ssv
 from .checks import check_plot_panels
 from .results import fmu_checksums
@@ -88,6 +88,11 @@ def _components(path, md, identifiers):
             renamed = copy.copy(variable)
             renamed.name = name
             grouped.setdefault(component, []).append(renamed)
+    # in the SSD's order, as a run of the .ssp records them (the container lists inputs first:
+    # a block with none, such as the set-point guidance, would come last)
+    ssd_order = list(parse_ssd(SSD_TEMPLATE).components)
+    grouped = dict(sorted(grouped.items(), key=lambda item: (ssd_order.index(item[0]) if item[0] in ssd_order
+                                                             else len(ssd_order))))
     return {component: Component(
         name=component, source=str(path), connectors={}, binding_sources=[], fmu_path=path,
         model_description=SimpleNamespace(

@@ -74,9 +74,13 @@ class LibcosimTime(Execution):
     size as the difference of the converted end and start points, so h varies
     in its last bit from step to step (0.03 - 0.02 = 0.009999999999999998)."""
 
-    def do_step(self, name, t, h):
-        start_ns = int(round(t / STEP)) * STEP_NS  # t = n h, start time 0
-        super().do_step(name, start_ns / 1e9, (start_ns + STEP_NS) / 1e9 - start_ns / 1e9)
+    def step_function(self, name):
+        step = super().step_function(name)
+
+        def step_at_libcosim_time(t, h):
+            start_ns = int(round(t / STEP)) * STEP_NS  # t = n h, start time 0
+            step(start_ns / 1e9, (start_ns + STEP_NS) / 1e9 - start_ns / 1e9)
+        return step_at_libcosim_time
 
 
 def run_ours(ssp, algorithm="jacobi"):

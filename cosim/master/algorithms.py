@@ -3,11 +3,15 @@
 As in libcosim, the algorithm owns the transfer of values: at initialization
 (:meth:`initialize`, then :meth:`start`) and at every step (:meth:`step`) it
 decides when each component's inputs are set from the exchange and its outputs
-read into it. It works on any ``execution`` with an ``exchange`` (with
-``transfer_inputs(name)``, ``read_outputs(name, t)`` and ``snapshot()``), a
-``do_step(name, t, h)`` and a ``start_time``: the master's
+read into it. It works on any ``execution`` whose ``exchange`` gives, per
+component, the functions of (t, h) that transfer its inputs
+(``transfer_function(name)``) and read its outputs (``read_function(name)``),
+None where there is nothing to move, and ``snapshot()``, and whose
+``step_function(name)`` steps it, with a ``start_time``: the master's
 :class:`cosim.master.execution.Execution` and the in-process run of
 :mod:`cosim.reports.pure_loop` alike, so that both exchange values the same way.
+:meth:`setup` binds those functions once, in the order they run: a step calls
+them one after another, with nothing looked up by name.
 
 Stepping is at communication points t = t0 + n h (an integer step counter, never t += h).
 """
@@ -32,28 +36,45 @@ def settle(exchange_pass):
 
 
 class _Algorithm:
-    """What both algorithms share: the order (set by :meth:`setup`) and the initial values."""
+    """What both algorithms share: the order and the functions bound by :meth:`setup`,
+    the initial values."""
     name = None
     order = None
 
+    def setup(self, execution):
+        """Bind each component's transfer, step and read functions, and :meth:`plan` the step."""
+        exchange = execution.exchange
+        self._transfer = {name: exchange.transfer_function(name) for name in self.order}
+        self._read = {name: exchange.read_function(name) for name in self.order}
+        self._step = {name: execution.step_function(name) for name in self.order}
+        self._plan = [function for function in self.plan() if function is not None]
+
+    def _each(self, functions):
+        return [functions[name] for name in self.order]
+
     def initialize(self, execution):
         """In initialization mode: pass outputs to inputs in ``order`` until consistent."""
-        exchange, t = execution.exchange, execution.start_time
+        t, snapshot = execution.start_time, execution.exchange.snapshot
+        passes = [function for name in self.order for function in (self._transfer[name], self._read[name])
+                  if function is not None]
 
         def exchange_pass():
-            for name in self.order:
-                exchange.transfer_inputs(name)
-                exchange.read_outputs(name, t)
-            return exchange.snapshot()
+            for function in passes:
+                function(t, 0.0)
+            return snapshot()
         settle(exchange_pass)
 
     def start(self, execution):
         """After initialization mode: read every component's initial outputs, then set every input."""
-        exchange, t = execution.exchange, execution.start_time
-        for name in self.order:
-            exchange.read_outputs(name, t)
-        for name in self.order:
-            exchange.transfer_inputs(name)
+        t = execution.start_time
+        for function in self._each(self._read) + self._each(self._transfer):
+            if function is not None:
+                function(t, 0.0)
+
+    def step(self, execution, t, h):
+        """One communication step from ``t`` by ``h``: the planned functions in turn."""
+        for function in self._plan:
+            function(t, h)
 
 
 class GaussSeidel(_Algorithm):
@@ -68,13 +89,11 @@ class GaussSeidel(_Algorithm):
     def setup(self, execution):
         if self.order is None:
             self.order = gauss_seidel_order(execution.system, execution.slaves)
+        super().setup(execution)
 
-    def step(self, execution, t, h):
-        exchange, do_step = execution.exchange, execution.do_step
-        for name in self.order:
-            exchange.transfer_inputs(name)
-            do_step(name, t, h)
-            exchange.read_outputs(name, t)
+    def plan(self):
+        return [function for name in self.order
+                for function in (self._transfer[name], self._step[name], self._read[name])]
 
 
 class Jacobi(_Algorithm):
@@ -83,12 +102,7 @@ class Jacobi(_Algorithm):
 
     def setup(self, execution):
         self.order = list(execution.system.components)
+        super().setup(execution)
 
-    def step(self, execution, t, h):
-        exchange, do_step = execution.exchange, execution.do_step
-        for name in self.order:
-            exchange.transfer_inputs(name)
-        for name in self.order:
-            do_step(name, t, h)
-        for name in self.order:
-            exchange.read_outputs(name, t)
+    def plan(self):
+        return self._each(self._transfer) + self._each(self._step) + self._each(self._read)

@@ -1,44 +1,57 @@
-"""The values the components exchange: one list of slots, one binding per component.
+"""The values the components exchange: one array of slots, one binding per component.
 
-Every output the master reads has a slot in :attr:`Exchange.slots` (a
-component's outputs side by side): the connected outputs, then every other Real
-output, so that observers find them read already, as libcosim's observers do.
-A component's inputs are gathered from the slots by index. The algorithms
+Every output the master reads has a slot in :attr:`Exchange.slots`, a C array of
+doubles (a component's outputs side by side): the connected outputs, then every
+other Real output, so that observers find them read already, as libcosim's
+observers do. getReal writes a component's outputs straight into its slots; its
+inputs are gathered from the slots by index. The algorithms
 (:mod:`cosim.master.algorithms`) decide when a component's outputs are read and
-its inputs transferred; observers read through :meth:`Exchange.reader`.
+its inputs transferred, through the functions :meth:`Exchange.transfer_function`
+and :meth:`Exchange.read_function` give them; observers read through
+:meth:`Exchange.recording`.
 
-This is the hot path (every component, every step), so each component's value
-references, buffers and checked FMI functions are bound once, in :class:`_Binding`.
+This is the hot path (every component, every step), so everything a transfer
+needs (value references, buffers, indices, the checked FMI functions) is bound
+once per component, in :class:`_Binding`, and the functions are closures over it:
+a step looks nothing up by name.
 """
 import math
 import operator
 from typing import Dict, List, Tuple
 
+import numpy as np
 from fmpy.fmi2 import fmi2Real, fmi2ValueReference
 
 from ..errors import RunError
+
+# what a parameter's value can change by: only the master's own setter (FMI: parameters are
+# the environment's to set), so a recorder may keep the value it read until the next set
+PARAMETER_CAUSALITIES = ("parameter", "calculatedParameter")
 
 
 class _Binding:
     """One component's part of the exchange, bound once after instantiation: its checked
     FMI functions (:meth:`cosim.master.slaves.Slave.checked`), value-reference and value
-    buffers, where its outputs go in the slots (``first:last``) and where its inputs
-    come from (``gather(slots)``). ``current``: the slots hold what a getReal of the
-    outputs would return now (no input set and no step since they were read)."""
-    __slots__ = ("get", "set", "step", "out_vrs", "out_values", "n_out", "first", "last",
-                 "in_vrs", "in_values", "n_in", "gather", "current")
+    buffers (the output buffer is the component's own part of the slots), and where its
+    inputs come from (``gather(slots)``). ``current``: the slots hold what a getReal of
+    the outputs would return now (no input set and no step since they were read);
+    ``settings`` counts the values the master set on it other than by the exchange
+    (parameters, unconnected inputs), so that a reader knows when to read them again."""
+    __slots__ = ("slave", "get", "set", "step", "out_vrs", "out_values", "n_out", "first", "last",
+                 "in_vrs", "in_values", "n_in", "gather", "current", "settings")
 
     def __init__(self, exchange, slave):
         name = slave.name
         outputs, connections = exchange.read_of[name], exchange.inputs_of[name]
-        self.current = False
+        self.slave, self.current, self.settings = slave, False, 0
         self.get, self.set = slave.checked("getReal"), slave.checked("setReal")
         self.step = slave.checked("doStep", "doStep at t = {0:g} s")
         self.n_out, self.n_in = len(outputs), len(connections)
         self.out_vrs = (fmi2ValueReference * self.n_out)(*[slave.vr(o) for o in outputs])
-        self.out_values = (fmi2Real * self.n_out)()
         self.first = exchange.slot_of[(name, outputs[0])] if outputs else 0
         self.last = self.first + self.n_out
+        # getReal writes into the slots themselves: no copy, no list per read
+        self.out_values = (fmi2Real * self.n_out).from_buffer(exchange.slots, self.first * 8)
         self.in_vrs = (fmi2ValueReference * self.n_in)(*[slave.vr(c.end_connector) for c in connections])
         self.in_values = (fmi2Real * self.n_in)()
         sources = [exchange.slot_of[(c.start_element, c.start_connector)] for c in connections]
@@ -63,7 +76,7 @@ class Exchange:
             for name, component in system.components.items()}
         self.slot_of: Dict[Tuple[str, str], int] = {(name, output): index for index, (name, output) in enumerate(
             (name, output) for name, outputs in self.read_of.items() for output in outputs)}
-        self.slots: List[float] = [0.0] * len(self.slot_of)
+        self.slots = (fmi2Real * len(self.slot_of))()
         self._bindings: Dict[str, _Binding] = {}
         self._slaves = {}
 
@@ -77,43 +90,62 @@ class Exchange:
         self.slots[:] = [0.0] * len(self.slots)
         for binding in self._bindings.values():
             binding.current = False
+            binding.settings += 1
 
     def snapshot(self):
         """The values in the slots now."""
-        return list(self.slots)
+        return self.slots[:]
 
-    # the transfers, each one component's
-    def read_outputs(self, name, t):
-        """Read a component's outputs into its slots; a non-finite one raises RunError (``t``
-        only names the time in the message)."""
+    # the transfers, each one component's, as functions of (t, h) bound once
+    def read_function(self, name):
+        """A function of (t, h) that reads a component's outputs into its slots; a non-finite
+        one raises RunError (``t`` only names the time in the message); None if it has none."""
         x = self._bindings[name]
         if not x.n_out:
-            return
-        x.get(x.out_vrs, x.n_out, x.out_values)
-        values = x.out_values[:]
-        if not all(map(math.isfinite, values)):
-            output, value = next((o, v) for o, v in zip(self.read_of[name], values) if not math.isfinite(v))
-            raise RunError(f"component {name}: output {output} = {value!r} is not finite at t = {t:g} s")
-        self.slots[x.first:x.last] = values
-        x.current = True
+            return None
+        get, vrs, count, values, isfinite = x.get, x.out_vrs, x.n_out, x.out_values, math.isfinite
+        outputs = self.read_of[name]
 
-    def transfer_inputs(self, name):
-        """Set a component's connected inputs from the slots of the outputs that drive them."""
+        def read_outputs(t, h=None):
+            get(vrs, count, values)
+            if not isfinite(sum(values)):  # a NaN or an infinity, or (harmlessly) an overflow of the sum
+                for output, value in zip(outputs, values):
+                    if not isfinite(value):
+                        x.current = False
+                        raise RunError(f"component {name}: output {output} = {value!r} is not finite "
+                                       f"at t = {t:g} s")
+            x.current = True
+        return read_outputs
+
+    def transfer_function(self, name):
+        """A function of (t, h) that sets a component's connected inputs from the slots of the
+        outputs that drive them; None if it has none."""
         x = self._bindings[name]
         if not x.n_in:
-            return
-        x.in_values[:] = x.gather(self.slots)
-        x.current = False
-        x.set(x.in_vrs, x.n_in, x.in_values)
+            return None
+        set_real, vrs, count, values, gather, slots = x.set, x.in_vrs, x.n_in, x.in_values, x.gather, self.slots
 
-    def do_step(self, name, t, h):
+        def transfer_inputs(t=None, h=None):
+            values[:] = gather(slots)
+            x.current = False
+            set_real(vrs, count, values)
+        return transfer_inputs
+
+    def step_function(self, name):
+        """A function of (t, h) that steps a component from ``t`` by ``h``."""
         x = self._bindings[name]
-        x.current = False
-        x.step(t, h)
+        step = x.step
+
+        def do_step(t, h):
+            x.current = False
+            step(t, h)
+        return do_step
 
     def changed(self, name):
-        """A component's outputs may have changed (a parameter or an input was set)."""
-        self._bindings[name].current = False
+        """The master set a value on a component (a parameter or an input): its outputs may have changed."""
+        x = self._bindings[name]
+        x.current = False
+        x.settings += 1
 
     # what observers and manipulators read
     def value(self, component, variable):
@@ -123,31 +155,75 @@ class Exchange:
             return self.slots[slot]
         return self._slaves[component].get_value(variable)
 
-    def reader(self, component, variables):
-        """A function of no arguments that returns the current values of ``variables`` of
-        one component as a list (observers call it every step): outputs from the slots
-        while they are current, the rest read from the FMU (:meth:`_getter`). It holds no
-        reference to the execution, so that an observer keeping it makes no reference
-        cycle: an execution is freed (and its FMU instances with it) as soon as it is
-        dropped, not at some later garbage collection."""
-        x, slots = self._bindings[component], self.slots
-        slotted = [(position, self.slot_of[component, v]) for position, v in enumerate(variables)
-                   if (component, v) in self.slot_of]
-        rest = [(position, v) for position, v in enumerate(variables) if (component, v) not in self.slot_of]
-        read_all, read_rest = self._getter(component, variables), self._getter(component, [v for _, v in rest])
-        rest_positions = [position for position, _ in rest]
+    def recording(self, variables):
+        """What an observer needs to record ``variables`` [(component, variable)] at every
+        communication point: ``(width, columns, fill)``. ``fill(row)`` writes the current
+        values into ``row`` (a float64 array of ``width``), laid out as the exchange
+        likes it (every slot, then the values the slots do not hold); the value of
+        ``variables[i]`` is ``row[columns[i]]``. Outputs come from the slots while they
+        are current, the rest from the FMU with one getReal per component (a parameter's
+        only after the master set something on its component)."""
+        n_slots = len(self.slots)
+        slots = np.frombuffer(self.slots, dtype=float)
+        columns, extras = [], {}
+        for component, variable in variables:
+            slot = self.slot_of.get((component, variable))
+            if slot is None:
+                entries = extras.setdefault(component, [])
+                columns.append(n_slots + sum(map(len, extras.values())))
+                entries.append(variable)
+            else:
+                columns.append(slot)
+        readers, start = [], n_slots
+        for component, names in extras.items():
+            readers.append(self._extra_reader(component, names, start))
+            start += len(names)
+        direct = [self._direct_reader(component, [(v, c) for (comp, v), c in zip(variables, columns)
+                                                  if comp == component and c < n_slots])
+                  for component in dict.fromkeys(c for c, _ in variables)]
+        direct = [reader for reader in direct if reader is not None]
 
-        def read():
+        def fill(row):
+            row[:n_slots] = slots
+            for read in direct:
+                read(row)
+            for read in readers:
+                read(row)
+        return start, columns, fill
+
+    def _direct_reader(self, component, slotted):
+        """For a component's recorded outputs: a function that, when its slots are not current
+        (after initialization, before the first step), puts what its FMU returns in ``row``
+        instead of the slots' values; None if none is recorded."""
+        if not slotted:
+            return None
+        x = self._bindings[component]
+        read = self._getter(component, [variable for variable, _ in slotted])
+        positions = [column for _, column in slotted]
+
+        def read_fresh(row):
             if not x.current:
-                return read_all()
-            values = [0.0] * len(variables)
-            for position, slot in slotted:
-                values[position] = slots[slot]
-            if rest_positions:
-                for position, value in zip(rest_positions, read_rest()):
-                    values[position] = value
-            return values
-        return read
+                row[positions] = read()
+        return read_fresh
+
+    def _extra_reader(self, component, variables, start):
+        """A function that puts the current values of ``variables`` (none of them in a slot)
+        into ``row[start:start + len(variables)]``: read from the FMU, or, if all are
+        parameters, kept from the last read until the master sets something on the component."""
+        x, slave = self._bindings[component], self._slaves[component]
+        read = self._getter(component, variables)
+        end = start + len(variables)
+        if not all(slave.variables[v].causality in PARAMETER_CAUSALITIES for v in variables):
+            def read_always(row):
+                row[start:end] = read()
+            return read_always
+        kept = {"settings": None, "values": None}
+
+        def read_when_set(row):
+            if kept["settings"] != x.settings:
+                kept["settings"], kept["values"] = x.settings, read()
+            row[start:end] = kept["values"]
+        return read_when_set
 
     def _getter(self, component, variables):
         """A function of no arguments: the current values of ``variables`` read from the FMU,

@@ -91,8 +91,8 @@ class Execution:
         self.algorithm.start(self)
 
     # what algorithms, observers and manipulators call
-    def do_step(self, name, t, h):
-        self.exchange.do_step(name, t, h)
+    def step_function(self, name):
+        return self.exchange.step_function(name)
 
     def value(self, component, variable):
         return self.exchange.value(component, variable)
@@ -107,18 +107,19 @@ class Execution:
         """Step from the start time to ``stop_time`` at ``step_size`` (s); raises
         :class:`Interrupted` at the first communication point after :meth:`request_stop`."""
         steps = int(round((stop_time - self.start_time) / step_size))
-        for observer in self.observers:
+        start, step, observers = self.start_time, self.algorithm.step, self.observers
+        manipulators = self.manipulators
+        for observer in observers:
             observer.record(self, 0, self.time)
         for n in range(steps):
             if self.stop_requested:
                 raise Interrupted(self.time)
-            t = self.start_time + n * step_size
-            self.time = t
-            for manipulator in self.manipulators:
+            t = self.time = start + n * step_size
+            for manipulator in manipulators:
                 manipulator.apply(self, t, step_size)
-            self.algorithm.step(self, t, step_size)
-            self.time = self.start_time + (n + 1) * step_size
-            for observer in self.observers:
+            step(self, t, step_size)
+            self.time = start + (n + 1) * step_size
+            for observer in observers:
                 observer.record(self, n + 1, self.time)
             if progress is not None:
                 progress(n + 1, steps)

@@ -12,9 +12,10 @@ IN_MEMORY_BYTES = 64 * 2**20  # results up to this size are read into memory; la
 
 class Recorder:
     """Records variables every ``interval`` steps; ``results()`` returns a numpy
-    structured array with a ``time`` column and ``comp.var`` columns. Values come
-    from the exchange's slots where they are current, else with one getReal per
-    component and record (:meth:`cosim.master.exchange.Exchange.reader`).
+    structured array with a ``time`` column and ``comp.var`` columns. Each record is
+    one row of a preallocated block, filled by the exchange
+    (:meth:`cosim.master.exchange.Exchange.recording`: the slots copied whole, with
+    one getReal per component for what they do not hold).
 
     Rows stream to an unnamed temporary file (``$TMPDIR``, removed when closed) every
     FLUSH_ROWS rows, so a long run's memory stays bounded; ``results()`` reads them
@@ -25,10 +26,10 @@ class Recorder:
         self.variables = list(variables)  # [(component, variable)]
         self.interval = max(1, int(interval))
         self.count = 0
-        self._pending = []
         self._file = None
-        self._readers = None
-        self._columns = None
+        self._fill = None
+        self._block = self._times = self._columns = None
+        self._rows = 0  # rows in the block, not yet in the file
 
     @property
     def dtype(self):
@@ -37,40 +38,37 @@ class Recorder:
     def record(self, execution, step_index, t):
         if step_index % self.interval:
             return
-        if self._readers is None:
+        if self._fill is None:
             self._bind(execution.exchange)
-            self._file = tempfile.TemporaryFile(prefix="uuv_cosim_rows_")
-        row = [t]
-        for read in self._readers:
-            row += read()
-        self._pending.append(row)  # columns grouped by component; _flush restores the order
+        self._times[self._rows] = t
+        self._fill(self._block[self._rows])
+        self._rows += 1
         self.count += 1
-        if len(self._pending) >= FLUSH_ROWS:
+        if self._rows == FLUSH_ROWS:
             self._flush()
 
     def _bind(self, exchange):
-        groups = {}
-        for column, (component, variable) in enumerate(self.variables):
-            groups.setdefault(component, []).append((column, variable))
-        self._readers = [exchange.reader(component, [variable for _, variable in entries])
-                         for component, entries in groups.items()]
-        self._columns = [column for entries in groups.values() for column, _ in entries]
+        width, columns, self._fill = exchange.recording(self.variables)
+        self._block = np.zeros((FLUSH_ROWS, width))
+        self._times = np.zeros(FLUSH_ROWS)
+        self._columns = np.asarray(columns, dtype=np.intp)
+        self._file = tempfile.TemporaryFile(prefix="uuv_cosim_rows_")
 
     def _flush(self):
-        if not self._pending:
+        if not self._rows:
             return
-        grouped = np.array(self._pending, dtype=float).reshape(len(self._pending), len(self.variables) + 1)
-        ordered = np.empty_like(grouped)
-        ordered[:, 0] = grouped[:, 0]
-        ordered[:, [column + 1 for column in self._columns or ()]] = grouped[:, 1:]
+        rows = self._rows
+        ordered = np.empty((rows, len(self.variables) + 1))
+        ordered[:, 0] = self._times[:rows]
+        ordered[:, 1:] = self._block[:rows, self._columns]
         ordered.tofile(self._file)
-        self._pending.clear()
+        self._rows = 0
 
     def results(self):
-        self._flush()
         dtype = self.dtype
         if self._file is None:
             return np.empty(0, dtype=dtype)
+        self._flush()
         self._file.flush()
         if self.count * dtype.itemsize <= IN_MEMORY_BYTES:
             self._file.seek(0)

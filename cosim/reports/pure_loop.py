@@ -83,29 +83,40 @@ class _InProcessExecution:
         for c in system.connections:
             self.inputs_of[c.end_element].append((c.end_connector, self.slots[c.start_element], c.start_connector))
 
-    def transfer_inputs(self, name):
-        sources = self.inputs_of[name]
-        if sources:
-            slave = self.slaves[name]
-            inputs = slave.input_values
+    def transfer_function(self, name):
+        sources, slave = self.inputs_of[name], self.slaves[name]
+        if not sources:
+            return None
+        inputs = slave.input_values
+
+        def transfer_inputs(t, h):
             for connector, slots, output in sources:
                 inputs[connector] = slots[output]
             slave.after_set()
+        return transfer_inputs
 
-    def read_outputs(self, name, t):
-        slave = self.slaves[name]
-        slave.before_get()
-        self.slots[name].update(slave.output_values)
+    def read_function(self, name):
+        slave, slots = self.slaves[name], self.slots[name]
+
+        def read_outputs(t, h):
+            slave.before_get()
+            slots.update(slave.output_values)
+        return read_outputs
+
+    def step_function(self, name):
+        return self.slaves[name].do_step
 
     def snapshot(self):
         return {name: dict(slots) for name, slots in self.slots.items()}
 
-    def do_step(self, name, t, h):
-        self.slaves[name].do_step(t, h)
+    def recording(self, variables):
+        """As the master's exchange records (:meth:`cosim.master.exchange.Exchange.recording`):
+        (width, columns, fill), here each value read from its block slave."""
+        pairs = [(self.slaves[component], variable) for component, variable in variables]
 
-    def reader(self, component, variables):
-        slave = self.slaves[component]
-        return lambda: [_read(slave, variable) for variable in variables]
+        def fill(row):
+            row[:] = [_read(slave, variable) for slave, variable in pairs]
+        return len(pairs), list(range(len(pairs))), fill
 
     def value(self, component, variable):
         return _read(self.slaves[component], variable)

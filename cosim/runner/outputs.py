@@ -12,6 +12,7 @@ folder, ``write_error`` says which file failed and why, and a warning where they
 import csv
 import json
 import math
+import operator
 import os
 import re
 import tempfile
@@ -148,13 +149,41 @@ def _header(result, name):
 
 
 def write_csv(result, path):
-    """One column per signal, its unit in the header (``vehicle.depth [m]``)."""
+    """One column per signal, its unit in the header (``vehicle.depth [m]``); every value as
+    Python writes a float (``repr``: the shortest text that reads back as the same double)."""
+    data = result.results
     with open(path, "w", newline="") as file:
         writer = csv.writer(file)
-        writer.writerow([_header(result, name) for name in result.results.dtype.names])
-        for start in range(0, len(result.results), CSV_CHUNK_ROWS):  # a long run is not copied whole
-            writer.writerows(result.results[start:start + CSV_CHUNK_ROWS].tolist())
+        writer.writerow([_header(result, name) for name in data.dtype.names])
+        doubles = _as_doubles(data)
+        for start in range(0, len(data), CSV_CHUNK_ROWS):  # a long run is not copied whole
+            if doubles is None:
+                writer.writerows(data[start:start + CSV_CHUNK_ROWS].tolist())
+            else:
+                file.write(_csv_rows(doubles[start:start + CSV_CHUNK_ROWS]))
 
+
+def _as_doubles(data):
+    """The structured ``data`` seen as a 2-D float64 array (no copy), or None if a column is
+    not a float64 (then the rows go through the csv module, value by value)."""
+    names = data.dtype.names
+    if data.dtype.itemsize != 8 * len(names) or any(data.dtype[n] != np.float64 for n in names):
+        return None
+    return np.asarray(data).view(np.float64).reshape(len(data), len(names))
+
+
+def _csv_rows(block):
+    """The CSV text of a 2-D float64 ``block``, as the csv module writes it (``repr`` of each
+    value, comma-separated, CRLF-terminated), with each distinct value converted once: a
+    run's constants and repeated values (most of a recording) cost one ``repr`` each."""
+    if not block.size:
+        return ""
+    # distinct bit patterns, so that -0.0 keeps its sign (np.unique on floats merges it with 0.0)
+    bits, which = np.unique(block.view(np.int64), return_inverse=True)
+    texts = list(map(repr, bits.view(np.float64).tolist()))
+    fields = operator.itemgetter(*which.ravel().tolist())(texts) if which.size > 1 else (texts[0],)
+    rows = zip(*[iter(fields)] * block.shape[1])  # the flat fields, a row at a time
+    return "\r\n".join(map(",".join, rows)) + "\r\n"
 
 def _matlab_name(name):
     return re.sub(r"\W", "_", name)

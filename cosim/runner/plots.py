@@ -86,44 +86,111 @@ def title(result):
     return "\n".join(textwrap.wrap(text, TITLE_CHARACTERS))
 
 
-def figure(result, panels=None):
-    """The matplotlib figure of :func:`plot` (the caller closes it)."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+# The layout, in inches, fixed rather than measured (tight_layout draws every text to measure
+# it, which costs more than the plot): a y label wraps at LABEL_CHARACTERS to at most three
+# 8 pt lines beside 8 pt tick labels, which LEFT_IN holds; the title gets a line per line.
+PANEL_IN, GAP_IN, LEFT_IN, RIGHT_IN, BOTTOM_IN, TOP_IN = 1.5, 0.12, 1.0, 0.15, 0.5, 0.15
+TITLE_LINE_IN = 1.25 * TITLE_FONT_PT / 72
+DPI = 110
+TICKS = 5  # at most, on a panel's axis
+# PNG compression: level 1 of zlib writes a plot of lines and flat colours in a fraction of the
+# time of the default 6, the file a few tens of per cent larger
+PNG_OPTIONS = {"compress_level": 1}
 
-    data = result.results
-    rows = [panel_for(result, name) for name in panels or default_panels(result)]
-    heading = title(result)
-    lines = heading.count("\n") + 1
-    made, axes = plt.subplots(len(rows), 1, figsize=(FIGURE_WIDTH_IN, 1.0 + 0.16 * lines + 1.5 * len(rows)),
-                              sharex=True, squeeze=False)
-    axes = axes[:, 0]
-    for axis, panel in zip(axes, rows):
-        _draw(axis, panel, data)
-        if not (panel.command and panel.command in data.dtype.names):
-            _draw_targets(axis, panel, result.scenario.metrics)
-    axes[-1].set_xlabel("time (s)")
-    axes[0].set_title(heading, fontsize=TITLE_FONT_PT)
-    made.tight_layout()
+
+@dataclass(frozen=True)
+class Row:
+    """One row of the figure: its height (in) and ``draw(axis)``; ``against_time``: the
+    row plots against time, so that it shares the time axis with the others."""
+    height: float
+    draw: object
+    against_time: bool = True
+
+
+def rows(result, panels=None):
+    """The figure's rows, top to bottom: a row per time panel (``panels``, else the defaults)."""
+    data, metrics = result.results, result.scenario.metrics
+    chosen = [panel_for(result, name) for name in panels or default_panels(result)]
+    made = [Row(PANEL_IN, lambda axis, panel=panel: _draw(axis, panel, data, metrics)) for panel in chosen]
+    # a row of another kind (a mission's plan view) joins here, as Row(height, draw, against_time=False)
     return made
 
 
-def _draw(axis, panel, data):
-    """One panel: the signal, its command (dashed) when recorded, a still signal shown flat."""
+def figure(result, panels=None):
+    """The matplotlib figure of :func:`plot`: a column of :func:`rows` under the title,
+    laid out by hand, on the Agg canvas (no window, no pyplot)."""
+    import matplotlib
+
+    # the title where it is put, not moved clear of tick labels at every draw: none are above it
+    with matplotlib.rc_context({"axes.titley": 1.0}):
+        return _figure(result, rows(result, panels))
+
+
+def _figure(result, stack):
+    """The figure of ``stack`` (:func:`rows`) under the title."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+    from matplotlib.ticker import MaxNLocator
+
+    heading = title(result)
+    top = TOP_IN + TITLE_LINE_IN * (heading.count("\n") + 1)
+    height = top + sum(row.height for row in stack) + GAP_IN * (len(stack) - 1) + BOTTOM_IN
+    made = Figure(figsize=(FIGURE_WIDTH_IN, height), dpi=DPI)
+    FigureCanvasAgg(made)
+    width = 1 - (LEFT_IN + RIGHT_IN) / FIGURE_WIDTH_IN
+    y, time_axis, axes = height - top, None, []
+    for row in stack:
+        y -= row.height
+        axis = made.add_axes((LEFT_IN / FIGURE_WIDTH_IN, y / height, width, row.height / height),
+                             sharex=time_axis if row.against_time else None)
+        if row.against_time:
+            time_axis = time_axis or axis
+        axis.tick_params(labelsize=8)
+        axis.yaxis.set_major_locator(MaxNLocator(TICKS))  # a tick costs a few ms to make and draw
+        axis.xaxis.set_major_locator(MaxNLocator(TICKS))
+        row.draw(axis)
+        axes.append(axis)
+        y -= GAP_IN
+    time_axes = [axis for axis, row in zip(axes, stack) if row.against_time]
+    for axis in time_axes[:-1]:
+        axis.tick_params(labelbottom=False)
+    if time_axes:
+        time_axes[-1].set_xlabel("time (s)", fontsize=8)
+    axes[0].set_title(heading, fontsize=TITLE_FONT_PT)
+    return made
+
+
+def _draw(axis, panel, data, metrics):
+    """One panel: the signal, its command (dashed) when recorded, else the metrics' targets;
+    a still signal shown flat."""
+    time = data["time"]
     values = data[panel.signal] * panel.scale
-    axis.plot(data["time"], values, label="response")
+    axis.plot(time, values, label="response", linewidth=1.0)
     if panel.command and panel.command in data.dtype.names:
-        axis.plot(data["time"], data[panel.command] * panel.scale, "--", color="tab:orange",
-                  label="command", drawstyle="steps-post")
-        axis.legend(fontsize=7, loc="best")
+        axis.plot(time, data[panel.command] * panel.scale, "--", color="tab:orange",
+                  label="command", drawstyle="steps-post", linewidth=1.0)
+    else:
+        _draw_targets(axis, panel, metrics)
+    if axis.get_legend_handles_labels()[0][1:]:
+        axis.legend(fontsize=7, loc=_legend_corner(values, panel.signal == "vehicle.depth"))
     if np.ptp(values) < 1e-6:  # a signal that stays put (asked for): show it flat, not its round-off
         middle = float(np.mean(values))
         axis.set_ylim(middle - 1.0, middle + 1.0)
     axis.set_ylabel("\n".join(textwrap.wrap(panel.label, LABEL_CHARACTERS)), fontsize=8)
     axis.grid(True, alpha=0.3)
+    if len(time) > 1:
+        axis.set_xlim(time[0], time[-1])
     if panel.signal == "vehicle.depth":
         axis.invert_yaxis()
+
+
+def _legend_corner(values, inverted):
+    """The right-hand corner the response leaves free at its end (matplotlib's "best" tries
+    every position against every point, which on a long run costs more than the plot):
+    "lower right" when the response ends in the upper half of its range, else "upper right"."""
+    low, high = float(np.min(values)), float(np.max(values))
+    upper_half = values[-1] >= (low + high) / 2
+    return "lower right" if upper_half != inverted else "upper right"
 
 
 def _draw_targets(axis, panel, metrics):
@@ -132,15 +199,9 @@ def _draw_targets(axis, panel, metrics):
     for number, target in enumerate(targets):
         axis.axhline(target * panel.scale, linestyle=":", color="tab:orange",
                      label="target" if number == 0 else None)
-    if targets:
-        axis.legend(fontsize=7, loc="best")
 
 
 def plot(result, path, panels=None):
     """A column of recorded signals against time: ``panels`` (names), else the defaults."""
-    import matplotlib.pyplot as plt
-
-    made = figure(result, panels)
-    made.savefig(path, dpi=110)
-    plt.close(made)
+    figure(result, panels).savefig(path, format="png", pil_kwargs=PNG_OPTIONS)
     return path

@@ -134,7 +134,7 @@ def test_paper_check_exit_code(monkeypatch, tmp_path, capsys, recorded_report, d
         dive = results["dive"]
         results = dict(results, dive=replace(dive, metrics=dict(dive.metrics, **{
             "dive: time to 90 % of z_com": dive_time})))
-    monkeypatch.setattr(paper, "run_report", lambda ssp, progress=None, workers=None: (results, spread))
+    monkeypatch.setattr(paper, "run_report", lambda ssp, progress=None, workers=None, pool=None: (results, spread))
     assert cli.main(["paper", "--check", "--out", str(tmp_path / "report")]) == exit_code
     out, err = capsys.readouterr()
     report = (tmp_path / "report" / "report.md").read_text(encoding="utf-8")

@@ -17,9 +17,11 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 SHORT_DIVE = str(Path(__file__).with_name("data") / "short_dive.toml")
 RUNS = 6
+# runs long enough (a few tenths of a second each) that a signal sent after the first row
+# finds the sweep running
 SPEC = textwrap.dedent(f"""\
     scenario = "dive"
-    stop_time = 5.0
+    stop_time = 20.0
     metrics = ["dive: overshoot"]
     [grid]
     "controller.K_z" = {[150.0 + 50.0 * i for i in range(RUNS)]}

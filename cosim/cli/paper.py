@@ -6,7 +6,7 @@ from pathlib import Path
 from ..errors import Interrupted, RunError
 from ..files import written_aside
 from ..progress import progress_reporter
-from ..reports.paper import report, run_report, table
+from ..reports.paper import report, report_pool, run_report, table
 from ..runner.outputs import check_output_folder
 from ..system.packaging import build
 from .console import EXIT_RUN_FAILED
@@ -25,10 +25,10 @@ def add_arguments(parser):
 
 def run(args):
     check_output_folder(args.out, "--out")  # before the runs, not after them
-    with tempfile.TemporaryDirectory() as tmp:
+    with report_pool(args.workers) as pool, tempfile.TemporaryDirectory() as tmp:  # workers start as we build
         ssp = build(Path(tmp), use=args.use)
         try:
-            results, spread = run_report(ssp, progress_reporter("run"), workers=args.workers)
+            results, spread = run_report(ssp, progress_reporter("run"), workers=args.workers, pool=pool)
         except RunError as error:
             if isinstance(error, Interrupted):
                 raise

@@ -10,13 +10,20 @@ A sensitivity section (:mod:`cosim.reports.sensitivity`) gives each prediction's
 over the inputs the paper leaves open; it does not enter the check.
 """
 import math
+import os
+import tempfile
+from contextlib import contextmanager
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Optional
 
 from ..catalog import use_table
-from ..runner.runner import run
+from ..errors import RunError
+from ..runner.checks import late_changes
+from ..runner.runner import execute, new_execution, run
 from ..scenario.definition import load
-from ..study.pool import map_in_processes
+from ..study.pool import WorkerPool, map_in_processes
+from ..system.ssd import load_system
 from . import sensitivity
 
 RAD_TO_DEG = 180.0 / math.pi
@@ -133,11 +140,61 @@ def scenario_names():
     return names
 
 
+@contextmanager
+def report_pool(workers=None):
+    """The report's :class:`cosim.study.pool.WorkerPool` (one worker per core by default),
+    started now so that its workers start while the caller builds the system, for
+    :func:`run_report` (its runs and its sensitivity cases alike); None for 1 worker."""
+    workers = workers or os.cpu_count() or 1
+    if workers <= 1:
+        yield None
+        return
+    with WorkerPool(workers, _warm_up) as pool:
+        yield pool
+
+
+_warm = {}  # in a report's worker: the system it runs ("system") and an execution per algorithm
+
+
+def _warm_up(ssp):
+    """A report worker's start: the built system loaded once, its FMUs instantiated once
+    for each algorithm the report's scenarios use (instances reset between runs, which
+    gives the rows of fresh ones: tests/test_sweep.py)."""
+    _warm["system"] = load_system(ssp, extract_dir=Path(tempfile.mkdtemp(prefix="uuv_cosim_paper_ssp_")))
+    for name in scenario_names():
+        _execution(load(name))
+
+
+def _execution(scenario):
+    executions = _warm.setdefault("executions", {})
+    if scenario.algorithm not in executions:
+        execution = new_execution(_warm["system"], scenario)
+        execution.instantiate()
+        executions[scenario.algorithm] = execution
+    return executions[scenario.algorithm]
+
+
+def _run_warm(name):
+    """The built-in scenario ``name`` as :func:`cosim.runner.runner.run` runs it on the built
+    system, on this worker's instances."""
+    scenario = load(name)
+    execution = _execution(scenario)
+    result, failure = execute(execution, scenario)
+    result.warnings[:0] = late_changes(scenario)
+    if failure is not None:
+        _warm["executions"].pop(scenario.algorithm).terminate()  # a failed instance is not reused
+        raise RunError(str(failure), result)
+    return result
+
+
 def _run_task(task):
     """One piece of the report's work, in a worker process: a run of the FMUs
-    ("run", scenario, ssp) or a sensitivity case ("case", Case, None)."""
+    ("run", scenario, ssp; on the worker's loaded system when it has one) or a
+    sensitivity case ("case", Case, None)."""
     kind, item, ssp = task
-    return run(item, ssp=ssp) if kind == "run" else sensitivity.run_case(item)
+    if kind == "case":
+        return sensitivity.run_case(item)
+    return _run_warm(item) if "system" in _warm else run(item, ssp=ssp)
 
 
 def run_all(ssp, progress=None, workers=None):
@@ -149,21 +206,27 @@ def run_all(ssp, progress=None, workers=None):
     return _run_in_processes(ssp, [], progress, workers)[0]
 
 
-def run_report(ssp, progress=None, workers=None):
+def run_report(ssp, progress=None, workers=None, pool=None):
     """(the runs of :func:`run_all`, their :class:`cosim.reports.sensitivity.Spread`): the
-    sensitivity cases run in the same worker processes as the runs."""
+    sensitivity cases run in the same worker processes as the runs (``pool``, of
+    :func:`report_pool`, started before ``ssp`` was built; None: new ones)."""
     cases = sensitivity.simulated_cases()
-    results, found = _run_in_processes(ssp, cases, progress, workers)
+    results, found = _run_in_processes(ssp, cases, progress, workers, pool)
     return results, sensitivity.spread(results, found)
 
 
-def _run_in_processes(ssp, cases, progress, workers):
+def _run_in_processes(ssp, cases, progress, workers, pool=None):
     """({scenario: RunResult}, {case key: sensitivity values}) of the report's runs and ``cases``."""
     names = scenario_names()
     tasks = [("run", name, ssp) for name in names] + [("case", case, None) for _, case in cases]
     costs = [load(name).stop_time for name in names] + [sensitivity.CASE_COST] * len(cases)
+    if pool is None and (workers or os.cpu_count() or 1) > 1:
+        with report_pool(workers) as pool:
+            return _run_in_processes(ssp, cases, progress, workers, pool)
+    if pool is not None:
+        pool.ready(ssp)
     outcomes = map_in_processes(_run_task, tasks, workers, costs,
-                                progress and (lambda done, total: progress(done, total, "runs")))
+                                progress and (lambda done, total: progress(done, total, "runs")), pool)
     return dict(zip(names, outcomes)), {key: value for (key, _), value in zip(cases, outcomes[len(names):])}
 
 
@@ -199,14 +262,23 @@ def table(results):
     return "\n".join(lines), ok_all
 
 
-def plot_figures(results, out_dir):
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+# a figure's layout, in inches, set rather than measured (tight_layout draws every text to measure it)
+FIGURE_SIZE_IN, MARGINS_IN = (6.4, 3.6), {"left": 0.8, "right": 0.15, "bottom": 0.55, "top": 0.35}
 
+
+def plot_figures(results, out_dir):
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    width, height = FIGURE_SIZE_IN
+    box = {"left": MARGINS_IN["left"] / width, "right": 1 - MARGINS_IN["right"] / width,
+           "bottom": MARGINS_IN["bottom"] / height, "top": 1 - MARGINS_IN["top"] / height}
     paths = {}
     for name, (title, runs, column, scale, label) in FIGURES.items():
-        figure, axis = plt.subplots(figsize=(6.4, 3.6))
+        figure = Figure(figsize=FIGURE_SIZE_IN, dpi=110)
+        FigureCanvasAgg(figure)
+        figure.subplots_adjust(**box)
+        axis = figure.add_subplot()
         for scenario, legend in runs:
             data = results[scenario].results
             axis.plot(data["time"], data[column] * scale, label=legend)
@@ -219,11 +291,9 @@ def plot_figures(results, out_dir):
         axis.set_ylabel(label)
         axis.set_title(title, fontsize=9)
         axis.grid(True, alpha=0.3)
-        axis.legend(fontsize=8)
-        figure.tight_layout()
+        axis.legend(fontsize=8, loc="lower right" if column == "vehicle.depth" else "best")
         path = out_dir / f"{name}.png"
-        figure.savefig(path, dpi=110)
-        plt.close(figure)
+        figure.savefig(path, format="png", pil_kwargs={"compress_level": 1})
         paths[name] = path
     return paths
 

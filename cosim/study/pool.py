@@ -1,8 +1,9 @@
 """Local worker processes: the project's one process pool.
 
-The sweep's pool, :func:`map_in_processes` (which the paper report and the
-sensitivity study use for their runs) and anything else that wants local
-worker processes go through :func:`in_processes`, so the start method, the
+The sweep's pool and the paper report's (:class:`WorkerPool`: started before
+the caller has built what its workers load, warm before their first item),
+:func:`map_in_processes` (the sensitivity study) and anything else that wants
+local worker processes go through :func:`_executor`, so the start method, the
 signal rules and the clean-up are decided here only:
 
 * workers start from the forkserver, a clean process (not a copy of one that
@@ -20,8 +21,11 @@ import ctypes
 import multiprocessing
 import multiprocessing.connection
 import os
+import pickle
+import shutil
 import signal
 import sys
+import tempfile
 import threading
 import types
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
@@ -104,13 +108,15 @@ def _kill_workers(pool):
             process.kill()
 
 
-def in_processes(function, items, workers, initializer=None, initargs=()):
-    """(index, function(items[index])) as each item finishes, on ``workers`` local
-    worker processes (each runs ``initializer(*initargs)`` once). The items start in
-    the order given. Closing the generator (an error, Ctrl-C) cancels what has not
-    started and kills the workers of what runs."""
-    pool = ProcessPoolExecutor(max_workers=workers, mp_context=_WorkerContext(), initializer=_start_worker,
+def _executor(workers, initializer=None, initargs=()):
+    """A ProcessPoolExecutor of ``workers`` worker processes under this module's rules."""
+    return ProcessPoolExecutor(max_workers=workers, mp_context=_WorkerContext(), initializer=_start_worker,
                                initargs=(initializer, initargs))
+
+
+def _finished(pool, function, items):
+    """(index, function(items[index])) as each item finishes on ``pool``; closing the
+    generator cancels what has not started and kills the workers of what runs."""
     futures = {pool.submit(function, item): i for i, item in enumerate(items)}
     pending = set(futures)
     try:
@@ -123,12 +129,84 @@ def in_processes(function, items, workers, initializer=None, initargs=()):
             future.cancel()
         if pending:
             _kill_workers(pool)
-        pool.shutdown(wait=not pending, cancel_futures=True)
 
 
-def map_in_processes(function, items, workers=None, costs=None, progress=None):
-    """``[function(item) for item in items]`` on local worker processes
-    (:func:`in_processes`); in this process when workers is 1.
+def in_processes(function, items, workers, initializer=None, initargs=()):
+    """(index, function(items[index])) as each item finishes, on ``workers`` local
+    worker processes (each runs ``initializer(*initargs)`` once). The items start in
+    the order given. Closing the generator (an error, Ctrl-C) cancels what has not
+    started and kills the workers of what runs."""
+    pool = _executor(workers, initializer, initargs)
+    clean = False
+    try:
+        yield from _finished(pool, function, items)
+        clean = True
+    finally:
+        pool.shutdown(wait=clean, cancel_futures=True)
+
+
+class WorkerPool:
+    """``workers`` local worker processes, started at once, so that they start while the
+    caller builds what they will load; each waits for :meth:`ready` and then runs
+    ``warm_up(*setup)`` once (loading the systems it will run), so that it is warm
+    before its first item. :meth:`results` runs items on them (as many calls as
+    wanted: a report's runs and its sensitivity cases share the workers);
+    :meth:`close` ends them (at once, unfinished items given up, unless everything
+    finished). A worker's temporary files (``tempfile``'s folder) are in the pool's
+    own folder, which :meth:`close` removes, also after a worker was killed."""
+
+    def __init__(self, workers, warm_up):
+        self.workers = workers
+        self._folder = tempfile.mkdtemp(prefix="uuv_cosim_pool_")
+        self._setup_path = os.path.join(self._folder, "setup.pickle")
+        self._ready = _WorkerContext().Event()
+        self._pool = _executor(workers, _wait_and_warm_up, (self._ready, self._setup_path, warm_up, self._folder))
+        self._clean = True
+        for _ in range(workers):  # the executor starts a process per waiting item: all of them now
+            self._pool.submit(_started)
+
+    def ready(self, *setup):
+        """Hand ``setup`` (picklable) to every worker's ``warm_up``."""
+        with open(self._setup_path + ".part", "wb") as file:
+            pickle.dump(setup, file)
+        os.replace(self._setup_path + ".part", self._setup_path)
+        self._ready.set()
+
+    def results(self, function, items):
+        """(index, function(items[index])) as each item finishes; closing the generator
+        early gives up the unfinished items and kills the workers."""
+        self._clean = False
+        yield from _finished(self._pool, function, items)
+        self._clean = True
+
+    def close(self):
+        if not self._clean or not self._ready.is_set():
+            _kill_workers(self._pool)  # a worker still waiting for its setup, or running an item given up
+        self._pool.shutdown(wait=self._clean and self._ready.is_set(), cancel_futures=True)
+        shutil.rmtree(self._folder, ignore_errors=True)
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exception):
+        self.close()
+
+
+def _started():
+    """The item each worker is started by (it returns once the worker is warm)."""
+
+
+def _wait_and_warm_up(ready, setup_path, warm_up, folder):
+    tempfile.tempdir = tempfile.mkdtemp(prefix="worker_", dir=folder)
+    ready.wait()
+    with open(setup_path, "rb") as file:
+        warm_up(*pickle.load(file))
+
+
+def map_in_processes(function, items, workers=None, costs=None, progress=None, pool=None):
+    """``[function(item) for item in items]`` on local worker processes (``pool``, a
+    :class:`WorkerPool` made ready, else new ones: :func:`in_processes`); in this
+    process when workers is 1 and no pool is given.
 
     costs     an estimate of each item's cost (any unit), or None: the items start
               costliest first, so that the last to finish is a short one
@@ -138,8 +216,12 @@ def map_in_processes(function, items, workers=None, costs=None, progress=None):
     workers = min(workers or os.cpu_count() or 1, len(items) or 1)
     order = sorted(range(len(items)), key=lambda i: -costs[i]) if costs else list(range(len(items)))
     ordered = [items[i] for i in order]
-    finished = (((k, function(item)) for k, item in enumerate(ordered)) if workers == 1
-                else in_processes(function, ordered, workers))
+    if pool is not None:
+        finished = pool.results(function, ordered)
+    elif workers == 1:
+        finished = ((k, function(item)) for k, item in enumerate(ordered))
+    else:
+        finished = in_processes(function, ordered, workers)
     results = [None] * len(items)
     with closing(finished):
         for done, (k, result) in enumerate(finished, 1):

@@ -38,7 +38,7 @@ from .results import (
 )
 from .spec import load_spec
 from .validation import check_values
-from .workers import ClusterLost, dask_connection, run_tasks
+from .workers import ClusterLost, dask_connection, local_workers, run_tasks
 
 
 def sweep(spec, workers=None, client=None, out_dir=None, resume=False, overwrite=False, progress=False,
@@ -76,13 +76,14 @@ def sweep(spec, workers=None, client=None, out_dir=None, resume=False, overwrite
         check_output_folder(out_dir, names[0])
         done_rows = previous_rows(out_dir, spec, len(expand(spec)), resume, overwrite)
     with dask_connection(client, names[2]) as client, \
-            tempfile.TemporaryDirectory(prefix="uuv_cosim_sweep_") as tmp:
+            tempfile.TemporaryDirectory(prefix="uuv_cosim_sweep_") as tmp, \
+            local_workers(workers if client is None else 1, len(expand(spec)) - len(done_rows)) as pool:
         ssps = _build_systems(spec, Path(tmp))
         spec = check_values(spec, scenario, [load_system(path, extract_dir=Path(tmp) / f"check_{i}")
                                              for i, path in enumerate(ssps.values())])
         for message in late_changes(scenario):  # as a run warns of them, once the spec is known to be good
             python_warnings.warn(message, ScenarioWarning, stacklevel=2)
-        return _run_all(spec, scenario, ssps, workers, client, out_dir, done_rows, progress, names[0], Path(tmp))
+        return _run_all(spec, scenario, ssps, pool, client, out_dir, done_rows, progress, names[0], Path(tmp))
 
 
 def _scenario(spec):
@@ -103,7 +104,7 @@ def _build_systems(spec, folder):
     return ssps
 
 
-def _run_all(spec, scenario, ssps, workers, client, out_dir, done_rows, progress, out_name, scratch):
+def _run_all(spec, scenario, ssps, pool, client, out_dir, done_rows, progress, out_name, scratch):
     """The runs of a checked spec not among done_rows, their rows written to out_dir as they
     finish; local workers unpack into ``scratch`` (the sweep's temporary folder)."""
     runs = expand(spec)
@@ -119,7 +120,7 @@ def _run_all(spec, scenario, ssps, workers, client, out_dir, done_rows, progress
     tasks = [{"run": run, "digest": digests[run.use], "ssp": str(ssps[run.use]), "sweep": spec.text}
              for run in runs if run.run_id not in done_ids]
     try:
-        with closing(run_tasks(tasks, scenario, spec, workers, client, ssps, scratch)) as rows:
+        with closing(run_tasks(tasks, scenario, spec, client=client, ssps=ssps, scratch=scratch, pool=pool)) as rows:
             _collect(rows, result, writer, progress)
     except KeyboardInterrupt as stop:
         raise SweepInterrupted(_finish_stopped(result, writer), getattr(stop, "signum", signal.SIGINT)) from None

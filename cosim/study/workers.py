@@ -1,11 +1,12 @@
 """Where a sweep's runs execute: the :class:`Runner` of each worker, and the
 process pool and Dask plumbing that feed it.
 
-The local worker processes are :mod:`cosim.study.pool`'s.
-
-Each worker loads each built .ssp once and reuses its FMU instances from run
-to run (fmi2Reset), which gives the same rows as fresh instances; a failed run
-is a row with status ``failed`` and its message, and the sweep goes on.
+The local worker processes are :mod:`cosim.study.pool`'s :class:`WorkerPool`,
+started (:func:`local_workers`) before the sweep builds its systems and warm
+before the first run: each loads every built .ssp and instantiates its FMUs
+once, in the pool's warm-up, and reuses the instances from run to run
+(fmi2Reset), which gives the same rows as fresh instances; a failed run is a
+row with status ``failed`` and its message, and the sweep goes on.
 """
 import logging
 import os
@@ -20,7 +21,7 @@ from pathlib import Path
 from ..errors import Interrupted, RunError, ScenarioError, SweepError, SystemDescriptionError, Terminated, VariantError
 from ..runner.runner import execute, new_execution
 from ..system.ssd import load_system
-from .pool import in_processes
+from .pool import WorkerPool
 from .run_setup import run_scenario
 
 DASK_TIMEOUT = 10.0  # s, to connect to a scheduler
@@ -44,6 +45,17 @@ class Runner:
             path = Path(ssp) if isinstance(ssp, (str, Path)) else self._write(digest, ssp)
             self.systems[digest] = load_system(path, extract_dir=self.folder / digest)
         return self.systems[digest]
+
+    def warm(self, systems):
+        """Load each system ({digest: .ssp path}) and instantiate its FMUs, before any run."""
+        for digest, ssp in systems.items():
+            if digest in self.executions:
+                continue
+            try:
+                execution = self.executions[digest] = new_execution(self.system(digest, ssp), self.scenario)
+                execution.instantiate()
+            except (SystemDescriptionError, RunError):  # the first run of it fails again, as its row
+                self._discard(digest)
 
     def _write(self, digest, data):
         path = self.folder / f"{digest}.ssp"
@@ -101,17 +113,30 @@ class Runner:
 
 
 # -- running a sweep's tasks -------------------------------------------------------------------------
-def run_tasks(tasks, scenario, spec, workers=None, client=None, ssps=None, scratch=None):
-    """Rows as the runs finish, from this process (workers = 1), a process pool or a
-    Dask cluster (``client``; ``ssps`` {use key: .ssp path} are sent to it as bytes);
-    local workers unpack into a folder in ``scratch`` (None: the system's temporary folder)."""
+@contextmanager
+def local_workers(workers, runs):
+    """The sweep's :class:`WorkerPool` of ``workers`` processes (at most one per run), started
+    now, so that the workers start while the sweep builds; None if the runs go in this
+    process (one worker, or no run)."""
+    workers = min(workers or os.cpu_count() or 1, runs)
+    if workers <= 1:
+        yield None
+        return
+    with WorkerPool(workers, _start_runner) as pool:
+        yield pool
+
+
+def run_tasks(tasks, scenario, spec, workers=None, client=None, ssps=None, scratch=None, pool=None):
+    """Rows as the runs finish, from this process (no ``pool``), the ``pool`` of
+    :func:`local_workers` or a Dask cluster (``client``; ``ssps`` {use key: .ssp path}
+    are sent to it as bytes); local workers unpack into a folder in ``scratch`` (None:
+    the system's temporary folder)."""
     if not tasks:
         return
     if client is not None:
         yield from _run_on_dask(tasks, scenario, spec, client, ssps)
         return
-    workers = workers or os.cpu_count() or 1
-    if workers == 1:
+    if pool is None:
         runner = Runner(scenario, spec, scratch)
         try:
             for task in tasks:
@@ -119,8 +144,8 @@ def run_tasks(tasks, scenario, spec, workers=None, client=None, ssps=None, scrat
         finally:
             runner.close()
         return
-    with closing(in_processes(_pool_task, tasks, min(workers, len(tasks)),
-                              initializer=_start_runner, initargs=(scenario, spec, scratch))) as finished:
+    pool.ready(scenario, spec, scratch, {task["digest"]: task["ssp"] for task in tasks})
+    with closing(pool.results(_pool_task, tasks)) as finished:
         for _, row in finished:
             yield row
 
@@ -128,11 +153,13 @@ def run_tasks(tasks, scenario, spec, workers=None, client=None, ssps=None, scrat
 _worker = threading.local()  # one Runner per worker thread (Dask workers may run several threads)
 
 
-def _start_runner(scenario, spec, scratch):
+def _start_runner(scenario, spec, scratch, systems):
+    """A worker's warm-up: its Runner, every system loaded and instantiated."""
     _worker.runner = Runner(scenario, spec, scratch)
     # everything this worker process unpacks (fmpy's FMU folders too) goes into its folder in the
     # sweep's temporary folder, which the sweep removes even when it had to kill the worker
     tempfile.tempdir = str(_worker.runner.folder)
+    _worker.runner.warm(systems)
 
 
 def _pool_task(task):

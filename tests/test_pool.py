@@ -1,0 +1,61 @@
+"""The warm worker pool (cosim.study.pool.WorkerPool): its workers start at once, before the
+caller has anything for them, each runs its warm-up once before its first item, and closing
+the pool ends every worker (also one still waiting) and removes its temporary files."""
+import os
+import tempfile
+import time
+from pathlib import Path
+
+import psutil
+
+from cosim.study.pool import WorkerPool
+
+
+def _warm_up(folder):
+    """A worker's warm-up: a file named after the worker, written once."""
+    marker = Path(folder) / f"{os.getpid()}.warm"
+    assert not marker.exists(), "warm-up ran twice in one worker"
+    marker.write_text(str(time.monotonic()))
+
+
+def _item(folder):
+    """What an item sees: its worker, whether the warm-up ran before it, where its temporary files go."""
+    return os.getpid(), (Path(folder) / f"{os.getpid()}.warm").exists(), tempfile.gettempdir()
+
+
+def _workers_of(pool, count, timeout=20.0):
+    """The pool's worker processes once ``count`` are alive (children of this process or of its forkserver)."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        found = [p for p in psutil.Process().children(recursive=True) if p.pid in (pool._pool._processes or {})]
+        if len(found) >= count:
+            return found
+        time.sleep(0.05)
+    raise AssertionError(f"fewer than {count} workers after {timeout} s")
+
+
+def test_workers_start_at_once_and_are_warm_before_their_first_item(tmp_path):
+    with WorkerPool(2, _warm_up) as pool:
+        started = _workers_of(pool, 2)          # before ready(): nothing for them yet, but they run
+        assert not list(tmp_path.iterdir())     # and wait: no warm-up without the setup
+        pool.ready(str(tmp_path))
+        seen = [result for _, result in pool.results(_item, [str(tmp_path)] * 8)]
+        again = [result for _, result in pool.results(_item, [str(tmp_path)] * 2)]  # a second batch, same workers
+        folder = Path(pool._folder)
+    pids = {pid for pid, _, _ in seen + again}
+    assert pids <= {p.pid for p in started}
+    assert all(warm for _, warm, _ in seen + again)
+    # every worker warmed up once (as it started, whether or not an item came its way)
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(f"{p.pid}.warm" for p in started)
+    assert all(Path(temporary).parent == folder for _, _, temporary in seen)  # in the pool's own folder
+    assert not folder.exists()
+    assert not any(p.is_running() and p.status() != psutil.STATUS_ZOMBIE for p in started)
+
+
+def test_closing_a_pool_that_was_never_ready_ends_its_waiting_workers():
+    pool = WorkerPool(2, _warm_up)
+    started = _workers_of(pool, 2)
+    folder = Path(pool._folder)
+    pool.close()
+    gone, alive = psutil.wait_procs(started, timeout=10)
+    assert not alive and not folder.exists()

@@ -37,13 +37,13 @@ class _Binding:
     the outputs would return now (no input set and no step since they were read);
     ``settings`` counts the values the master set on it other than by the exchange
     (parameters, unconnected inputs), so that a reader knows when to read them again."""
-    __slots__ = ("slave", "get", "set", "step", "out_vrs", "out_values", "n_out", "first", "last",
+    __slots__ = ("get", "set", "step", "out_vrs", "out_values", "n_out", "first", "last",
                  "in_vrs", "in_values", "n_in", "gather", "current", "settings")
 
     def __init__(self, exchange, slave):
         name = slave.name
         outputs, connections = exchange.read_of[name], exchange.inputs_of[name]
-        self.slave, self.current, self.settings = slave, False, 0
+        self.current, self.settings = False, 0
         self.get, self.set = slave.checked("getReal"), slave.checked("setReal")
         self.step = slave.checked("doStep", "doStep at t = {0:g} s")
         self.n_out, self.n_in = len(outputs), len(connections)
@@ -165,38 +165,32 @@ class Exchange:
         only after the master set something on its component)."""
         n_slots = len(self.slots)
         slots = np.frombuffer(self.slots, dtype=float)
-        columns, extras = [], {}
+        extras = {}  # component -> its recorded variables that have no slot
         for component, variable in variables:
-            slot = self.slot_of.get((component, variable))
-            if slot is None:
-                entries = extras.setdefault(component, [])
-                columns.append(n_slots + sum(map(len, extras.values())))
-                entries.append(variable)
-            else:
-                columns.append(slot)
-        readers, start = [], n_slots
+            if (component, variable) not in self.slot_of:
+                extras.setdefault(component, []).append(variable)
+        slotted = {}  # component -> its recorded outputs [(variable, slot)]
+        for component, variable in variables:
+            if (component, variable) in self.slot_of:
+                slotted.setdefault(component, []).append((variable, self.slot_of[component, variable]))
+        readers = [self._direct_reader(component, outputs) for component, outputs in slotted.items()]
+        extra_column, start = {}, n_slots
         for component, names in extras.items():
             readers.append(self._extra_reader(component, names, start))
+            extra_column.update({(component, name): start + i for i, name in enumerate(names)})
             start += len(names)
-        direct = [self._direct_reader(component, [(v, c) for (comp, v), c in zip(variables, columns)
-                                                  if comp == component and c < n_slots])
-                  for component in dict.fromkeys(c for c, _ in variables)]
-        direct = [reader for reader in direct if reader is not None]
+        columns = [self.slot_of.get(key, extra_column.get(key)) for key in variables]
 
         def fill(row):
             row[:n_slots] = slots
-            for read in direct:
-                read(row)
             for read in readers:
                 read(row)
         return start, columns, fill
 
     def _direct_reader(self, component, slotted):
-        """For a component's recorded outputs: a function that, when its slots are not current
-        (after initialization, before the first step), puts what its FMU returns in ``row``
-        instead of the slots' values; None if none is recorded."""
-        if not slotted:
-            return None
+        """For a component's recorded outputs [(variable, slot)]: a function that, when its slots
+        are not current (after initialization, before the first step), puts what its FMU
+        returns in ``row`` instead of the slots' values."""
         x = self._bindings[component]
         read = self._getter(component, [variable for variable, _ in slotted])
         positions = [column for _, column in slotted]

@@ -117,3 +117,8 @@ class ScenarioWarning(UserWarning):
 class PortabilityWarning(UserWarning):
     """An FMU was built that needs libpython preloaded by a host without Python."""
 
+
+
+class BuildCacheWarning(UserWarning):
+    """The build cache could not be used as it is (a damaged entry, a folder that cannot be
+    written); the FMUs and the .ssp were built afresh."""

@@ -4,6 +4,16 @@ import pytest
 import cosim
 from cosim.fmu.build import build_fmus
 from cosim.reports import paper, sensitivity
+from cosim.system.cache import CACHE_VARIABLE
+
+
+@pytest.fixture(scope="session", autouse=True)
+def build_cache(tmp_path_factory):
+    """The build cache of this session's runs and of the commands its tests start, never the user's."""
+    with pytest.MonkeyPatch.context() as patch:
+        folder = tmp_path_factory.mktemp("build_cache")
+        patch.setenv(CACHE_VARIABLE, str(folder))
+        yield folder
 
 
 @pytest.fixture(scope="session")

@@ -14,6 +14,8 @@ def exit_status_of_signal(signum):
 FMI_HELP = ("FMI version of the FMUs built: 2 (default) or 3 for all blocks, or BLOCK=VERSION "
             "for one (repeatable, e.g. --fmi 3 --fmi sensors=2)")
 USE_HELP = "block variant or path to your own .fmu, e.g. fins=flapping (repeatable)"
+REBUILD_HELP = ("build the FMUs and the .ssp afresh, replacing the build cache's entry (default: reuse it "
+                "when nothing that goes into the build changed)")
 
 _shown_warnings = []
 

@@ -8,8 +8,8 @@ from ..files import written_aside
 from ..progress import progress_reporter
 from ..reports.paper import report, run_report, table
 from ..runner.outputs import check_output_folder
-from ..system.packaging import build
-from .console import EXIT_RUN_FAILED
+from ..system.cache import cached_build
+from .console import EXIT_RUN_FAILED, REBUILD_HELP
 
 HELP = "run every paper run and write report.md (--out DIR, --check, --use)"
 
@@ -21,12 +21,13 @@ def add_arguments(parser):
     parser.add_argument("--use", action="append", metavar="BLOCK=VARIANT",
                         help="run the paper's runs with a block variant, e.g. vehicle=6dof_full (repeatable); "
                              "the tolerances stay the paper's")
+    parser.add_argument("--rebuild", action="store_true", help=REBUILD_HELP)
 
 
 def run(args):
     check_output_folder(args.out, "--out")  # before the runs, not after them
     with tempfile.TemporaryDirectory() as tmp:
-        ssp = build(Path(tmp), use=args.use)
+        ssp = cached_build(Path(tmp), use=args.use, rebuild=args.rebuild).ssp
         try:
             results, spread = run_report(ssp, progress_reporter("run"), workers=args.workers)
         except RunError as error:

@@ -2,12 +2,20 @@
 import sys
 
 from ..catalog import PARAMETER_SETS
-from ..errors import Interrupted, RunError
+from ..errors import Interrupted, RunError, VariantError
 from ..runner import runner
 from ..runner.outputs import FORMATS
 from ..scenario import definition as scenarios
 from ..scenario.definition import ALGORITHMS
-from .console import EXIT_RUN_FAILED, FMI_HELP, USE_HELP, exit_status_of_signal, print_files, print_summary
+from .console import (
+    EXIT_RUN_FAILED,
+    FMI_HELP,
+    REBUILD_HELP,
+    USE_HELP,
+    exit_status_of_signal,
+    print_files,
+    print_summary,
+)
 
 HELP = "run a scenario (built-in name or .toml file)"
 # run()'s arguments as this command's flags, for its messages
@@ -27,7 +35,8 @@ def add_arguments(parser):
                         help="record a row every S seconds, a whole number of steps (default: the scenario's "
                              "[record] interval, in steps)")
     parser.add_argument("--algorithm", choices=ALGORITHMS, help="stepping (default: the scenario's)")
-    parser.add_argument("--ssp", help="a built .ssp to run (default: build afresh)")
+    parser.add_argument("--ssp", help="a built .ssp to run (default: build, or take the build cache's)")
+    parser.add_argument("--rebuild", action="store_true", help=REBUILD_HELP)
     parser.add_argument("--use", action="append", metavar="BLOCK=VARIANT", help=USE_HELP)
     parser.add_argument("--fmi", action="append", metavar="VERSION|BLOCK=VERSION", help=FMI_HELP)
     parser.add_argument("--out", default="out", help="output folder (default: out)")
@@ -42,6 +51,9 @@ def add_arguments(parser):
 
 
 def run(args):
+    if args.rebuild and args.ssp:
+        raise VariantError(f"--rebuild cannot apply to a built --ssp {args.ssp}: it rebuilds the system a run "
+                           "builds (without --ssp)")
     scenario = scenarios.apply_overrides(scenarios.load(args.scenario), args.set)
     panels = [p.strip() for p in args.plot.split(",") if p.strip()] if args.plot else None
     try:
@@ -49,7 +61,7 @@ def run(args):
                             output_interval=args.output_interval,
                             ssp=args.ssp, use=args.use, out_dir=args.out, progress=True,
                             overwrite=args.overwrite, parameter_set=args.parameter_set, data_format=args.format,
-                            plot_panels=panels, fmi=args.fmi, names=FLAG_NAMES)
+                            plot_panels=panels, fmi=args.fmi, names=FLAG_NAMES, rebuild=args.rebuild)
     except RunError as error:
         if error.results is not None:
             print_summary(error.results)

@@ -8,7 +8,7 @@ from ..readers import display_name
 from ..study.results import CSV_NAME
 from ..study.spec import builtin_specs, load_spec
 from ..study.sweep import sweep
-from .console import EXIT_RUN_FAILED, exit_status_of_signal
+from .console import EXIT_RUN_FAILED, REBUILD_HELP, exit_status_of_signal
 
 HELP = "run a sweep or Monte Carlo study (built-in name or .toml spec)"
 
@@ -20,6 +20,7 @@ def add_arguments(parser):
     parser.add_argument("--out", help="output folder (default: out/<spec name>)")
     parser.add_argument("--resume", action="store_true", help="skip the runs already in OUT/sweep.csv")
     parser.add_argument("--overwrite", action="store_true", help="replace an earlier sweep's files in OUT")
+    parser.add_argument("--rebuild", action="store_true", help=REBUILD_HELP)
 
 
 def run(args):
@@ -29,7 +30,8 @@ def run(args):
     # process stops at its next step): the exception carries the signal
     try:
         result = sweep(spec, workers=args.workers, client=args.dask, out_dir=out, resume=args.resume,
-                       overwrite=args.overwrite, progress=True, names=("--out", "--workers", "--dask"))
+                       overwrite=args.overwrite, progress=True, names=("--out", "--workers", "--dask"),
+                       rebuild=args.rebuild)
     except SweepInterrupted as stopped:
         print(f"{stopped}{_by(stopped.signum)}; the finished rows are in {display_name(out / CSV_NAME)}",
               file=sys.stderr)

@@ -230,6 +230,7 @@ def manifest(result, files=None):
         "algorithm": scenario.algorithm,
         "package_version": package_version(),
         "fmus": result.fmus,
+        "build": result.build,
         "started": result.started,
         "wall_time_s": result.wall_time_s,
         "rows": int(len(result.results)),

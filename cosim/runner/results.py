@@ -28,6 +28,7 @@ class RunResult:
     units: Dict[str, str] = field(default_factory=dict)          # recorded column -> unit
     descriptions: Dict[str, str] = field(default_factory=dict)   # recorded column -> what it is
     fmus: Dict[str, dict] = field(default_factory=dict)          # component -> {file, sha256, fmi_version}
+    build: Dict[str, object] = field(default_factory=dict)       # the .ssp given, or the build cache's word
     started: str = ""
     wall_time_s: float = 0.0
 

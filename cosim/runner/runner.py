@@ -26,7 +26,7 @@ from ..progress import progress_reporter
 from ..readers import check_times, variable_name
 from ..scenario.definition import ALGORITHMS, Scenario, for_run, load, start_value_lookup
 from ..scenario.metrics import evaluate_metrics
-from ..system.packaging import build
+from ..system.cache import cached_build
 from ..system.ssd import load_system
 from .budget import check_disk_space, record_interval_steps
 from .checks import check_plot_panels, check_targets, late_changes, record_list
@@ -43,7 +43,8 @@ ARGUMENT_NAMES = {"stop_time": "stop_time", "step_size": "step_size", "algorithm
 
 def run(scenario="dive", overrides=None, stop_time=None, step_size=None, algorithm=None,
         ssp=None, use=None, out_dir=None, progress=False, write_files=True, overwrite=False,
-        parameter_set=None, data_format="csv", plot_panels=None, fmi=None, names=None, output_interval=None):
+        parameter_set=None, data_format="csv", plot_panels=None, fmi=None, names=None, output_interval=None,
+        rebuild=False):
     """Run a scenario and return a :class:`RunResult`.
 
     scenario   built-in name ("dive", ...), path to a .toml file, or a Scenario
@@ -53,7 +54,9 @@ def run(scenario="dive", overrides=None, stop_time=None, step_size=None, algorit
     output_interval  s between recorded rows, a whole number of steps (as fmpy's
                ``output_interval``); None: the scenario's ``[record] interval`` (in steps)
     algorithm  "gauss-seidel" or "jacobi"; None: the scenario's
-    ssp        path of a built .ssp or an SSD; None: build the system afresh (seconds)
+    ssp        path of a built .ssp or an SSD; None: the system built, or taken from the
+               build cache when nothing that goes into it changed (cosim/system/cache.py)
+    rebuild    build afresh even when the build cache holds the system (only when ssp is None)
     use        {block: variant or .fmu path} (or ["block=variant"]) on top of the
                scenario's ``use``; only when ssp is None
     fmi        FMI version of the FMUs built: 2 (None: the default) or 3, or
@@ -99,7 +102,8 @@ def run(scenario="dive", overrides=None, stop_time=None, step_size=None, algorit
     for message in late:
         python_warnings.warn(message, ScenarioWarning, stacklevel=2)
     space = {"out_dir": Path(out_dir) if writes else None, "data_format": data_format, "names": names}
-    result, failure = _run_on_a_fresh_system(scenario, ssp, choices, versions, plot_panels, progress, space)
+    result, failure = _run_on_a_fresh_system(scenario, ssp, choices, versions, plot_panels, progress, space,
+                                             rebuild)
     result.warnings[:0] = late
     if writes:
         result.files = write_outputs(result, Path(out_dir), overwrite, data_format, plot_panels)
@@ -161,19 +165,21 @@ def _what_to_build(scenario, ssp, use, fmi, names):
     return {**scenario.use, **use_table(use)}, parse_fmi(fmi)
 
 
-def _run_on_a_fresh_system(scenario, ssp, choices, versions, plot_panels, progress, space):
+def _run_on_a_fresh_system(scenario, ssp, choices, versions, plot_panels, progress, space, rebuild=False):
     """execute() on the system built (or the ``ssp`` loaded) into a temporary folder,
     its output size checked against the free disk space (``space``: the arguments
     of :func:`check_disk_space` but the scenario and the columns)."""
     with tempfile.TemporaryDirectory(prefix="uuv_cosim_run_") as tmp:
         tmp = Path(tmp)
-        system = load_system(ssp if ssp is not None else build(tmp / "build", choices, versions),
-                             extract_dir=tmp / "ssp")
+        built = None if ssp is not None else cached_build(tmp / "build", choices, versions, rebuild=rebuild)
+        system = load_system(ssp if ssp is not None else built.ssp, extract_dir=tmp / "ssp")
         if plot_panels:
             check_plot_panels(system, scenario, plot_panels)
         execution = new_execution(system, scenario)
         try:
-            return execute(execution, scenario, progress=progress, space=space)
+            result, failure = execute(execution, scenario, progress=progress, space=space)
+            result.build = built.provenance() if built else {"ssp": str(ssp)}
+            return result, failure
         finally:
             execution.terminate()
 

@@ -22,7 +22,7 @@ from ..progress import progress_reporter
 from ..runner.checks import late_changes
 from ..runner.outputs import check_output_folder
 from ..scenario.definition import load as load_scenario
-from ..system import packaging
+from ..system.cache import cached_build
 from ..system.ssd import load_system
 from .expansion import expand
 from .results import (
@@ -42,7 +42,7 @@ from .workers import ClusterLost, dask_connection, run_tasks
 
 
 def sweep(spec, workers=None, client=None, out_dir=None, resume=False, overwrite=False, progress=False,
-          names=("out_dir", "workers", "client")):
+          names=("out_dir", "workers", "client"), rebuild=False):
     """Run every run of a sweep spec; returns a :class:`SweepResult`.
 
     spec      a SweepSpec, a path to a TOML spec or a dict of the same keys
@@ -55,6 +55,7 @@ def sweep(spec, workers=None, client=None, out_dir=None, resume=False, overwrite
     progress  a progress bar on stderr (runs done, failures, time left)
     names     what the caller calls out_dir, workers and client in its messages
               (the CLI: --out, --workers, --dask)
+    rebuild   build every system afresh, not from the build cache (cosim/system/cache.py)
 
     Everything is checked before any run starts and before any file is written
     (SweepError, OutputError, ScenarioError, VariantError): the spec, then the
@@ -77,7 +78,7 @@ def sweep(spec, workers=None, client=None, out_dir=None, resume=False, overwrite
         done_rows = previous_rows(out_dir, spec, len(expand(spec)), resume, overwrite)
     with dask_connection(client, names[2]) as client, \
             tempfile.TemporaryDirectory(prefix="uuv_cosim_sweep_") as tmp:
-        ssps = _build_systems(spec, Path(tmp))
+        ssps = _build_systems(spec, Path(tmp), rebuild)
         spec = check_values(spec, scenario, [load_system(path, extract_dir=Path(tmp) / f"check_{i}")
                                              for i, path in enumerate(ssps.values())])
         for message in late_changes(scenario):  # as a run warns of them, once the spec is known to be good
@@ -95,11 +96,11 @@ def _scenario(spec):
     return scenario
 
 
-def _build_systems(spec, folder):
+def _build_systems(spec, folder, rebuild=False):
     """{use key ((block, variant), ...): built .ssp} of each variant choice the spec sweeps."""
     ssps = {}
     for use in spec.use:
-        ssps[tuple(sorted(use.items()))] = packaging.build(folder / f"build_{len(ssps)}", use=use)
+        ssps[tuple(sorted(use.items()))] = cached_build(folder / f"build_{len(ssps)}", use=use, rebuild=rebuild).ssp
     return ssps
 
 

@@ -1,10 +1,17 @@
 """The package's layering, read from the source: which package may import which, no import
 cycle, no import of our own code hidden inside a function, and a model package (fmus/) that
-knows nothing of the co-simulation layer or of the repository it lives in."""
+knows nothing of the co-simulation layer or of the repository it lives in.
+
+One documented exception: ``cosim/__init__.py`` imports the public API's functions on first
+use (PEP 562, so that ``import cosim`` and ``uuv-cosim --help`` start fast) from its table
+``API_MODULES``; the table is read here as that module's imports, and nothing else in the
+package may import our own code through importlib."""
 import ast
 from pathlib import Path
 
 import pytest
+
+import cosim
 
 ROOT = Path(__file__).resolve().parents[1]
 # lower layers first: a module may import its own layer and the layers before it
@@ -55,7 +62,15 @@ def _imports(name, path):
         for target in targets:
             if target.split(".")[0] in ("cosim", "fmus", "ssp"):
                 found.append((target, node.lineno, id(node) in in_function))
-    return found
+    return found + _lazy_api_imports(tree) if name == "cosim" else found
+
+
+def _lazy_api_imports(tree):
+    """[(module, line, False)] of the package's ``API_MODULES`` table: imports made on first use."""
+    for node in tree.body:
+        if isinstance(node, ast.Assign) and [getattr(t, "id", None) for t in node.targets] == ["API_MODULES"]:
+            return [(value.value, node.lineno, False) for value in node.value.values]
+    return []
 
 
 def _own_module(target, modules):
@@ -110,6 +125,34 @@ def test_no_import_of_our_own_code_inside_a_function():
               for name, path in COSIM.items() for target, line, inside in _imports(name, path)
               if inside and target.startswith("cosim")]
     assert hidden == []
+
+
+def _import_module_calls(path):
+    """[(line, name of the function it is in)] of every importlib.import_module call in ``path``."""
+    tree = ast.parse(path.read_text(encoding="utf-8"))
+    return [(call.lineno, function.name) for function in ast.walk(tree)
+            if isinstance(function, (ast.FunctionDef, ast.AsyncFunctionDef)) for call in ast.walk(function)
+            if isinstance(call, ast.Call) and getattr(call.func, "attr", None) == "import_module"]
+
+
+def test_our_own_code_is_imported_through_importlib_only_by_the_public_api_table():
+    found = {}
+    for name, path in COSIM.items():
+        text = path.read_text(encoding="utf-8")
+        for line, function in _import_module_calls(path):
+            argument = text.splitlines()[line - 1]
+            if "cosim" in argument or "API_MODULES" in argument:
+                found.setdefault(name, []).append(function)
+    assert found == {"cosim": ["__getattr__"]}
+
+
+def test_the_public_api_table_names_the_modules_that_define_its_names():
+    eager = set(cosim.__all__) - set(cosim.API_MODULES)  # the errors, imported with the package
+    assert set(cosim.API_MODULES) <= set(cosim.__all__) and eager <= set(vars(cosim))
+    for public, module in cosim.API_MODULES.items():
+        tree = ast.parse(COSIM[module].read_text(encoding="utf-8"))
+        defined = {node.name for node in tree.body if isinstance(node, (ast.FunctionDef, ast.ClassDef))}
+        assert public in defined, f"{module} defines no {public}"
 
 
 def test_the_model_package_knows_nothing_of_cosim_or_the_repository():

@@ -34,13 +34,25 @@ def parser():
     """The argparse tree: ``uuv-cosim COMMAND [options]``."""
     top = argparse.ArgumentParser(prog="uuv-cosim",
                                   description="Gen2 four-fin UUV as FMI co-simulation FMUs, run from SSP.")
-    top.add_argument("--version", action="version", version=f"uuv-cosim {package_version()}")
+    top.add_argument("--version", action=_ShowVersion)
     commands = top.add_subparsers(dest="command", required=True)
     for name, module in COMMANDS.items():
         command = commands.add_parser(name, help=module.HELP, description=module.__doc__.split("\n")[0])
         module.add_arguments(command)
         command.set_defaults(handler=module.run)
     return top
+
+
+class _ShowVersion(argparse.Action):
+    """``--version``: the package's version, looked up only when asked for (importlib.metadata
+    takes a twentieth of a second, which every other command would pay at start)."""
+
+    def __init__(self, option_strings, dest, **kwargs):
+        super().__init__(option_strings, dest, nargs=0, help="show the version and exit")
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        print(f"uuv-cosim {package_version()}")
+        parser.exit()
 
 
 def _terminate(signum, frame):

@@ -3,8 +3,6 @@ exposes (every parameter, input and output with unit, range, Gen2 and Gen1 defau
 source), what a scenario does, or what a sweep runs."""
 from pathlib import Path
 
-from fmpy import read_model_description
-
 from .. import readers
 from ..catalog import DEFAULT_VARIANTS, PARAMETER_SETS, VARIANTS
 from ..errors import ScenarioError, SweepError, did_you_mean
@@ -94,6 +92,7 @@ def describe_sweep(name):
 
 def describe_fmu(path):
     """The text for an FMU file (ours or anyone's): what its model description declares."""
+    from fmpy import read_model_description
     problem = fmu_archive_problem(path)
     if problem:
         raise ScenarioError(f"show {path}: {problem}")

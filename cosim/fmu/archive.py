@@ -1,8 +1,6 @@
 """Reproducible zip archives, for FMUs and the .ssp alike."""
 import zipfile
 
-from fmpy import read_model_description
-
 ZIP_DATE = (1980, 1, 1, 0, 0, 0)
 
 
@@ -19,6 +17,7 @@ def write_archive(path, entries):
 
 def fmu_archive_problem(path):
     """Why ``path`` is not a readable FMU, or None."""
+    from fmpy import read_model_description
     if not zipfile.is_zipfile(path):
         return f"{path} is not an FMU (not a zip archive)"
     try:

@@ -14,8 +14,6 @@ import math
 import operator
 from typing import Dict, List, Tuple
 
-from fmpy.fmi2 import fmi2Real, fmi2ValueReference
-
 from ..errors import RunError
 
 
@@ -29,6 +27,7 @@ class _Binding:
                  "in_vrs", "in_values", "n_in", "gather", "current")
 
     def __init__(self, exchange, slave):
+        from fmpy.fmi2 import fmi2Real, fmi2ValueReference
         name = slave.name
         outputs, connections = exchange.read_of[name], exchange.inputs_of[name]
         self.current = False
@@ -152,6 +151,7 @@ class Exchange:
     def _getter(self, component, variables):
         """A function of no arguments: the current values of ``variables`` read from the FMU,
         the Real ones with one getReal, any others (Integer, Boolean) one by one."""
+        from fmpy.fmi2 import fmi2Real, fmi2ValueReference
         slave = self._slaves[component]
         real_positions = [i for i, v in enumerate(variables) if slave.variables[v].type == "Real"]
         others = [(i, v) for i, v in enumerate(variables) if slave.variables[v].type != "Real"]

@@ -17,8 +17,6 @@ Time advances on an integer step counter (t = t0 + n h), never by t += h.
 import shutil
 from typing import Dict
 
-from fmpy import extract
-
 from ..errors import Interrupted, RunError
 from ..system.ssd import System
 from .algorithms import GaussSeidel
@@ -48,6 +46,7 @@ class Execution:
 
     # setup
     def instantiate(self):
+        from fmpy import extract
         for name, component in self.system.components.items():
             fmu = str(component.fmu_path)
             if fmu not in self._extracted:

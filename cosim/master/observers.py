@@ -4,8 +4,6 @@
 """
 import tempfile
 
-import numpy as np
-
 FLUSH_ROWS = 4096  # rows held in memory before they go to the recorder's file
 IN_MEMORY_BYTES = 64 * 2**20  # results up to this size are read into memory; larger ones are mapped
 
@@ -32,6 +30,7 @@ class Recorder:
 
     @property
     def dtype(self):
+        import numpy as np
         return np.dtype([("time", float)] + [(f"{c}.{v}", float) for c, v in self.variables])
 
     def record(self, execution, step_index, t):
@@ -57,6 +56,7 @@ class Recorder:
         self._columns = [column for entries in groups.values() for column, _ in entries]
 
     def _flush(self):
+        import numpy as np
         if not self._pending:
             return
         grouped = np.array(self._pending, dtype=float).reshape(len(self._pending), len(self.variables) + 1)
@@ -67,6 +67,7 @@ class Recorder:
         self._pending.clear()
 
     def results(self):
+        import numpy as np
         self._flush()
         dtype = self.dtype
         if self._file is None:

@@ -12,22 +12,6 @@ import functools
 from ctypes import byref
 from typing import List, Tuple
 
-from fmpy import calloc, free
-from fmpy.fmi1 import FMICallException
-from fmpy.fmi2 import (
-    FMU2Slave,
-    fmi2CallbackAllocateMemoryTYPE,
-    fmi2CallbackFreeMemoryTYPE,
-    fmi2CallbackFunctions,
-    fmi2CallbackLoggerTYPE,
-    fmi2Error,
-    fmi2Fatal,
-    fmi2OK,
-    fmi2True,
-    fmi2Warning,
-)
-from fmpy.fmi3 import FMU3Slave, fmi3Boolean, fmi3Error, fmi3Float64
-
 from ..errors import RunError
 
 
@@ -60,10 +44,19 @@ class Slave:
             self.dependencies[unknown.variable.name] = names
 
     def _make_fmu(self, md, unzip_dir, instance_name):
+        from fmpy.fmi2 import FMU2Slave
         return FMU2Slave(guid=md.guid, unzipDirectory=unzip_dir,
                          modelIdentifier=md.coSimulation.modelIdentifier, instanceName=instance_name)
 
     def instantiate(self):
+        from fmpy import calloc, free
+        from fmpy.fmi2 import (
+            fmi2CallbackAllocateMemoryTYPE,
+            fmi2CallbackFreeMemoryTYPE,
+            fmi2CallbackFunctions,
+            fmi2CallbackLoggerTYPE,
+            fmi2True,
+        )
         def logger(component_environment, instance_name, status, category, message):
             self.log.append((status, message.decode(errors="replace") if message else ""))
 
@@ -102,6 +95,7 @@ class Slave:
 
     def last_error(self):
         """The most recent error or fatal message the FMU logged, or ''."""
+        from fmpy.fmi2 import fmi2Error
         for status, message in reversed(self.log):
             if status >= fmi2Error:
                 return message
@@ -112,6 +106,7 @@ class Slave:
         """``raw[kind]`` with every call's outcome checked (:meth:`check`); ``what`` (default
         ``kind``) names the call in a message and is formatted with the call's arguments
         ("doStep at t = {0:g} s"), only when it failed."""
+        from fmpy.fmi2 import fmi2Warning
         function, log, check = self.raw[kind], self.log, self.check
         what, c_name = what or kind, self.FUNCTION_NAMES[kind]
 
@@ -135,11 +130,13 @@ class Slave:
             self.check(seen, what)
         return result
 
-    def check(self, seen, what, status=fmi2OK, function=None, error=None):
+    def check(self, seen, what, status=0, function=None, error=None):  # 0: fmi2OK
         """The one rule for a call's outcome: raise RunError if it failed (a status above
         warning, or the ``error`` fmpy raised for one: then with the FMU's own last error
         message if it logged one) or if the FMU logged an error since log entry ``seen``
         yet returned (pythonfmu cannot return fmi2Error); warnings pass."""
+        from fmpy.fmi1 import FMICallException
+        from fmpy.fmi2 import fmi2Error, fmi2Fatal, fmi2Warning
         if error is None and status > fmi2Warning:
             error = FMICallException(function=function, status=status)
         if error is not None:
@@ -160,10 +157,13 @@ class Slave3(Slave):
                  "Boolean": ("getBoolean", "setBoolean", bool), "String": ("getString", "setString", str)}
 
     def _make_fmu(self, md, unzip_dir, instance_name):
+        from fmpy.fmi3 import FMU3Slave
         return FMU3Slave(guid=md.guid, unzipDirectory=unzip_dir,
                          modelIdentifier=md.coSimulation.modelIdentifier, instanceName=instance_name)
 
     def instantiate(self):
+        from fmpy.fmi2 import fmi2Warning
+        from fmpy.fmi3 import fmi3Boolean, fmi3Error, fmi3Float64
         def log_message(instance_environment, status, category, message):
             self.log.append((status, message.decode(errors="replace") if message else ""))
 

@@ -1,8 +1,6 @@
 """Figures for the documentation that are not paper figures: ``python -m cosim.reports.figures``."""
 import sys
 
-import numpy as np
-
 from fmus.fins.model_flapping import FlappingFins
 
 from .checkout import require_source_tree
@@ -13,6 +11,7 @@ from .stability_report import plot
 def flapping_thrust(path, kappa=1.0, U=0.0, cycles=2):
     """One fin's (LF) thrust over ``cycles`` stroke cycles against its cycle average."""
     import matplotlib
+    import numpy as np
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 

@@ -22,8 +22,6 @@ model card quotes these modes too (:mod:`cosim.reports.card_numbers`).
 """
 from dataclasses import dataclass
 
-import numpy as np
-
 from fmus.vehicle.model import STATE_NAMES, Vehicle
 from fmus.vehicle.model_6dof_full import FullVehicle
 
@@ -34,7 +32,7 @@ MODES = {"surge": ("u",), "heave-pitch": ("w", "q", "theta"), "sway-yaw": ("v", 
 INTEGRATORS = ("x", "y", "z", "psi")
 INDEX = {name: i for i, name in enumerate(STATE_NAMES)}
 DYNAMIC = [INDEX[s] for s in STATE_NAMES if s not in INTEGRATORS]
-SPEEDS = np.round(np.linspace(0.0, 1.2, 25), 10)
+SPEEDS = tuple(round(1.2 * i / 24, 10) for i in range(25))  # m/s: 0 to 1.2 in steps of 0.05
 STEP = 1e-6    # central-difference step on every state (m, rad, m/s, rad/s)
 NEUTRAL = 1e-6  # |Re lambda| below this (1/s) counts as neutral: the differences' round-off is near 1e-9
 METHOD = __doc__.split("\n\n")[1].replace("\n", " ")  # the report states the method as this docstring does
@@ -49,6 +47,7 @@ class Mode:
 
 def trim(vehicle, speed):
     """(state, tau) of the straight level run at u = speed (m/s) in still water."""
+    import numpy as np
     state = np.zeros(12)
     state[INDEX["u"]] = speed
     tau = np.zeros(6)
@@ -65,6 +64,7 @@ def jacobian(vehicle, speed):
     trim sits: a central difference of step h sees a false linear damping c h there.
     That error is exactly linear in h, so 2 D(h) - D(2 h) removes it (and keeps the
     smooth terms' error at O(h^2))."""
+    import numpy as np
     state, tau = trim(vehicle, speed)
     current = np.zeros(3)
 
@@ -83,6 +83,7 @@ def jacobian(vehicle, speed):
 def modes(A):
     """The eight eigenvalues of A's dynamic part as Modes, each named by the states its
     eigenvector lives in (ValueError if anything depended on x, y, z or psi)."""
+    import numpy as np
     import scipy.linalg  # lazy: a quarter second that every CLI start would pay otherwise
     integrators = [INDEX[s] for s in INTEGRATORS]
     chain = A[np.ix_(integrators, integrators)]

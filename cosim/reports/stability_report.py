@@ -10,8 +10,6 @@ import math
 from dataclasses import dataclass
 from pathlib import Path
 
-import numpy as np
-
 from ..runner.runner import run
 from .stability import METHOD, MODES, NEUTRAL, VEHICLES, largest_real_part
 
@@ -74,6 +72,7 @@ class SurgeRun:
 
 def perturbed_surge(variants=tuple(VEHICLES), initial_sway=1e-3):
     """[SurgeRun]: surge_gen2 (kappa = 1 on all fins, 60 s) with vehicle.v0 = initial_sway."""
+    import numpy as np
     runs = []
     for name in variants:
         data = run("surge_gen2", use={"vehicle": name}, overrides={"vehicle.v0": initial_sway},

@@ -16,10 +16,7 @@ import os
 import re
 import tempfile
 from datetime import datetime, timezone
-from importlib import metadata
 from pathlib import Path
-
-import numpy as np
 
 from ..errors import OutputError
 from ..files import WriteFailed, files_in_place
@@ -163,6 +160,7 @@ def _matlab_name(name):
 def write_mat(result, path):
     """A MATLAB file (scipy.io): one vector per signal (``vehicle_depth``), and
     ``units`` and ``names`` structs mapping those names to units and to the signals."""
+    import numpy as np
     from scipy.io import savemat
     data = {_matlab_name(n): np.asarray(result.results[n]) for n in result.results.dtype.names}
     data["units"] = {_matlab_name(n): result.units.get(n, "") for n in result.results.dtype.names}
@@ -172,6 +170,7 @@ def write_mat(result, path):
 
 def write_npz(result, path):
     """numpy's .npz: one array per signal under its own name, and ``units`` (JSON text)."""
+    import numpy as np
     arrays = {n: np.asarray(result.results[n]) for n in result.results.dtype.names}
     np.savez(path, **arrays, units=np.array(json.dumps({n: result.units.get(n, "") for n in arrays})))
 
@@ -208,6 +207,8 @@ def summary(result, with_error=True, with_warnings=True):
 
 
 def package_version():
+    from importlib import metadata  # a twentieth of a second: only where a version is asked for
+
     try:
         return metadata.version("uuv-cosim")
     except metadata.PackageNotFoundError:

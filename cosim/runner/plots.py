@@ -12,8 +12,6 @@ import textwrap
 from dataclasses import dataclass
 from typing import Optional
 
-import numpy as np
-
 RAD_TO_DEG = 180 / math.pi
 FIGURE_WIDTH_IN = 7.0
 TITLE_FONT_PT = 9
@@ -60,6 +58,7 @@ def panel_for(result, signal):
 def moves(panel, values):
     """Whether the recorded ``values`` change by more than a reader could notice
     (a known panel) or by more than round-off relative to their size (any other)."""
+    import numpy as np
     shown = np.asarray(values, dtype=float) * panel.scale
     change = float(np.ptp(shown)) if shown.size else 0.0
     if panel.noticeable:
@@ -111,6 +110,7 @@ def figure(result, panels=None):
 
 def _draw(axis, panel, data):
     """One panel: the signal, its command (dashed) when recorded, a still signal shown flat."""
+    import numpy as np
     values = data[panel.signal] * panel.scale
     axis.plot(data["time"], values, label="response")
     if panel.command and panel.command in data.dtype.names:

@@ -1,11 +1,14 @@
 """What a run produced and what it was: :class:`RunResult`, and the provenance read
 off a loaded system (the variants its FMUs are, their checksums, the units recorded)."""
+from __future__ import annotations  # the field types stay text: numpy is imported where it is used
+
 import hashlib
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Dict, Optional
+from typing import TYPE_CHECKING, Dict, Optional
 
-import numpy as np
+if TYPE_CHECKING:
+    import numpy as np
 
 from ..catalog import DEFAULT_VARIANTS, VARIANTS
 from ..scenario.definition import Scenario

@@ -12,8 +12,6 @@ import math
 from dataclasses import dataclass
 from typing import Callable, Optional
 
-import numpy as np
-
 from .. import readers
 from ..errors import ScenarioError
 
@@ -21,6 +19,7 @@ from ..errors import ScenarioError
 def steady_rate(t, y, window):
     """Mean slope dy/dt over the window (t_start, t_end) after the transient: a
     least-squares line through the samples in the window (unit of y per s)."""
+    import numpy as np
     mask = (t >= window[0]) & (t <= window[1])
     if mask.sum() < 2:
         raise ValueError(f"steady_rate: fewer than two samples in window {tuple(window)}")
@@ -30,6 +29,7 @@ def steady_rate(t, y, window):
 
 def steady_value(t, y, window):
     """Mean of y over the window (t_start, t_end)."""
+    import numpy as np
     mask = (t >= window[0]) & (t <= window[1])
     if not mask.any():
         raise ValueError(f"steady_value: no samples in window {tuple(window)}")
@@ -40,6 +40,7 @@ def _progress(t, y, t_command, target, either_way):
     """Samples after the command and their progress towards the target: 0 at the value
     y had at the command, 1 at the target. ``either_way``: the change counts in
     either direction (a 180 deg turn may go round either way)."""
+    import numpy as np
     after = t >= t_command
     if not after.any():
         raise ValueError(f"no samples after the command at t = {t_command:g} s")
@@ -56,6 +57,7 @@ def _progress(t, y, t_command, target, either_way):
 def completion_time(t, y, t_command, target, fraction=0.9, either_way=False):
     """Time from the command at t_command until y first covers ``fraction`` of the
     change from its value at the command to ``target`` (s); NaN if it never does."""
+    import numpy as np
     times, progress = _progress(t, y, t_command, target, either_way)
     reached = np.nonzero(progress >= fraction)[0]
     if reached.size == 0:
@@ -76,6 +78,7 @@ def overshoot(t, y, t_command, target, t_end=None, either_way=False):
 
 def settling_error(t, y, target, window):
     """Largest |y - target| over the window (t_start, t_end)."""
+    import numpy as np
     mask = (t >= window[0]) & (t <= window[1])
     if not mask.any():
         raise ValueError(f"settling_error: no samples in window {tuple(window)}")
@@ -84,6 +87,7 @@ def settling_error(t, y, target, window):
 
 def mean_abs_error(t, y, reference, window):
     """Mean |y - reference| over the window; reference is an array like y."""
+    import numpy as np
     mask = (t >= window[0]) & (t <= window[1])
     return float(np.mean(np.abs(y[mask] - reference[mask])))
 

@@ -7,8 +7,6 @@ import itertools
 from dataclasses import dataclass
 from typing import Optional
 
-import numpy as np
-
 
 @dataclass(frozen=True)
 class RunSpec:
@@ -37,6 +35,7 @@ def expand(spec):
 
 def _random_draws(spec):
     """One tuple ((target, value, relative), ...) per draw; [()] without [random]."""
+    import numpy as np
     if not spec.random:
         return [()]
     names = list(spec.random)

@@ -15,8 +15,6 @@ import dataclasses
 import re
 import warnings
 
-import numpy as np
-
 from ..errors import ScenarioWarning
 from ..scenario.definition import load as load_scenario
 from .files import written_aside
@@ -29,6 +27,7 @@ def _slug(text):
 
 
 def _numeric(rows, name):
+    import numpy as np
     values = []
     for row in rows:
         try:
@@ -62,6 +61,7 @@ def _why_all_nan(rows, metric):
 def plot_sweep(result, out_dir):
     """{f"plot {metric}": path} of the PNGs written into ``out_dir``."""
     import matplotlib
+    import numpy as np
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
@@ -95,6 +95,7 @@ def plot_sweep(result, out_dir):
 
 
 def _against_one(plt, rows, variable, metric, y, spec):
+    import numpy as np
     x = _numeric(rows, variable)
     levels = [float(v) for v in spec.grid[variable]]
     figure, axis = plt.subplots(figsize=(6, 3.5))
@@ -113,6 +114,7 @@ def _against_one(plt, rows, variable, metric, y, spec):
 
 
 def _heat_map(plt, rows, grid, metric, y, spec):
+    import numpy as np
     a_levels, b_levels = ([float(v) for v in spec.grid[g]] for g in grid)
     a, b = _numeric(rows, grid[0]), _numeric(rows, grid[1])
     table = np.full((len(b_levels), len(a_levels)), np.nan)
@@ -138,6 +140,7 @@ def _heat_map(plt, rows, grid, metric, y, spec):
 
 
 def _spread(plt, rows, variables, metric, y, spec):
+    import numpy as np
     finite = np.isfinite(y)
     figure, axes = plt.subplots(1, 1 + len(variables), figsize=(3.2 * (1 + len(variables)), 3.2), squeeze=False)
     axes = axes[0]

@@ -15,8 +15,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Dict, List, Optional
 
-import numpy as np
-
 from ..errors import SweepError
 from ..runner.outputs import now, package_version
 from .files import RowAppender, csv_text, write_text
@@ -41,6 +39,7 @@ class SweepResult:
 
     def column(self, name):
         """A column as a numpy array (float where it can be)."""
+        import numpy as np
         values = [row.get(name) for row in self.rows]
         try:
             return np.array([np.nan if v in (None, "") else float(v) for v in values])

@@ -33,7 +33,6 @@ import tempfile
 import time
 import warnings
 from dataclasses import dataclass
-from importlib import metadata
 from pathlib import Path
 from typing import Optional
 
@@ -198,6 +197,8 @@ def _file_stamp(path):
 
 
 def _package_version(name):
+    from importlib import metadata  # a twentieth of a second: only where a build's key is made
+
     try:
         return metadata.version(name)
     except metadata.PackageNotFoundError:

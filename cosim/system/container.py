@@ -22,8 +22,6 @@ import tempfile
 import zipfile
 from pathlib import Path
 
-from lxml import etree
-
 from ..errors import SystemDescriptionError
 from ..files import files_in_place
 from .ssd import load_system
@@ -130,6 +128,7 @@ def _make(node, staging, fmi_version):
 def _add_units_and_ranges(fmu, system, fmi_version):
     """Copy each exposed variable's unit, range and nominal from the block that declares it,
     and the unit definitions they need, into the container's model description."""
+    from lxml import etree
     with zipfile.ZipFile(fmu) as archive:
         entries = {info.filename: archive.read(info) for info in archive.infolist()}
     root = etree.fromstring(entries["modelDescription.xml"])
@@ -158,6 +157,7 @@ def _add_units_and_ranges(fmu, system, fmi_version):
 
 
 def _declare_units(root, units, fmi_version):
+    from lxml import etree
     if not units or root.find("UnitDefinitions") is not None:
         return
     definitions = etree.Element("UnitDefinitions")

@@ -7,8 +7,6 @@ for a build (:func:`check_choice`) both come down to :func:`connector_mismatches
 """
 from pathlib import Path
 
-from fmpy import read_model_description
-
 from ..errors import VariantError
 
 # FMI 3.0 variable types under the SSP 1.0 connector type they carry (FMI 2.0 uses these names)
@@ -20,6 +18,7 @@ def read_description(fmu):
     Int32 variables typed Real and Integer: the SSP 1.0 connector types that the SSD, the
     parameter sets and the master compare with (``fmiVersion`` still tells them apart).
     Other FMI 3.0 types keep their names, so connectors of those types never match."""
+    from fmpy import read_model_description
     md = read_model_description(str(fmu), validate=False)
     if md.fmiVersion.startswith("3."):
         for variable in md.modelVariables:

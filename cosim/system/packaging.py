@@ -5,8 +5,6 @@ import shutil
 import tempfile
 from pathlib import Path
 
-from lxml import etree
-
 from ..catalog import PARAMETER_SETS, parse_fmi, parse_use
 from ..files import files_in_place, refuse_link
 from ..fmu.archive import write_archive
@@ -49,6 +47,7 @@ def package(out_dir, components, ssd=SSD_TEMPLATE):
     user's FMU, which then runs on its own start values, unbound). Only the
     components' sources and bindings change; the topology is the SSD's.
     """
+    from lxml import etree
     out_dir = Path(out_dir)
     tree = etree.parse(str(ssd))
     with tempfile.TemporaryDirectory(prefix="uuv_cosim_package_") as tmp:

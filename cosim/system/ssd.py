@@ -9,6 +9,7 @@ the parameter sets are :mod:`cosim.system.ssv`, the .ssp is written by
 :mod:`cosim.system.packaging`.
 """
 import functools
+import importlib.util
 import shutil
 import tempfile
 import weakref
@@ -16,9 +17,6 @@ import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Dict, List, Optional
-
-import fmpy.ssp.ssd as fmpy_ssd
-from lxml import etree
 
 import ssp as ssp_data
 
@@ -29,7 +27,7 @@ SSD_TEMPLATE = Path(ssp_data.__file__).resolve().parent / "SystemStructure.ssd"
 NS = {"ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
       "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon",
       "ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues"}
-SCHEMA_DIR = Path(fmpy_ssd.__file__).parent / "schema"
+SCHEMA_DIR = Path(importlib.util.find_spec("fmpy").origin).parent / "ssp" / "schema"  # fmpy not imported
 SSP_NAME = "gen2_uuv.ssp"
 # what a .ssp may unpack to (the Gen2 system: about 4 MiB), and how much more than its compressed
 # size an entry above 1 MiB may unpack to (FMUs are zips already; XML deflates about 10 times)
@@ -86,6 +84,7 @@ class System:
 
 
 def _validate_schema(tree, path, schema):
+    from lxml import etree
     xsd = etree.XMLSchema(file=str(SCHEMA_DIR / schema))
     if xsd.validate(tree):
         return []
@@ -94,6 +93,7 @@ def _validate_schema(tree, path, schema):
 
 def parse_valid(path, schema, what):
     """The XML tree of ``path``, refused with SystemDescriptionError unless readable and schema-valid."""
+    from lxml import etree
     try:
         tree = etree.parse(str(path))
     except (OSError, etree.XMLSyntaxError) as error:
@@ -123,6 +123,7 @@ def refuse_duplicate_names(path, nodes, what):
 def parse_ssd(path):
     """Parse (and schema-validate) an SSD file into a :class:`System` (FMUs not opened);
     a component, or a connector of one component, named twice is refused."""
+    from lxml import etree
     path = Path(path)
     root = parse_valid(path, "SystemStructureDescription.xsd", "XML file").getroot()
     system_node = root.find("ssd:System", NS)

@@ -7,8 +7,6 @@ beside it (:func:`ssv_file_name` is that naming rule).
 """
 from pathlib import Path
 
-from lxml import etree
-
 from ..errors import SystemDescriptionError
 from .ssd import NS, parse_valid, refuse_duplicate_names
 
@@ -30,6 +28,7 @@ def _value_text(value, kind):
 
 def write_ssv(path, name, values, specs):
     """Write one component's parameter set; names relative to the component."""
+    from lxml import etree
     root = etree.Element(f"{{{NS['ssv']}}}ParameterSet", nsmap={"ssv": NS["ssv"], "ssc": NS["ssc"]},
                          version="1.0", name=name)
     parameters = etree.SubElement(root, f"{{{NS['ssv']}}}Parameters")
@@ -46,6 +45,7 @@ def read_ssv(path, units=None):
     """{name: value} of a parameter set file (values typed: float, int, bool or str);
     ``units``, a dict, receives {name: unit} of the Real values that declare one.
     A parameter named twice is refused, naming both lines."""
+    from lxml import etree
     tree = parse_valid(Path(path), "SystemStructureParameterValues.xsd", "parameter set")
     nodes = tree.getroot().findall("ssv:Parameters/ssv:Parameter", NS)
     refuse_duplicate_names(path, nodes, "parameter")

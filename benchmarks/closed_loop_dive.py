@@ -13,45 +13,19 @@ import time
 from pathlib import Path
 
 import numpy as np
+from libcosim_dive import RESURFACE_TIME, STEP, STOP_TIME, run_libcosim  # b, and the dive's times
 
 import cosim
-from cosim.fmu import build
 from fmus.controller.model import Controller
 from fmus.environment.model import Current
 from fmus.fins.model import FIN_NAMES, QuasiSteadyFins
 from fmus.sensors.model import Sensors
 from fmus.vehicle.model import Vehicle
 
-STOP_TIME = 60.0
-STEP = 0.01
-RESURFACE_TIME = 30.0  # the dive scenario's schedule
-
 
 def run_master(ssp):
     result = cosim.run("dive", ssp=ssp, stop_time=STOP_TIME, step_size=STEP)
     return float(result.results["vehicle.depth"][-1])
-
-
-def run_libcosim(ssp):
-    from libcosimpy.CosimExecution import CosimExecution
-    from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
-    from libcosimpy.CosimManipulator import CosimManipulator
-    from libcosimpy.CosimObserver import CosimObserver
-
-    log_output_level(CosimLogLevel.ERROR)
-    execution = CosimExecution.from_ssp_file(str(ssp), step_size=int(round(STEP * 1e9)))
-    index = {s.name.decode(): s.index for s in execution.slave_infos()}
-    depth = {v.name.decode(): v.reference for v in execution.slave_variables(index["vehicle"])}["depth"]
-    z_com = {v.name.decode(): v.reference for v in execution.slave_variables(index["controller"])}["z_com"]
-    observer = CosimObserver.create_last_value()
-    execution.add_observer(observer)
-    manipulator = CosimManipulator.create_override()
-    execution.add_manipulator(manipulator)
-    # the same job as the dive scenario: 40 cm down, called back up at 30 s
-    execution.simulate_until(int(round(RESURFACE_TIME * 1e9)))
-    manipulator.slave_real_values(index["controller"], [z_com], [0.0])
-    execution.simulate_until(int(round(STOP_TIME * 1e9)))
-    return float(observer.last_real_values(index["vehicle"], [depth])[0])
 
 
 def run_pure_models():
@@ -78,6 +52,13 @@ def run_pure_models():
     return float(vehicle.eta[2])
 
 
+def cases(ssp):
+    """[(label, function, arguments)] of a, b and c on the built ``ssp``."""
+    return [("a: our master (fmpy, Gauss-Seidel)", run_master, (ssp,)),
+            ("b: libcosim (libcosimpy)", run_libcosim, (ssp,)),
+            ("c: pure models, one Python loop", run_pure_models, ())]
+
+
 def timed(function, *args, repeat=1):
     best, value = float("inf"), None
     for _ in range(repeat):
@@ -92,18 +73,15 @@ def main():
     parser.add_argument("--repeat", type=int, default=3, help="runs per case; the fastest counts (default 3)")
     args = parser.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
-        ssp = build(Path(tmp))
-        cases = [("a: our master (fmpy, Gauss-Seidel)", run_master, (ssp,)),
-                 ("b: libcosim (libcosimpy)", run_libcosim, (ssp,)),
-                 ("c: pure models, one Python loop", run_pure_models, ())]
+        ssp = cosim.build(Path(tmp))
         times = {}
-        for label, function, fargs in cases:
+        for label, function, fargs in cases(ssp):
             seconds, depth = timed(function, *fargs, repeat=args.repeat)
             times[label[0]] = seconds
             print(f"{label:40s} {seconds:7.2f} s wall, real-time factor {STOP_TIME / seconds:6.1f}, "
                   f"final depth {depth:.4f} m")
-    print(f"a/b = {times['a'] / times['b']:.2f}   (target <= 0.5)")
-    print(f"a/c = {times['a'] / times['c']:.2f}   (target <= 2.0)")
+    print(f"a/b = {times['a'] / times['b']:.2f}   (target <= 0.4)")
+    print(f"a/c = {times['a'] / times['c']:.2f}   (target <= 1.6)")
 
 
 if __name__ == "__main__":

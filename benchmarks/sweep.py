@@ -2,7 +2,7 @@
 
   (a) the bare execution of one run (a 30 s dive): instances reused, no build, no I/O;
   (b) the per-run cost inside a sweep of N such runs in this process (workers = 1),
-      build excluded: target b/a <= 1.15;
+      its system from the build cache: target b/a <= 1.15;
   (c) the throughput of the same sweep on 1 and on 2 local worker processes:
       target (runs/s with 2) / (runs/s with 1) >= 1.8 on a 2-core machine;
   (d) the same through a dask.distributed LocalCluster of two worker processes:
@@ -18,8 +18,7 @@ from pathlib import Path
 import cosim
 from cosim.runner.runner import execute, new_execution
 from cosim.scenario.definition import load as load_scenario
-from cosim.study.sweep import sweep as sweeps
-from cosim.system import packaging
+from cosim.study.sweep import sweep
 from cosim.system.ssd import load_system
 
 STOP_TIME = 30.0
@@ -50,24 +49,11 @@ def bare_execution(ssp, runs):
 
 
 def timed_sweep(runs, **where):
-    """(seconds for the whole sweep without its build, the wall time of its runs summed)."""
-    original = packaging.build
-    built = {}
-
-    def cached_build(out_dir, use=None):  # build once, outside the timing
-        key = str(sorted((use or {}).items()))
-        if key not in built:
-            built[key] = original(Path(tempfile.mkdtemp(prefix="uuv_cosim_bench_")), use=use)
-        return built[key]
-
-    packaging.build = cached_build
-    try:
-        sweeps.sweep(spec(1), workers=1)  # warm the cache
-        started = time.perf_counter()
-        result = sweeps.sweep(spec(runs), **where)
-        elapsed = time.perf_counter() - started
-    finally:
-        packaging.build = original
+    """(seconds for the whole sweep, its systems from the build cache, the wall time of its runs summed)."""
+    sweep(spec(1), workers=1)  # the build cache holds the system from here on
+    started = time.perf_counter()
+    result = sweep(spec(runs), **where)
+    elapsed = time.perf_counter() - started
     assert not result.failed, result.failed
     return elapsed, sum(row["wall_time_s"] for row in result.rows)
 

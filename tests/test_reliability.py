@@ -131,11 +131,11 @@ def refuse_to_run(*args, **kwargs):
     (lambda tmp: (tmp / "afile").write_text("x") and tmp / "afile" / "sub", "is a file, so the folder"),
 ])
 def test_an_unusable_out_folder_is_refused_before_the_run(make, message, tmp_path, capsys, monkeypatch):
-    monkeypatch.setattr(cosim.runner.runner, "build", refuse_to_run)
+    monkeypatch.setattr(cosim.runner.runner, "cached_build", refuse_to_run)
     monkeypatch.setattr(cosim.runner.runner, "load_system", refuse_to_run)
     status, _, err = run_cli(["run", "dive", "--out", make(tmp_path)], capsys)
     assert status == 2 and message in err
-    monkeypatch.setattr(paper, "build", refuse_to_run)
+    monkeypatch.setattr(paper, "cached_build", refuse_to_run)
     status, _, err = run_cli(["paper", "--out", make(tmp_path)], capsys)
     assert status == 2 and message in err
 

@@ -23,7 +23,7 @@ from cosim.study import workers
 from cosim.study.expansion import expand
 from cosim.study.spec import load_spec
 from cosim.study.validation import check_values
-from cosim.system import packaging
+from cosim.system.cache import Build
 from cosim.system.ssd import load_system
 
 SHORT = 2.0
@@ -279,7 +279,7 @@ def nothing_runs(monkeypatch, built_ssp):
 
     monkeypatch.setattr(workers.Runner, "run", never)
     monkeypatch.setattr(sweeps, "run_tasks", never)
-    monkeypatch.setattr(packaging, "build", lambda out_dir, use=None: built_ssp)
+    monkeypatch.setattr(sweeps, "cached_build", lambda out_dir, use=None, rebuild=False: Build(built_ssp, "", False))
 
 
 @pytest.mark.parametrize("change, message", [

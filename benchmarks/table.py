@@ -14,6 +14,7 @@ rows: start, run, ssp, loop, paper, montecarlo, sweep, cache
 """
 import argparse
 import os
+import resource
 import shutil
 import statistics
 import subprocess
@@ -51,15 +52,25 @@ class Children:
                          "PYTHONPYCACHEPREFIX": str(scratch / "bytecode"), CACHE_VARIABLE: str(scratch / "cache")})
         script = Path(sys.executable).with_name("uuv-cosim")
         self.uuv_cosim = [str(script)] if script.exists() else [sys.executable, "-m", "cosim.cli.main"]
+        self.cpu = {}
 
     def seconds(self, command):
+        """The wall time of ``command``; its CPU time (user and system) goes to ``self.cpu[command]``."""
+        before = resource.getrusage(resource.RUSAGE_CHILDREN)
         started = time.perf_counter()
         done = subprocess.run([str(part) for part in command], env=self.env, cwd=self.scratch,
                               stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
         elapsed = time.perf_counter() - started
+        after = resource.getrusage(resource.RUSAGE_CHILDREN)
         if done.returncode != 0:
             raise SystemExit(f"{' '.join(map(str, command))} failed ({done.returncode}): {done.stderr.strip()}")
+        used = after.ru_utime + after.ru_stime - before.ru_utime - before.ru_stime
+        self.cpu.setdefault(tuple(map(str, command)), []).append(used)
         return elapsed
+
+    def cpu_median(self, command):
+        """The median CPU time of ``command``'s runs, the warm-up's left out."""
+        return statistics.median(self.cpu[tuple(map(str, command))][1:])
 
     def import_seconds(self, arguments):
         """Seconds the interpreter spent importing while running ``arguments`` (the sum of
@@ -94,14 +105,17 @@ def ecos_binary(scratch):
 
 def start_rows(children, repeat, ssp):
     python = [sys.executable, "-c"]
-    got = children.medians({"pass": python + ["pass"], "import": python + ["import cosim"],
-                            "help": children.uuv_cosim + ["--help"]}, repeat)
+    commands = {"pass": python + ["pass"], "import": python + ["import cosim"], "help": children.uuv_cosim + ["--help"]}
+    got = children.medians(commands, repeat)
+    cpu = {name: children.cpu_median(command) for name, command in commands.items()}
     started = {"import": ["-c", "import cosim"], "help": ["-m", "cosim.cli.main", "--help"]}
     imports = {name: statistics.median(children.import_seconds(arguments) for _ in range(repeat))
                for name, arguments in started.items()}
-    return [(f"`python -c 'import cosim'`, wall (`python -c pass`: {got['pass']:.3f} s) and `-X importtime` total",
-             f"{got['import']:.3f} s, imports {imports['import']:.3f} s", "", "< 0.3 s"),
-            ("`uuv-cosim --help`, the same", f"{got['help']:.3f} s, imports {imports['help']:.3f} s", "", "< 0.3 s")]
+    return [(f"`python -c 'import cosim'`: wall, CPU (`python -c pass`: {got['pass']:.3f} s, {cpu['pass']:.3f} s) "
+             "and the imports' total (`-X importtime`)",
+             f"{got['import']:.3f} s, {cpu['import']:.3f} s, {imports['import']:.3f} s", "", "< 0.3 s"),
+            ("`uuv-cosim --help`: the same", f"{got['help']:.3f} s, {cpu['help']:.3f} s, {imports['help']:.3f} s",
+             "", "< 0.3 s")]
 
 
 def run_rows(children, repeat, ssp):

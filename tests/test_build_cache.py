@@ -16,7 +16,7 @@ from pathlib import Path
 import pytest
 
 import cosim
-from cosim.catalog import parse_fmi, parse_use
+from cosim.catalog import DEFAULT_VARIANTS, VARIANTS, parse_fmi, parse_use
 from cosim.errors import BuildCacheWarning
 from cosim.fmu import build as fmu_build
 from cosim.fmu import sources
@@ -64,8 +64,8 @@ def test_a_second_build_with_nothing_changed_is_the_first_byte_for_byte(cache_co
     assert second.from_cache and second.key == first.key
     assert second.ssp.read_bytes() == first.ssp.read_bytes()
     record = _whole(cache_copy[1])
-    assert sorted(record["files"]) == sorted([SSP_NAME] + [
-        f"fmus/{name}.fmu" for name in ("UuvController", "UuvEnvironment", "UuvFins", "UuvSensors", "UuvVehicle")])
+    assert sorted(record["files"]) == sorted([SSP_NAME] + [  # every block's default FMU
+        f"fmus/{VARIANTS[block][variant].identifier}.fmu" for block, variant in DEFAULT_VARIANTS.items()])
     for name in record["files"]:  # what a caller takes is what the entry holds
         assert (tmp_path / "second" / name).read_bytes() == (cache_copy[1] / name).read_bytes()
 
@@ -204,4 +204,4 @@ def test_rebuild_with_a_built_ssp_is_refused_in_one_line(tmp_path):
                           cwd=tmp_path, env=env, capture_output=True, text=True, timeout=120)
     assert done.returncode == 2
     assert done.stderr == ("error: --rebuild cannot apply to a built --ssp x.ssp: it rebuilds the system a run "
-                           "builds (without --ssp)\n")
+                           "builds (without --ssp or --fmu)\n")

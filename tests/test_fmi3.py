@@ -297,7 +297,8 @@ def test_the_dive_in_fmi3_is_the_fmi2_dive(dives, label):
 def test_a_mixed_build_has_both_versions_in_its_ssp(tmp_path):
     system = load_system(cosim.build(tmp_path, fmi={"fins": 3}))
     versions = {name: c.model_description.fmiVersion for name, c in system.components.items()}
-    assert versions == {"vehicle": "2.0", "fins": "3.0", "sensors": "2.0", "controller": "2.0", "environment": "2.0"}
+    assert versions == {"vehicle": "2.0", "fins": "3.0", "sensors": "2.0", "controller": "2.0", "environment": "2.0",
+                        "guidance": "2.0"}
 
 
 def test_run_dive_fmi3_on_the_cli_writes_the_fmi2_result(tmp_path, capsys):
@@ -392,7 +393,9 @@ def test_an_fmi3_fmu_runs_on_a_python_that_has_no_numpy(twins, fmi3_host, tmp_pa
 @pytest.mark.parametrize("environment, message", [
     ({"UUV_COSIM_LIBPYTHON": "/nonexistent/libpython3.11.so"},
      "cannot load libpython '/nonexistent/libpython3.11.so' (from UUV_COSIM_LIBPYTHON)"),
-    ({"UUV_COSIM_PYTHONHOME": "/nonexistent"}, "Python home '/nonexistent' holds no standard library"),
+    # another libpython (which replaces the FMU's own) with a wrong home
+    ({"UUV_COSIM_LIBPYTHON": cosim.fmu.portable.shared_libpython(), "UUV_COSIM_PYTHONHOME": "/nonexistent"},
+     "Python home '/nonexistent' holds no standard library"),
 ])
 def test_no_usable_python_is_a_logged_error_and_null_in_fmi3(twins, fmi3_host, environment, message, tmp_path):
     fmu = twins["fins", "quasi_steady"][3]

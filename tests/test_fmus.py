@@ -53,10 +53,10 @@ from fmus.vehicle.model import FORCE_NAMES, Vehicle
 
 REPO = Path(__file__).resolve().parents[1]
 HOSTS = Path(__file__).with_name("hosts")  # the child-process hosts
-BLOCKS = ("vehicle", "fins", "sensors", "controller", "environment")
+BLOCKS = ("vehicle", "fins", "sensors", "controller", "environment", "guidance")
 FILE_NAMES = {"vehicle": "UuvVehicle.fmu", "fins": "UuvFins.fmu",
               "sensors": "UuvSensors.fmu", "controller": "UuvController.fmu",
-              "environment": "UuvEnvironment.fmu"}
+              "environment": "UuvEnvironment.fmu", "guidance": "UuvGuidance.fmu"}
 TOL = 1e-12
 ABANDONED = []  # instances that returned fmi2Fatal (see the module docstring)
 
@@ -238,8 +238,10 @@ def test_model_description_valid_with_units_and_descriptions(built_fmus, block):
             used.add(variable.unit)
     assert defined == used, f"unused unit definitions {defined - used}"
     causalities = {v.causality for v in md.modelVariables}
-    # the environment is the only block without inputs: the water depends on nothing of the vehicle's
-    assert ({"output", "parameter"} if block == "environment" else {"input", "output", "parameter"}) <= causalities
+    # the environment is the only block without inputs: the water depends on nothing of the vehicle's;
+    # the set-point guidance the only one without parameters: it leaves the set points to the controller
+    assert {"environment": {"output", "parameter"}, "guidance": {"input", "output"}}.get(
+        block, {"input", "output", "parameter"}) <= causalities
 
 
 # -- 2. FMU == pure model -------------------------------------------------------
@@ -528,7 +530,7 @@ def resource_modules(path):
             if len(parts) == 2:
                 if parts[1].endswith(".py"):
                     names.add(parts[1][:-3])
-            elif parts[1]:
+            elif parts[1].isidentifier():  # resources/python-runtime/ (the carried CPython) is no module
                 names.add(parts[1])
     return names - {"pythonfmu"}
 

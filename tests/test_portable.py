@@ -1,4 +1,7 @@
-"""The built FMUs in hosts with no Python of their own, in a clean environment.
+"""The lean FMUs (``uuv-cosim build --python system``) in hosts with no Python of their
+own, in a clean environment: they use a Python on the machine (the one that built them,
+or one the ``UUV_COSIM_*`` variables name). The FMUs that carry their own Python (the
+default build) are tested in a sandbox with no Python at all in test_bundled_python.py.
 
 Every host here is a C or C++ program (ecos's CLI, and small C hosts on
 libcosim's and ecos's C APIs compiled from ``tests/hosts/`` with cc), started
@@ -82,7 +85,7 @@ def values_printed(stdout):
 def built(tmp_path_factory):
     """(the .ssp, {block: .fmu}) of a fresh build."""
     out = tmp_path_factory.mktemp("portable_build")
-    ssp = cosim.build(out)
+    ssp = cosim.build(out, python="system")
     return ssp, {block: out / "fmus" / f"{VARIANTS[block][variant].identifier}.fmu"
                  for block, variant in DEFAULT_VARIANTS.items()}
 
@@ -96,6 +99,11 @@ def hosts(tmp_path_factory):
     ecos = out / "ecos"
     shutil.copy2(ecos_binaries / "ecos", ecos)
     ecos.chmod(ecos.stat().st_mode | stat.S_IXUSR)
+    return compile_hosts(out, libcosimc, ecos_binaries, ecos)
+
+
+def compile_hosts(out, libcosimc, ecos_binaries, ecos):
+    """{name: executable} of the C hosts, linked to the libraries in the folders given."""
     return {
         "libcosim": compile_host("libcosim_host.c", out, libcosimc, "libcosimc.so"),
         "ecos_c": compile_host("ecos_host.c", out, ecos_binaries, "libecosc.so"),

@@ -22,7 +22,7 @@ HELP = "run a scenario (built-in name or .toml file)"
 FLAG_NAMES = {"stop_time": "--stop-time", "step_size": "--step", "algorithm": "--algorithm",
               "parameter_set": "--parameter-set", "out_dir": "--out", "data_format": "--format",
               "ssp": "--ssp", "use": "--use", "build": "uuv-cosim build --use ...",
-              "output_interval": "--output-interval"}
+              "output_interval": "--output-interval", "fmi": "--fmi", "fmu": "--fmu"}
 
 
 def add_arguments(parser):
@@ -37,6 +37,8 @@ def add_arguments(parser):
     parser.add_argument("--algorithm", choices=ALGORITHMS, help="stepping (default: the scenario's)")
     parser.add_argument("--ssp", help="a built .ssp to run (default: build, or take the build cache's)")
     parser.add_argument("--rebuild", action="store_true", help=REBUILD_HELP)
+    parser.add_argument("--fmu", help="one FMU that is the whole system to run instead, e.g. Gen2Uuv.fmu "
+                        "(uuv-cosim build --system-fmu)")
     parser.add_argument("--use", action="append", metavar="BLOCK=VARIANT", help=USE_HELP)
     parser.add_argument("--fmi", action="append", metavar="VERSION|BLOCK=VERSION", help=FMI_HELP)
     parser.add_argument("--out", default="out", help="output folder (default: out)")
@@ -51,9 +53,10 @@ def add_arguments(parser):
 
 
 def run(args):
-    if args.rebuild and args.ssp:
-        raise VariantError(f"--rebuild cannot apply to a built --ssp {args.ssp}: it rebuilds the system a run "
-                           "builds (without --ssp)")
+    built = [f"--{flag} {value}" for flag, value in (("ssp", args.ssp), ("fmu", args.fmu)) if value]
+    if args.rebuild and built:
+        raise VariantError(f"--rebuild cannot apply to a built {built[0]}: it rebuilds the system a run "
+                           "builds (without --ssp or --fmu)")
     scenario = scenarios.apply_overrides(scenarios.load(args.scenario), args.set)
     panels = [p.strip() for p in args.plot.split(",") if p.strip()] if args.plot else None
     try:
@@ -61,7 +64,8 @@ def run(args):
                             output_interval=args.output_interval,
                             ssp=args.ssp, use=args.use, out_dir=args.out, progress=True,
                             overwrite=args.overwrite, parameter_set=args.parameter_set, data_format=args.format,
-                            plot_panels=panels, fmi=args.fmi, names=FLAG_NAMES, rebuild=args.rebuild)
+                            plot_panels=panels, fmi=args.fmi, names=FLAG_NAMES, fmu=args.fmu,
+                            rebuild=args.rebuild)
     except RunError as error:
         if error.results is not None:
             print_summary(error.results)

@@ -20,6 +20,8 @@ instantiation token) derived from the interface and a fixed generation date,
 and the archive is rewritten with sorted entries and fixed timestamps, so the
 same sources give the same bytes.
 """
+import importlib.metadata
+import importlib.util
 import shutil
 import sys
 import tempfile
@@ -29,7 +31,7 @@ from pathlib import Path
 from ..catalog import DEFAULT_VARIANTS, VARIANTS, fmi_version
 from ..files import replace_file
 from .archive import write_archive
-from .portable import compile_loader, make_portable
+from .portable import PYTHON_CHOICES, compile_loader, make_portable
 from .sources import SOURCE_ROOT, bundled_files
 
 ENTRY_TEMPLATE = '''"""FMU entry point written by `uuv-cosim build`; the model is in package {package}."""
@@ -84,7 +86,7 @@ def _stage(recipe, staging, fmi):
     return entry, package_dir
 
 
-def _finish(path, recipe, loader, fmi):
+def _finish(path, recipe, loader, fmi, python):
     """Swap in the portable loader and rewrite the archive reproducibly."""
     with zipfile.ZipFile(path) as archive:
         entries = {info.filename: archive.read(info) for info in archive.infolist()}
@@ -92,19 +94,48 @@ def _finish(path, recipe, loader, fmi):
         # pythonfmu3 adds its C++ wrapper as sources/; FMI 3.0 reserves that folder for sources
         # the FMU can be compiled from (with a buildDescription.xml), which these are not
         entries = {name: data for name, data in entries.items() if not name.startswith("sources/")}
-    write_archive(path, make_portable(entries, recipe.identifier, loader, fmi))
+    write_archive(path, make_portable(entries, recipe.identifier, loader, fmi, python))
 
 
-def build_fmu(recipe, out_dir, fmi=2):
+def check_python(python):
+    if python not in PYTHON_CHOICES:
+        raise ValueError(f"python={python!r}: expected one of {', '.join(PYTHON_CHOICES)} (the FMU carries "
+                         "its own CPython, or uses the one on the machine it runs on)")
+    return python
+
+
+def installed_builder(exporter):
+    """The ``FmuBuilder`` of the installed ``exporter`` package (pythonfmu or pythonfmu3).
+
+    Every FMU the exporter writes bundles the exporter's own Python files in its resources,
+    which its binary puts first on ``sys.path``: in a process that instantiates such an FMU
+    before its first build (a run of a built .ssp, fmpy.simulate_fmu of Gen2Uuv.fmu), the
+    exporter is imported from that unpacked copy and stays in ``sys.modules`` after the host
+    removes the folder. A builder from there finds no binaries beside it and writes FMUs
+    without any, so a copy from anywhere but the installed package is set aside first."""
+    installed = Path(importlib.metadata.distribution(exporter).locate_file(exporter)).resolve()
+    cached = sys.modules.get(exporter)
+    if cached is not None and Path(cached.__file__).resolve().parent != installed:
+        for name in [m for m in sys.modules if m == exporter or m.startswith(exporter + ".")]:
+            del sys.modules[name]
+    if exporter not in sys.modules:
+        # by its file, not by sys.path, whose first folders may be live FMUs' resources with copies
+        spec = importlib.util.spec_from_file_location(exporter, installed / "__init__.py",
+                                                      submodule_search_locations=[str(installed)])
+        module = importlib.util.module_from_spec(spec)
+        sys.modules[exporter] = module
+        spec.loader.exec_module(module)
+    return importlib.import_module(f"{exporter}.builder").FmuBuilder
+
+
+def build_fmu(recipe, out_dir, fmi=2, python=PYTHON_CHOICES[0]):
     """Build one FMU of FMI version ``fmi`` (2 or 3) into ``out_dir``; returns its path
     (``<identifier>.fmu``). Its Linux binary is the portable loader (:mod:`cosim.fmu.portable`,
-    compiled once per process and FMI version) where a C compiler exists."""
+    compiled once per process and FMI version) where a C compiler exists; ``python``:
+    "bundled", the FMU carries this CPython (:mod:`cosim.fmu.runtime`), or "system"."""
     fmi = fmi_version(fmi)
-    if fmi == 3:
-        from pythonfmu3.builder import FmuBuilder
-    else:
-        from pythonfmu.builder import FmuBuilder
-
+    check_python(python)
+    FmuBuilder = installed_builder("pythonfmu3" if fmi == 3 else "pythonfmu")
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     destination = out_dir / f"{recipe.identifier}.fmu"
@@ -130,16 +161,18 @@ def build_fmu(recipe, out_dir, fmi=2):
                 del sys.modules[name]
             while str(staging) in sys.path:
                 sys.path.remove(str(staging))
-        _finish(built, recipe, compile_loader(fmi), fmi)
+        _finish(built, recipe, compile_loader(fmi), fmi, python)
         replace_file(built, destination)
     return destination
 
 
-def build_fmus(out_dir, recipes=None, fmi=2):
+def build_fmus(out_dir, recipes=None, fmi=2, python=PYTHON_CHOICES[0]):
     """Build every recipe's FMU into ``out_dir`` (default: each block's default
     variant, see :mod:`cosim.catalog`); returns {block: path}. ``fmi``: the FMI
-    version of every FMU (2 or 3), or {block: version} (blocks not named: 2)."""
+    version of every FMU (2 or 3), or {block: version} (blocks not named: 2);
+    ``python``: as for :func:`build_fmu`."""
+    check_python(python)
     if recipes is None:
         recipes = [VARIANTS[block][name] for block, name in DEFAULT_VARIANTS.items()]
     versions = fmi if isinstance(fmi, dict) else {recipe.block: fmi for recipe in recipes}
-    return {recipe.block: build_fmu(recipe, out_dir, versions.get(recipe.block, 2)) for recipe in recipes}
+    return {recipe.block: build_fmu(recipe, out_dir, versions.get(recipe.block, 2), python) for recipe in recipes}

@@ -2,12 +2,20 @@
 import sys
 
 from ..catalog import PARAMETER_SETS
-from ..errors import Interrupted, RunError
+from ..errors import Interrupted, RunError, VariantError
 from ..runner import runner
 from ..runner.outputs import FORMATS
 from ..scenario import definition as scenarios
 from ..scenario.definition import ALGORITHMS
-from .console import EXIT_RUN_FAILED, FMI_HELP, USE_HELP, exit_status_of_signal, print_files, print_summary
+from .console import (
+    EXIT_RUN_FAILED,
+    FMI_HELP,
+    REBUILD_HELP,
+    USE_HELP,
+    exit_status_of_signal,
+    print_files,
+    print_summary,
+)
 
 HELP = "run a scenario (built-in name or .toml file)"
 # run()'s arguments as this command's flags, for its messages
@@ -27,7 +35,8 @@ def add_arguments(parser):
                         help="record a row every S seconds, a whole number of steps (default: the scenario's "
                              "[record] interval, in steps)")
     parser.add_argument("--algorithm", choices=ALGORITHMS, help="stepping (default: the scenario's)")
-    parser.add_argument("--ssp", help="a built .ssp to run (default: build afresh)")
+    parser.add_argument("--ssp", help="a built .ssp to run (default: build, or take the build cache's)")
+    parser.add_argument("--rebuild", action="store_true", help=REBUILD_HELP)
     parser.add_argument("--fmu", help="one FMU that is the whole system to run instead, e.g. Gen2Uuv.fmu "
                         "(uuv-cosim build --system-fmu)")
     parser.add_argument("--use", action="append", metavar="BLOCK=VARIANT", help=USE_HELP)
@@ -44,6 +53,10 @@ def add_arguments(parser):
 
 
 def run(args):
+    built = [f"--{flag} {value}" for flag, value in (("ssp", args.ssp), ("fmu", args.fmu)) if value]
+    if args.rebuild and built:
+        raise VariantError(f"--rebuild cannot apply to a built {built[0]}: it rebuilds the system a run "
+                           "builds (without --ssp or --fmu)")
     scenario = scenarios.apply_overrides(scenarios.load(args.scenario), args.set)
     panels = [p.strip() for p in args.plot.split(",") if p.strip()] if args.plot else None
     try:
@@ -51,7 +64,8 @@ def run(args):
                             output_interval=args.output_interval,
                             ssp=args.ssp, use=args.use, out_dir=args.out, progress=True,
                             overwrite=args.overwrite, parameter_set=args.parameter_set, data_format=args.format,
-                            plot_panels=panels, fmi=args.fmi, names=FLAG_NAMES, fmu=args.fmu)
+                            plot_panels=panels, fmi=args.fmi, names=FLAG_NAMES, fmu=args.fmu,
+                            rebuild=args.rebuild)
     except RunError as error:
         if error.results is not None:
             print_summary(error.results)

@@ -19,9 +19,6 @@ import math
 import operator
 from typing import Dict, List, Tuple
 
-import numpy as np
-from fmpy.fmi2 import fmi2Real, fmi2ValueReference
-
 from ..errors import RunError
 
 # what a parameter's value can change by: only the master's own setter (FMI: parameters are
@@ -41,6 +38,7 @@ class _Binding:
                  "in_vrs", "in_values", "n_in", "gather", "current", "settings")
 
     def __init__(self, exchange, slave):
+        from fmpy.fmi2 import fmi2Real, fmi2ValueReference
         name = slave.name
         outputs, connections = exchange.read_of[name], exchange.inputs_of[name]
         self.current, self.settings = False, 0
@@ -63,6 +61,8 @@ class Exchange:
     """The slots of a system's outputs and the transfers between them and the FMUs."""
 
     def __init__(self, system):
+        from fmpy.fmi2 import fmi2Real
+
         self.inputs_of: Dict[str, List] = {name: [] for name in system.components}
         outputs_of: Dict[str, List[str]] = {name: [] for name in system.components}
         for c in system.connections:
@@ -163,6 +163,8 @@ class Exchange:
         ``variables[i]`` is ``row[columns[i]]``. Outputs come from the slots while they
         are current, the rest from the FMU with one getReal per component (a parameter's
         only after the master set something on its component)."""
+        import numpy as np
+
         n_slots = len(self.slots)
         slots = np.frombuffer(self.slots, dtype=float)
         extras = {}  # component -> its recorded variables that have no slot
@@ -222,6 +224,7 @@ class Exchange:
     def _getter(self, component, variables):
         """A function of no arguments: the current values of ``variables`` read from the FMU,
         the Real ones with one getReal, any others (Integer, Boolean) one by one."""
+        from fmpy.fmi2 import fmi2Real, fmi2ValueReference
         slave = self._slaves[component]
         real_positions = [i for i, v in enumerate(variables) if slave.variables[v].type == "Real"]
         others = [(i, v) for i, v in enumerate(variables) if slave.variables[v].type != "Real"]

@@ -4,8 +4,6 @@
 """
 import tempfile
 
-import numpy as np
-
 FLUSH_ROWS = 4096  # rows held in memory before they go to the recorder's file
 IN_MEMORY_BYTES = 64 * 2**20  # results up to this size are read into memory; larger ones are mapped
 
@@ -33,6 +31,7 @@ class Recorder:
 
     @property
     def dtype(self):
+        import numpy as np
         return np.dtype([("time", float)] + [(f"{c}.{v}", float) for c, v in self.variables])
 
     def record(self, execution, step_index, t):
@@ -48,6 +47,8 @@ class Recorder:
             self._flush()
 
     def _bind(self, exchange):
+        import numpy as np
+
         width, columns, self._fill = exchange.recording(self.variables)
         self._block = np.zeros((FLUSH_ROWS, width))
         self._times = np.zeros(FLUSH_ROWS)
@@ -55,6 +56,8 @@ class Recorder:
         self._file = tempfile.TemporaryFile(prefix="uuv_cosim_rows_")
 
     def _flush(self):
+        import numpy as np
+
         if not self._rows:
             return
         rows = self._rows
@@ -65,6 +68,8 @@ class Recorder:
         self._rows = 0
 
     def results(self):
+        import numpy as np
+
         dtype = self.dtype
         if self._file is None:
             return np.empty(0, dtype=dtype)

@@ -17,10 +17,7 @@ import os
 import re
 import tempfile
 from datetime import datetime, timezone
-from importlib import metadata
 from pathlib import Path
-
-import numpy as np
 
 from ..errors import OutputError
 from ..files import WriteFailed, files_in_place
@@ -167,6 +164,8 @@ def write_csv(result, path):
 def _as_doubles(data):
     """The structured ``data`` seen as a 2-D float64 array (no copy), or None if a column is
     not a float64 (then the rows go through the csv module, value by value)."""
+    import numpy as np
+
     names = data.dtype.names
     if data.dtype.itemsize != 8 * len(names) or any(data.dtype[n] != np.float64 for n in names):
         return None
@@ -177,6 +176,8 @@ def _csv_rows(block):
     """The CSV text of a 2-D float64 ``block``, as the csv module writes it (``repr`` of each
     value, comma-separated, CRLF-terminated), with each distinct value converted once: a
     run's constants and repeated values (most of a recording) cost one ``repr`` each."""
+    import numpy as np
+
     if not block.size:
         return ""
     # distinct bit patterns, so that -0.0 keeps its sign (np.unique on floats merges it with 0.0)
@@ -193,6 +194,7 @@ def _matlab_name(name):
 def write_mat(result, path):
     """A MATLAB file (scipy.io): one vector per signal (``vehicle_depth``), and
     ``units`` and ``names`` structs mapping those names to units and to the signals."""
+    import numpy as np
     from scipy.io import savemat
     data = {_matlab_name(n): np.asarray(result.results[n]) for n in result.results.dtype.names}
     data["units"] = {_matlab_name(n): result.units.get(n, "") for n in result.results.dtype.names}
@@ -202,6 +204,7 @@ def write_mat(result, path):
 
 def write_npz(result, path):
     """numpy's .npz: one array per signal under its own name, and ``units`` (JSON text)."""
+    import numpy as np
     arrays = {n: np.asarray(result.results[n]) for n in result.results.dtype.names}
     np.savez(path, **arrays, units=np.array(json.dumps({n: result.units.get(n, "") for n in arrays})))
 
@@ -238,6 +241,8 @@ def summary(result, with_error=True, with_warnings=True):
 
 
 def package_version():
+    from importlib import metadata  # a twentieth of a second: only where a version is asked for
+
     try:
         return metadata.version("uuv-cosim")
     except metadata.PackageNotFoundError:
@@ -260,6 +265,7 @@ def manifest(result, files=None):
         "algorithm": scenario.algorithm,
         "package_version": package_version(),
         "fmus": result.fmus,
+        "build": result.build,
         "started": result.started,
         "wall_time_s": result.wall_time_s,
         "rows": int(len(result.results)),

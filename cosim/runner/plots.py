@@ -12,8 +12,6 @@ import textwrap
 from dataclasses import dataclass
 from typing import Optional
 
-import numpy as np
-
 from .plan_view import beside
 
 RAD_TO_DEG = 180 / math.pi
@@ -62,6 +60,7 @@ def panel_for(result, signal):
 def moves(panel, values):
     """Whether the recorded ``values`` change by more than a reader could notice
     (a known panel) or by more than round-off relative to their size (any other)."""
+    import numpy as np
     shown = np.asarray(values, dtype=float) * panel.scale
     change = float(np.ptp(shown)) if shown.size else 0.0
     if panel.noticeable:
@@ -166,6 +165,8 @@ def _figure(result, stack):
 def _draw(axis, panel, data, metrics):
     """One panel: the signal, its command (dashed) when recorded, else the metrics' targets;
     a still signal shown flat."""
+    import numpy as np
+
     time = data["time"]
     values = data[panel.signal] * panel.scale
     axis.plot(time, values, label="response", linewidth=1.0)
@@ -191,6 +192,8 @@ def _legend_corner(values, inverted):
     """The right-hand corner the response leaves free at its end (matplotlib's "best" tries
     every position against every point, which on a long run costs more than the plot):
     "lower right" when the response ends in the upper half of its range, else "upper right"."""
+    import numpy as np
+
     low, high = float(np.min(values)), float(np.max(values))
     upper_half = values[-1] >= (low + high) / 2
     return "lower right" if upper_half != inverted else "upper right"

@@ -1,11 +1,14 @@
 """What a run produced and what it was: :class:`RunResult`, and the provenance read
 off a loaded system (the variants its FMUs are, their checksums, the units recorded)."""
+from __future__ import annotations  # the field types stay text: numpy is imported where it is used
+
 import hashlib
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Dict, Optional
+from typing import TYPE_CHECKING, Dict, Optional
 
-import numpy as np
+if TYPE_CHECKING:
+    import numpy as np
 
 from ..catalog import DEFAULT_VARIANTS, VARIANTS
 from ..scenario.definition import Scenario
@@ -28,6 +31,7 @@ class RunResult:
     units: Dict[str, str] = field(default_factory=dict)          # recorded column -> unit
     descriptions: Dict[str, str] = field(default_factory=dict)   # recorded column -> what it is
     fmus: Dict[str, dict] = field(default_factory=dict)          # component -> {file, sha256, fmi_version}
+    build: Dict[str, object] = field(default_factory=dict)       # the .ssp given, or the build cache's word
     started: str = ""
     wall_time_s: float = 0.0
 

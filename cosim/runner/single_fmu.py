@@ -234,13 +234,14 @@ class FmuExecution:
 
 
 class _Renamed:
-    """The exchange's readers under the view's names (all the recorder asks of it)."""
+    """The exchange's recording under the view's names (all the recorder asks of it)."""
 
     def __init__(self, exchange, instance):
         self._exchange, self._instance = exchange, instance
 
-    def reader(self, component, variables):
-        return self._exchange.reader(self._instance, [f"{component}.{v}" for v in variables])
+    def recording(self, variables):
+        return self._exchange.recording([(self._instance, f"{component}.{variable}")
+                                         for component, variable in variables])
 
 
 class _Forwarded:

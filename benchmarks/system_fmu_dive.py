@@ -1,7 +1,7 @@
 """Benchmark: the 60 s dive (10 ms step, every output recorded) on the whole loop as one FMU
-against our master on the five FMUs of the same build, all in this process:
+against our master on the block FMUs of the same build, all in this process:
 
-  (a) our master on the five FMUs of the .ssp (``cosim.run("dive", ssp=...)``),
+  (a) our master on the block FMUs of the .ssp (``cosim.run("dive", ssp=...)``),
   (b) our master on Gen2Uuv.fmu (``cosim.run("dive", fmu=...)``),
   (c) fmpy.simulate_fmu on Gen2Uuv.fmu, as a single-FMU tool runs it (the resurfacing as
       an input table),
@@ -44,7 +44,7 @@ def with_fmpy(build):
 
 
 CLOCKS = {"wall": time.perf_counter, "cpu": time.process_time}
-CASES = {"a: our master, five FMUs (.ssp)": on_the_ssp, "b: our master, Gen2Uuv.fmu": on_the_fmu,
+CASES = {"a: our master, the block FMUs (.ssp)": on_the_ssp, "b: our master, Gen2Uuv.fmu": on_the_fmu,
          "c: fmpy.simulate_fmu, Gen2Uuv.fmu": with_fmpy}
 
 

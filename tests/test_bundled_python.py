@@ -28,6 +28,7 @@ from test_portable import (
     compile_hosts,
     read_ecos_csv,
     run_clean,
+    run_in_the_static_python_host,
     site_packages,
     under_valgrind,
     unpack,
@@ -236,6 +237,12 @@ def test_a_preloaded_libpython_is_used_by_a_bundled_fmu(built, hosts, tmp_path):
     printed = run_clean([hosts["instantiate"], folder, identifier, guid, 10], folder,
                         LD_PRELOAD=portable.shared_libpython())
     assert "instance: created" in printed and "steps: 10, status: OK" in printed
+
+
+def test_a_statically_linked_python_host_maps_no_libpython(built, tmp_path):
+    """Debian's /usr/bin/python3 (libpython linked in) runs the FMU on its own interpreter:
+    the FMU's carried libpython is not loaded beside it."""
+    run_in_the_static_python_host(built[1]["vehicle"], tmp_path)
 
 
 def test_the_fmus_own_libpython_preloaded_in_the_sandbox(built, hosts, place):

@@ -374,20 +374,25 @@ def test_an_fmu_whose_own_module_does_not_import_is_a_logged_error_and_null(buil
 
 def test_a_statically_linked_python_host_uses_its_own_interpreter(built, tmp_path):
     """Debian's /usr/bin/python3 has libpython linked in: the loader must not load a second one."""
+    run_in_the_static_python_host(built[1]["vehicle"], tmp_path)
+
+
+def run_in_the_static_python_host(fmu, folder):
+    """One second of the vehicle ``fmu`` in fmpy on Debian's /usr/bin/python3 (libpython
+    linked in): no libpython mapped beside it, and the depth fmpy gives here."""
     import fmpy
 
     host = Path("/usr/bin/python3")
     assert host.is_file(), "the test needs Debian's /usr/bin/python3"
     if "libpython" in subprocess.run(["ldd", str(host)], capture_output=True, text=True).stdout:
         pytest.skip(f"{host} links a shared libpython")
-    _, fmus = built
     # fmpy and numpy (which fmpy needs) come from this venv's site-packages (Debian's python3 has neither)
-    done = subprocess.run([str(host), str(HOSTS / "static_python_dive.py"), str(fmus["vehicle"])],
-                          cwd=tmp_path, capture_output=True, text=True,
+    done = subprocess.run([str(host), str(HOSTS / "static_python_dive.py"), str(fmu)],
+                          cwd=folder, capture_output=True, text=True,
                           env=clean_environment(PYTHONPATH=str(site_packages("fmpy").parent)))
     assert done.returncode == 0, done.stderr
     assert "libpython mapped: False" in done.stdout
-    reference = fmpy.simulate_fmu(str(fmus["vehicle"]), stop_time=1.0, step_size=0.01,
+    reference = fmpy.simulate_fmu(str(fmu), stop_time=1.0, step_size=0.01,
                                   start_values={"fin_Z": 0.684}, output=["depth"])
     assert float(done.stdout.split("depth = ")[1].split()[0]) == float(reference["depth"][-1]) > 0.005
 

@@ -1,18 +1,20 @@
 """Gen2Uuv.fmu, the closed loop as one FMU (`uuv-cosim build --system-fmu`): its interface
 against the blocks it embeds, fmpy's validation, and its dive against our master's with the
-same (Gauss-Seidel) stepping order. fmpy simulates the container in this process, as a
-single-FMU user's script would, and our runs share the process with it; libcosim's C API and
-ecos's CLI run it as a single FMU, with no Python of theirs (tests/test_portable.py's hosts)."""
+same (Gauss-Seidel) stepping order. fmpy simulates the container in a fresh child process
+(tests/hosts/simulate_system_fmu.py), as a single-FMU user's script would, and one test runs our
+build and run after it in that process; our master runs it here (``run --fmu``); libcosim's C API
+and ecos's CLI run it as a single FMU, with no Python of theirs (tests/test_portable.py's hosts)."""
 import csv
 import hashlib
 import json
 import shutil
 import stat
+import subprocess
 import sys
+import tempfile
 import zipfile
 from pathlib import Path
 
-import fmpy
 import numpy as np
 import pytest
 from fmpy import read_model_description
@@ -32,6 +34,7 @@ from cosim.system.ssd import load_system
 from cosim.system.ssv import bound_parameter_file, read_ssv
 
 DIVE_DEPTH = 0.4  # m, the Gen2 set's controller.z_com
+CHILD = Path(__file__).resolve().parent / "hosts" / "simulate_system_fmu.py"
 RESURFACING_TIME = 30.0  # s, the dive scenario's [[schedule]] controller.z_com = 0
 
 
@@ -45,20 +48,17 @@ def system_fmu(tmp_path_factory):
     return build(tmp_path_factory.mktemp("system_fmu"))
 
 
-def resurfacing_input(z_com):
-    """controller.z_com held at ``z_com``, stepped to 0 at 30 s (two rows at one time: a step)."""
-    return np.array([(0.0, z_com), (RESURFACING_TIME, z_com), (RESURFACING_TIME, 0.0), (60.0, 0.0)],
-                    dtype=[("time", float), ("controller.z_com", float)])
-
-
-def simulate(fmu, start_values=None):
-    """(time, depth) of the container's 60 s dive and resurfacing, as a single-FMU user runs it:
-    fmpy.simulate_fmu, the resurfacing command given as an input table."""
-    start_values = dict(start_values or {})
-    z_com = start_values.pop("controller.z_com", DIVE_DEPTH)
-    result = fmpy.simulate_fmu(str(fmu), stop_time=60.0, output_interval=0.01, input=resurfacing_input(z_com),
-                               start_values=start_values, output=["vehicle.depth"])
-    return result["time"], result["vehicle.depth"]
+def simulate(fmu, start_values=None, then_ours=False):
+    """The container's 60 s dive and resurfacing, as a single-FMU user runs it (fmpy.simulate_fmu,
+    the resurfacing command as an input table), in a fresh child process: {time, depth, ...}
+    (tests/hosts/simulate_system_fmu.py; with ``then_ours``, our run after it in that process)."""
+    with tempfile.TemporaryDirectory(prefix="uuv_cosim_container_run_") as tmp:
+        out = Path(tmp) / "run.npz"
+        subprocess.run([sys.executable, str(CHILD), str(fmu), str(out), json.dumps(start_values or {}),
+                        *(["--then-ours"] if then_ours else [])],
+                       check=True, capture_output=True, text=True, timeout=900)
+        with np.load(out) as saved:
+            return {name: saved[name] for name in saved.files}
 
 
 def time_to_90_percent(t, depth, target):
@@ -121,7 +121,7 @@ def test_parameter_starts_are_the_chosen_parameter_set(tmp_path):
 
 def test_the_dive_is_ours_with_gauss_seidel(system_fmu):
     t_ours, depth_ours, metrics = ours()
-    t, depth = simulate(system_fmu)
+    t, depth = (simulate(system_fmu)[k] for k in ("time", "depth"))
     assert abs(time_to_90_percent(t, depth, DIVE_DEPTH) - metrics["dive: time to 90 % of z_com"]) <= 0.01
     assert abs(at(t, depth, 30.0) - at(t_ours, depth_ours, 30.0)) <= 1e-9
     # the physics: settled on the command before the resurfacing, back at the surface by 60 s
@@ -129,25 +129,24 @@ def test_the_dive_is_ours_with_gauss_seidel(system_fmu):
     assert abs(depth[-1]) < 0.005
 
 
-def test_our_runs_after_the_container_in_one_process(system_fmu, monkeypatch):
+def test_our_runs_after_the_container_in_one_process(system_fmu):
     """In a fresh process the container's blocks are the first to import pythonfmu, from the
     copy each FMU bundles, in the folder fmpy unpacks the container into and removes after the
     run. A build after that must still take pythonfmu's binaries from the installed package
     (it wrote FMUs without any, which then failed to load: "Cannot find shared library")."""
-    for name in [m for m in sys.modules if m.partition(".")[0] in ("pythonfmu", "pythonfmu3")]:
-        monkeypatch.delitem(sys.modules, name)  # as in a process that has built nothing yet
-    t, depth = simulate(system_fmu)
-    bundled = Path(sys.modules["pythonfmu"].__file__)
+    run = simulate(system_fmu, then_ours=True)
+    bundled = Path(str(run["pythonfmu"]))
     assert "site-packages" not in bundled.parts and not bundled.exists()  # the state the bug needs
-    t_ours, depth_ours, metrics = ours()  # builds its FMUs afresh, then loads them
-    assert abs(at(t, depth, 30.0) - at(t_ours, depth_ours, 30.0)) <= 1e-9
-    assert abs(time_to_90_percent(t, depth, DIVE_DEPTH) - metrics["dive: time to 90 % of z_com"]) <= 0.01
+    metrics = json.loads(str(run["metrics"]))
+    assert abs(at(run["time"], run["depth"], 30.0) - at(run["ours_time"], run["ours_depth"], 30.0)) <= 1e-9
+    assert abs(time_to_90_percent(run["time"], run["depth"], DIVE_DEPTH)
+               - metrics["dive: time to 90 % of z_com"]) <= 0.01
 
 
 def test_a_parameter_set_on_the_fmu_acts_as_our_set(system_fmu):
     gain = 150.0  # deg/m: half the paper's K_z, a slower dive
     t_ours, depth_ours, metrics = ours({"controller.K_z": gain})
-    t, depth = simulate(system_fmu, {"controller.K_z": gain})
+    t, depth = (simulate(system_fmu, {"controller.K_z": gain})[k] for k in ("time", "depth"))
     assert abs(at(t, depth, 30.0) - at(t_ours, depth_ours, 30.0)) <= 1e-9
     assert time_to_90_percent(t, depth, DIVE_DEPTH) > 14.07 + 0.5  # half the gain: clearly slower
 
@@ -158,9 +157,9 @@ def test_fmi3_container_of_fmi3_blocks_and_a_mixed_one_dive_the_same(system_fmu,
     assert validate_fmu(str(fmu3)) == []
     mixed = build(tmp_path / "mixed", "--fmi", "fins=3")  # one FMI 3.0 block: an FMI 2.0 container
     assert read_model_description(str(mixed)).fmiVersion == "2.0"
-    t2, depth2 = simulate(system_fmu)
+    t2, depth2 = (simulate(system_fmu)[k] for k in ("time", "depth"))
     for fmu in (fmu3, mixed):
-        t, depth = simulate(fmu)
+        t, depth = (simulate(fmu)[k] for k in ("time", "depth"))
         assert abs(at(t, depth, 30.0) - at(t2, depth2, 30.0)) <= 1e-9, fmu
     on_fmu3 = cosim.run("dive", fmu=fmu3, write_files=False)  # our master on the FMI 3.0 container
     assert abs(at(on_fmu3.results["time"], on_fmu3.results["vehicle.depth"], 30.0) - at(t2, depth2, 30.0)) <= 1e-9

@@ -236,13 +236,23 @@ static union { char bytes[16384]; long double align; } py_config;
 /* The signals CPython's start takes over (SIGINT's handler, SIGPIPE and SIGXFSZ
  * ignored): the host keeps its own, as Py_InitializeEx(0) would leave them. */
 static const int host_signals[] = {SIGINT, SIGPIPE, SIGXFSZ};
+#define N_HOST_SIGNALS (sizeof host_signals / sizeof *host_signals)
+
+static void save_host_signals(struct sigaction saved[N_HOST_SIGNALS]) {
+    memset(saved, 0, N_HOST_SIGNALS * sizeof *saved);
+    for (size_t i = 0; i < N_HOST_SIGNALS; i++) sigaction(host_signals[i], NULL, &saved[i]);
+}
+
+static void restore_host_signals(const struct sigaction saved[N_HOST_SIGNALS]) {
+    for (size_t i = 0; i < N_HOST_SIGNALS; i++) sigaction(host_signals[i], &saved[i], NULL);
+}
 
 /* Start the interpreter of py; 1, or 0 after fail(). */
 static int initialize(void *py, const struct runtime *rt) {
     void (*init_config)(void *) = (void (*)(void *))dlsym(py, "PyConfig_InitPythonConfig");
     PyStatus (*start)(const void *) = (PyStatus(*)(const void *))dlsym(py, "Py_InitializeFromConfig");
     void (*clear_config)(void *) = (void (*)(void *))dlsym(py, "PyConfig_Clear");
-    struct sigaction saved[sizeof host_signals / sizeof *host_signals];
+    struct sigaction saved[N_HOST_SIGNALS];
     struct saved_env home, path;
     PyStatus status;
 
@@ -250,9 +260,8 @@ static int initialize(void *py, const struct runtime *rt) {
         fail("'%s' lacks Py_InitializeFromConfig (a CPython before 3.8?)", rt->libpython);
         return 0;
     }
-    memset(saved, 0, sizeof saved);
     memset(&status, 0, sizeof status);
-    for (size_t i = 0; i < sizeof host_signals / sizeof *host_signals; i++) sigaction(host_signals[i], NULL, &saved[i]);
+    save_host_signals(saved);
     push_env(&home, "PYTHONHOME", rt->home, 0);
     push_env(&path, "PYTHONPATH", rt->pythonpath, 1);
     init_config(&py_config); /* reads PYTHONHOME and PYTHONPATH, set just above */
@@ -260,7 +269,7 @@ static int initialize(void *py, const struct runtime *rt) {
     clear_config(&py_config);
     pop_env(&path);
     pop_env(&home);
-    for (size_t i = 0; i < sizeof host_signals / sizeof *host_signals; i++) sigaction(host_signals[i], &saved[i], NULL);
+    restore_host_signals(saved);
     if (status.type != 0) {
         fail("the Python of '%s' did not start (home '%s', pythonpath '%s'): %s%s%s", rt->libpython,
              rt->home, rt->pythonpath, status.func ? status.func : "", status.func ? ": " : "",
@@ -288,7 +297,7 @@ static int start_bundled(void *py, const struct runtime *rt) {
     char list[sizeof rt->pythonpath], *save = NULL, why[1024] = "";
     const char *paths[16];
     size_t n = 0;
-    struct sigaction saved[sizeof host_signals / sizeof *host_signals];
+    struct sigaction saved[N_HOST_SIGNALS];
     int started;
     snprintf(list, sizeof list, "%s", rt->pythonpath);
     for (char *path = strtok_r(list, ":", &save); path && n < 16; path = strtok_r(NULL, ":", &save))
@@ -299,10 +308,9 @@ static int start_bundled(void *py, const struct runtime *rt) {
             return 0;
         }
     }
-    memset(saved, 0, sizeof saved);
-    for (size_t i = 0; i < sizeof host_signals / sizeof *host_signals; i++) sigaction(host_signals[i], NULL, &saved[i]);
+    save_host_signals(saved);
     started = start_bundled_python(py, rt->home, paths, n, why, sizeof why);
-    for (size_t i = 0; i < sizeof host_signals / sizeof *host_signals; i++) sigaction(host_signals[i], &saved[i], NULL);
+    restore_host_signals(saved);
     if (!started) fail("the FMU's own Python ('%s', home '%s') did not start: %s", rt->libpython, rt->home, why);
     return started;
 }

@@ -179,22 +179,23 @@ def make_portable(entries, identifier, loader, fmi=2, python="bundled"):
     binary = f"binaries/{platform}/{identifier}.so"
     if loader is None or binary not in entries:
         return entries
+    config = None
     if python == "bundled":
         problem = bundled_runtime_problem()
         if problem is None:
             files = runtime_files(probe_modules(entries, fmi), shared_libpython())
             entries.update({f"resources/{name}": data for name, data in files.items()})
-            entries[f"binaries/{platform}/{REAL_BINARY}"] = entries.pop(binary)
-            entries[binary] = loader
-            entries[CONFIG_ENTRY] = bundled_config(files, shared_libpython()).encode("utf-8")
-            return entries
-        warnings.warn(f"{problem}: {identifier}.fmu carries no Python and uses one on the machine it runs on "
-                      "(as with --python system)", PortabilityWarning, stacklevel=3)
-    if shared_libpython() is None:
-        warnings.warn(f"this Python ({sys.executable}) has no shared libpython: {identifier}.fmu records none, "
-                      "so a host without Python needs UUV_COSIM_LIBPYTHON set to a libpython3.x.so",
-                      PortabilityWarning, stacklevel=3)
+            config = bundled_config(files, shared_libpython())
+        else:
+            warnings.warn(f"{problem}: {identifier}.fmu carries no Python and uses one on the machine it runs on "
+                          "(as with --python system)", PortabilityWarning, stacklevel=3)
+    if config is None:
+        if shared_libpython() is None:
+            warnings.warn(f"this Python ({sys.executable}) has no shared libpython: {identifier}.fmu records none, "
+                          "so a host without Python needs UUV_COSIM_LIBPYTHON set to a libpython3.x.so",
+                          PortabilityWarning, stacklevel=3)
+        config = runtime_config(pythonfmu_path(entries, fmi))
     entries[f"binaries/{platform}/{REAL_BINARY}"] = entries.pop(binary)
     entries[binary] = loader
-    entries[CONFIG_ENTRY] = runtime_config(pythonfmu_path(entries, fmi)).encode("utf-8")
+    entries[CONFIG_ENTRY] = config.encode("utf-8")
     return entries

@@ -68,3 +68,18 @@ def test_the_public_api_loads_on_first_use():
 def test_importing_cosim_alone_leaves_the_co_simulation_layer_unloaded():
     script = "import json, sys, cosim; print(json.dumps(sorted(m for m in sys.modules if m.startswith('cosim'))))"
     assert json.loads(python("-c", script)) == ["cosim", "cosim.errors"]
+
+
+def test_the_help_loads_no_command_module():
+    """`uuv-cosim --help` needs only the commands' help lines: no command's module (between them
+    they import most of cosim) is loaded; `run --help` loads run's alone of them."""
+    def command_modules_after(argv):
+        script = (f"import json, sys\nfrom cosim.cli.main import COMMANDS, main\ntry:\n    main({argv!r})\n"
+                  "except SystemExit:\n    pass\n"
+                  "loaded = [name for name, _ in COMMANDS.values() if f'cosim.cli.{name}' in sys.modules]\n"
+                  "print(json.dumps(sorted(loaded)))")
+        return json.loads(python("-c", script).strip().splitlines()[-1])
+
+    assert command_modules_after(["--help"]) == []
+    assert command_modules_after(["run", "--help"]) == ["run"]
+    assert command_modules_after(["--version"]) == []

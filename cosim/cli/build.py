@@ -12,8 +12,6 @@ from ..system.packaging import build
 from ..system.ssd import load_system
 from .console import EXIT_RUN_FAILED, FMI_HELP
 
-HELP = "build the FMUs and the .ssp"
-
 
 def add_arguments(parser):
     parser.add_argument("--out", default="out/build", help="output folder (default: out/build)")

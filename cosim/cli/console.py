@@ -1,8 +1,6 @@
 """What every command prints the same way: exit statuses, warnings, a run's summary and files."""
 import sys
 
-from ..runner.outputs import summary
-
 EXIT_OK, EXIT_RUN_FAILED, EXIT_BAD_INPUT, EXIT_INTERRUPTED = 0, 1, 2, 130
 
 
@@ -29,6 +27,7 @@ def show_warning(message, category, filename, lineno, file=None, line=None):
 
 def print_summary(result):
     """The summary on stdout; its warnings once, on stderr, with those shown as they came."""
+    from ..runner.outputs import summary
     print(summary(result, with_error=False, with_warnings=False))
     for warning in result.warnings:
         if warning not in _shown_warnings:

@@ -3,8 +3,6 @@ import sys
 
 from ..reports.derivation import derive_all, differences, write
 
-HELP = "check (or --write) the derived parameter values"
-
 
 def add_arguments(parser):
     parser.add_argument("--write", action="store_true", help="rewrite the parameter files")

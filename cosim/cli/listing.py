@@ -4,8 +4,6 @@ from ..scenario import definition as scenarios
 from ..study.spec import builtin_specs, load_spec
 from .show import sweep_description
 
-HELP = "list built-in scenarios, sweeps, parameter sets and block variants"
-
 
 def add_arguments(parser):
     pass

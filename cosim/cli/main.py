@@ -2,6 +2,7 @@
 that turns errors into exit statuses."""
 import argparse
 import contextlib
+import importlib
 import os
 import re
 import signal
@@ -20,26 +21,40 @@ from ..errors import (
     VariantError,
     signal_name,
 )
-from ..runner.outputs import package_version
-from . import build, derive, listing, modelcard, paper, run, show, stability, sweep
 from .console import EXIT_BAD_INPUT, EXIT_INTERRUPTED, exit_status_of_signal, show_warning
 
-# command name -> module (HELP, add_arguments, run), in the order `--help` lists them
-COMMANDS = {"run": run, "sweep": sweep, "build": build, "show": show, "list": listing, "derive": derive,
-            "paper": paper, "stability": stability, "modelcard": modelcard}
+# command name -> (its module in cosim.cli, with add_arguments and run; its line in `--help`), in
+# the order `--help` lists them. Only the command given is imported: the modules import most of
+# cosim between them, which `uuv-cosim --help` and every other command would pay at start.
+COMMANDS = {
+    "run": ("run", "run a scenario (built-in name or .toml file)"),
+    "sweep": ("sweep", "run a sweep or Monte Carlo study (built-in name or .toml spec)"),
+    "build": ("build", "build the FMUs and the .ssp"),
+    "show": ("show", "a block's parameters, inputs and outputs, an FMU's, a scenario or a sweep"),
+    "list": ("listing", "list built-in scenarios, sweeps, parameter sets and block variants"),
+    "derive": ("derive", "check (or --write) the derived parameter values"),
+    "paper": ("paper", "run every paper run and write report.md (--out DIR, --check, --use)"),
+    "stability": ("stability", "eigenvalues of the vehicle variants in steady surge (--out DIR)"),
+    "modelcard": ("modelcard", "write (or --check) docs/model.md"),
+}
 BAD_INPUT = (ScenarioError, SystemDescriptionError, VariantError, OutputError, SweepError)
 
 
-def parser():
-    """The argparse tree: ``uuv-cosim COMMAND [options]``."""
+def parser(argv=()):
+    """The argparse tree: ``uuv-cosim COMMAND [options]``, with the options of the command
+    that ``argv`` names (its first word that is not an option), if it names one."""
     top = argparse.ArgumentParser(prog="uuv-cosim",
                                   description="Gen2 four-fin UUV as FMI co-simulation FMUs, run from SSP.")
     top.add_argument("--version", action=_ShowVersion)
     commands = top.add_subparsers(dest="command", required=True)
-    for name, module in COMMANDS.items():
-        command = commands.add_parser(name, help=module.HELP, description=module.__doc__.split("\n")[0])
-        module.add_arguments(command)
-        command.set_defaults(handler=module.run)
+    given = next((word for word in argv if not word.startswith("-")), None)
+    for name, (module_name, help_line) in COMMANDS.items():
+        command = commands.add_parser(name, help=help_line)
+        if name == given:
+            module = importlib.import_module(f"{__package__}.{module_name}")
+            command.description = module.__doc__.split("\n")[0]
+            module.add_arguments(command)
+            command.set_defaults(handler=module.run)
     return top
 
 
@@ -51,6 +66,7 @@ class _ShowVersion(argparse.Action):
         super().__init__(option_strings, dest, nargs=0, help="show the version and exit")
 
     def __call__(self, parser, namespace, values, option_string=None):
+        from ..runner.outputs import package_version
         print(f"uuv-cosim {package_version()}")
         parser.exit()
 
@@ -89,7 +105,8 @@ def main(argv=None):
     python_warnings.showwarning = show_warning
     try:
         with terminate_as_interrupt():
-            args = parser().parse_args(sys.argv[1:] if argv is None else list(argv))
+            argv = sys.argv[1:] if argv is None else list(argv)
+            args = parser(argv).parse_args(argv)
             status = args.handler(args)
             sys.stdout.flush()  # a closed pipe shows here, not at exit
             return status

@@ -6,7 +6,6 @@ from ..reports.checkout import checkout_file
 from ..reports.modelcard import render
 from .console import EXIT_BAD_INPUT
 
-HELP = "write (or --check) docs/model.md"
 CARD = "docs/model.md"
 
 

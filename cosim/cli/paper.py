@@ -11,8 +11,6 @@ from ..runner.outputs import check_output_folder
 from ..system.cache import cached_build
 from .console import EXIT_RUN_FAILED, REBUILD_HELP
 
-HELP = "run every paper run and write report.md (--out DIR, --check, --use)"
-
 
 def add_arguments(parser):
     parser.add_argument("--out", default="out/paper", help="report folder (default: out/paper)")

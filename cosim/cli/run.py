@@ -17,7 +17,6 @@ from .console import (
     print_summary,
 )
 
-HELP = "run a scenario (built-in name or .toml file)"
 # run()'s arguments as this command's flags, for its messages
 FLAG_NAMES = {"stop_time": "--stop-time", "step_size": "--step", "algorithm": "--algorithm",
               "parameter_set": "--parameter-set", "out_dir": "--out", "data_format": "--format",

@@ -141,8 +141,6 @@ def _is_sweep(path):
         return False
 
 
-HELP = "a block's parameters, inputs and outputs, an FMU's, a scenario or a sweep"
-
 
 def add_arguments(parser):
     parser.add_argument("name", help="vehicle, fins, sensors, controller, environment, BLOCK=VARIANT, FILE.fmu, "

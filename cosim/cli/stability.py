@@ -10,8 +10,6 @@ from ..reports.stability_report import findings, perturbed_surge, report, surge_
 from ..runner.outputs import check_output_folder
 from .console import EXIT_RUN_FAILED
 
-HELP = "eigenvalues of the vehicle variants in steady surge (--out DIR)"
-
 
 def add_arguments(parser):
     parser.add_argument("--out", default="out/stability", help="report folder (default: out/stability)")

@@ -10,8 +10,6 @@ from ..study.spec import builtin_specs, load_spec
 from ..study.sweep import sweep
 from .console import EXIT_RUN_FAILED, REBUILD_HELP, exit_status_of_signal
 
-HELP = "run a sweep or Monte Carlo study (built-in name or .toml spec)"
-
 
 def add_arguments(parser):
     parser.add_argument("spec", help="a sweep spec file, or a built-in: " + ", ".join(builtin_specs()))

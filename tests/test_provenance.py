@@ -11,7 +11,7 @@ import pytest
 
 import cosim
 from cosim.cli import main as cli
-from cosim.quantities import convert
+from cosim.quantities import convert, display_factor
 from cosim.reports import checkout
 from cosim.runner import outputs, plots
 
@@ -40,6 +40,42 @@ def run_cli(argv, capsys):
 ])
 def test_values_with_units_convert_to_the_declared_unit(text, unit, expected):
     assert convert(text, unit, "here") == pytest.approx(expected, rel=1e-12)
+
+
+def _placeholder_units():
+    """(declared unit, shown unit) of every placeholder in the built-in scenarios' descriptions."""
+    from cosim.scenario import definition
+    from fmus.common.parameters import load_specs
+    specs = {block: load_specs(REPO / "fmus" / block / "parameters.json")
+             for block in ("controller", "vehicle", "fins", "sensors", "environment", "guidance")}
+    pairs = set()
+    for path in (REPO / "cosim" / "scenario" / "builtins").glob("*.toml"):
+        for key, unit in definition.PLACEHOLDER.findall(path.read_text()):
+            component, variable = key.split(".")
+            if unit and component in specs and variable in specs[component]:
+                pairs.add((specs[component][variable].unit, unit.strip()))
+    return sorted(pairs)
+
+
+def test_the_built_in_descriptions_have_placeholders_in_units():
+    assert ("m", "cm") in _placeholder_units() and ("deg/m", "deg/cm") in _placeholder_units()
+
+
+@pytest.mark.parametrize("declared, shown", _placeholder_units() + [
+    ("m", "mm"), ("rad", "deg"), ("rad/s", "deg/s"), ("m/s2", "cm/s2"), ("N.m", "kN.m"), ("kg.m2", "kg.cm2"),
+    ("deg/m", "rad/km"), ("1/rad", "1/deg"), ("s/rad", "ms/deg"), ("Hz", "kHz"), ("kg.m2/s", "kg.cm2/ms")])
+def test_a_value_shown_in_another_unit_is_scaled_as_pint_converts_it(declared, shown):
+    from cosim.quantities import pint_expression
+    factor = display_factor(declared, shown)
+    assert factor is not None, (declared, shown)
+    assert factor == pytest.approx(convert(f"1.0 {pint_expression(declared)}", shown, "here"), rel=1e-14)
+
+
+@pytest.mark.parametrize("declared, shown", [("m", "s"), ("1", "1/rad"), ("m/s", "km/h"), ("kg", "g"),
+                                             ("rad/s/sqrt(Hz)", "rad/s/sqrt(Hz)"), ("m", "ft"), ("K", "degC"),
+                                             ("m/s", "m.s-1")])
+def test_units_outside_the_blocks_table_are_left_to_pint(declared, shown):
+    assert display_factor(declared, shown) is None
 
 
 def test_the_papers_k_z_on_the_command_line(ssp, tmp_path, capsys):

@@ -83,3 +83,12 @@ def test_the_help_loads_no_command_module():
     assert command_modules_after(["--help"]) == []
     assert command_modules_after(["run", "--help"]) == ["run"]
     assert command_modules_after(["--version"]) == []
+
+
+def test_a_run_of_the_dive_loads_no_unit_registry(built_ssp, tmp_path):
+    """pint's import and registry cost a process most of a second: the dive's description
+    shows its values in cm and deg/cm, units made of the blocks' own, which need none."""
+    code = (f"from cosim.cli.main import main; main(['run', 'dive', '--ssp', {str(built_ssp)!r}, "
+            f"'--stop-time', '0.1', '--out', {str(tmp_path / 'out')!r}])")
+    assert "pint" not in heavy_modules_after(code)
+    assert "z_com = 40 cm" in (tmp_path / "out" / "dive_summary.txt").read_text()

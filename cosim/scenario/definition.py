@@ -47,7 +47,7 @@ from .. import readers
 from ..catalog import DEFAULT_VARIANTS, PARAMETER_SETS, VARIANTS
 from ..errors import ScenarioError, did_you_mean
 from ..master.manipulators import Change
-from ..quantities import convert, pint_expression
+from ..quantities import convert, display_factor, pint_expression
 from . import metrics
 from .mission import set_mission
 
@@ -206,7 +206,9 @@ def fill_in(text, lookup, where):
         value, declared = lookup(key, f"{where}: {match.group(0)}")
         if unit is None or isinstance(value, (bool, str)):
             return f"{value:g} {declared}".rstrip() if isinstance(value, float) else str(value)
-        shown = convert(f"{value!r} {pint_expression(declared)}", unit.strip(), f"{where}: {match.group(0)}")
+        factor = display_factor(declared, unit)
+        shown = (value * factor if factor is not None else
+                 convert(f"{value!r} {pint_expression(declared)}", unit.strip(), f"{where}: {match.group(0)}"))
         return f"{shown:.4g} {unit.strip()}"
     return PLACEHOLDER.sub(replace, text)
 

@@ -176,7 +176,7 @@ def test_the_key_follows_the_python_the_packages_and_the_compiler(tmp_path, monk
     monkeypatch.setattr(sys, "version", sys.version + " (another build)")
     assert key() != base
     monkeypatch.undo()
-    monkeypatch.setattr(cache, "_package_version", lambda name: "0.0.0")
+    monkeypatch.setattr(cache, "installed_version", lambda name: "0.0.0")
     assert key() != base
     monkeypatch.undo()
     monkeypatch.setenv("CC", sys.executable)  # another file as the compiler

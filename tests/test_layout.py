@@ -2,9 +2,10 @@
 cycle, no import of our own code hidden inside a function, and a model package (fmus/) that
 knows nothing of the co-simulation layer or of the repository it lives in.
 
-One documented exception: ``cosim/__init__.py`` imports the public API's functions on first
-use (PEP 562, so that ``import cosim`` and ``uuv-cosim --help`` start fast) from its table
-``API_MODULES``; the table is read here as that module's imports, and nothing else in the
+Two documented exceptions, so that ``import cosim`` and ``uuv-cosim --help`` start fast:
+``cosim/__init__.py`` imports the public API's functions on first use (PEP 562) from its table
+``API_MODULES``, and ``cosim/cli/main.py`` imports only the command given from its table
+``COMMANDS``; the tables are read here as those modules' imports, and nothing else in the
 package may import our own code through importlib."""
 import ast
 from pathlib import Path
@@ -16,7 +17,7 @@ import cosim
 ROOT = Path(__file__).resolve().parents[1]
 # lower layers first: a module may import its own layer and the layers before it
 LAYERS = (
-    ("cosim.errors", "cosim.files", "cosim.quantities", "cosim.progress", "cosim.readers"),
+    ("cosim.errors", "cosim.files", "cosim.quantities", "cosim.progress", "cosim.readers", "cosim.version"),
     ("cosim.catalog", "cosim.fmu"),
     ("cosim.system",),
     ("cosim.master",),
@@ -62,14 +63,20 @@ def _imports(name, path):
         for target in targets:
             if target.split(".")[0] in ("cosim", "fmus", "ssp"):
                 found.append((target, node.lineno, id(node) in in_function))
-    return found + _lazy_api_imports(tree) if name == "cosim" else found
+    return found + _lazy_imports(name, tree)
 
 
-def _lazy_api_imports(tree):
-    """[(module, line, False)] of the package's ``API_MODULES`` table: imports made on first use."""
+def _lazy_imports(name, tree):
+    """[(module, line, False)] of a table of imports made on first use: the package's
+    ``API_MODULES`` (values: modules), the CLI's ``COMMANDS`` (values: (module in cosim.cli, help))."""
+    table, module_of = {"cosim": ("API_MODULES", lambda value: value.value),
+                        "cosim.cli.main": ("COMMANDS", lambda value: f"cosim.cli.{value.elts[0].value}")}.get(
+        name, (None, None))
+    if table is None:
+        return []
     for node in tree.body:
-        if isinstance(node, ast.Assign) and [getattr(t, "id", None) for t in node.targets] == ["API_MODULES"]:
-            return [(value.value, node.lineno, False) for value in node.value.values]
+        if isinstance(node, ast.Assign) and [getattr(t, "id", None) for t in node.targets] == [table]:
+            return [(module_of(value), node.lineno, False) for value in node.value.values]
     return []
 
 
@@ -143,7 +150,7 @@ def test_our_own_code_is_imported_through_importlib_only_by_the_public_api_table
             argument = text.splitlines()[line - 1]
             if "cosim" in argument or "API_MODULES" in argument:
                 found.setdefault(name, []).append(function)
-    assert found == {"cosim": ["__getattr__"]}
+    assert found == {"cosim": ["__getattr__"], "cosim.cli.main": ["parser"]}
 
 
 def test_the_public_api_table_names_the_modules_that_define_its_names():

@@ -15,25 +15,11 @@ USE_HELP = "block variant or path to your own .fmu, e.g. fins=flapping (repeatab
 REBUILD_HELP = ("build the FMUs and the .ssp afresh, replacing the build cache's entry (default: reuse it "
                 "when nothing that goes into the build changed)")
 
-_shown_warnings = []
+shown_warnings = []
 
 
 def show_warning(message, category, filename, lineno, file=None, line=None):
     """warnings.showwarning for the console: one line on stderr, remembered so that a
     run's summary does not print it a second time."""
-    _shown_warnings.append(str(message))
+    shown_warnings.append(str(message))
     print(f"warning: {message}", file=sys.stderr)
-
-
-def print_summary(result):
-    """The summary on stdout; its warnings once, on stderr, with those shown as they came."""
-    from ..runner.outputs import summary
-    print(summary(result, with_error=False, with_warnings=False))
-    for warning in result.warnings:
-        if warning not in _shown_warnings:
-            print(f"warning: {warning}", file=sys.stderr)
-
-
-def print_files(result):
-    for kind, path in result.files.items():
-        print(f"  {kind}: {path}")

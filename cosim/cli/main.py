@@ -21,6 +21,7 @@ from ..errors import (
     VariantError,
     signal_name,
 )
+from ..version import package_version
 from .console import EXIT_BAD_INPUT, EXIT_INTERRUPTED, exit_status_of_signal, show_warning
 
 # command name -> (its module in cosim.cli, with add_arguments and run; its line in `--help`), in
@@ -51,7 +52,7 @@ def parser(argv=()):
     for name, (module_name, help_line) in COMMANDS.items():
         command = commands.add_parser(name, help=help_line)
         if name == given:
-            module = importlib.import_module(f"{__package__}.{module_name}")
+            module = importlib.import_module(f"cosim.cli.{module_name}")
             command.description = module.__doc__.split("\n")[0]
             module.add_arguments(command)
             command.set_defaults(handler=module.run)
@@ -66,7 +67,6 @@ class _ShowVersion(argparse.Action):
         super().__init__(option_strings, dest, nargs=0, help="show the version and exit")
 
     def __call__(self, parser, namespace, values, option_string=None):
-        from ..runner.outputs import package_version
         print(f"uuv-cosim {package_version()}")
         parser.exit()
 

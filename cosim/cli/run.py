@@ -3,8 +3,9 @@ import sys
 
 from ..catalog import PARAMETER_SETS
 from ..errors import Interrupted, RunError, VariantError
-from ..runner import runner
-from ..runner.outputs import FORMATS
+from ..runner import plots, runner
+from ..runner.figure_process import drawn_aside
+from ..runner.outputs import FORMATS, summary
 from ..scenario import definition as scenarios
 from ..scenario.definition import ALGORITHMS
 from .console import (
@@ -13,8 +14,7 @@ from .console import (
     REBUILD_HELP,
     USE_HELP,
     exit_status_of_signal,
-    print_files,
-    print_summary,
+    shown_warnings,
 )
 
 # run()'s arguments as this command's flags, for its messages
@@ -59,12 +59,13 @@ def run(args):
     scenario = scenarios.apply_overrides(scenarios.load(args.scenario), args.set)
     panels = [p.strip() for p in args.plot.split(",") if p.strip()] if args.plot else None
     try:
-        result = runner.run(scenario, stop_time=args.stop_time, step_size=args.step, algorithm=args.algorithm,
-                            output_interval=args.output_interval,
-                            ssp=args.ssp, use=args.use, out_dir=args.out, progress=True,
-                            overwrite=args.overwrite, parameter_set=args.parameter_set, data_format=args.format,
-                            plot_panels=panels, fmi=args.fmi, names=FLAG_NAMES, fmu=args.fmu,
-                            rebuild=args.rebuild)
+        with drawn_aside(plots.prepare):  # matplotlib is imported by a child while the run simulates
+            result = runner.run(scenario, stop_time=args.stop_time, step_size=args.step, algorithm=args.algorithm,
+                                output_interval=args.output_interval,
+                                ssp=args.ssp, use=args.use, out_dir=args.out, progress=True,
+                                overwrite=args.overwrite, parameter_set=args.parameter_set,
+                                data_format=args.format, plot_panels=panels, fmi=args.fmi, names=FLAG_NAMES,
+                                fmu=args.fmu, rebuild=args.rebuild)
     except RunError as error:
         if error.results is not None:
             print_summary(error.results)
@@ -87,3 +88,16 @@ def _what_was_written(result):
         return "nothing was written"
     folder = next(iter(result.files.values())).parent
     return f"the {len(result.results)} rows recorded are written in {folder}"
+
+
+def print_summary(result):
+    """The summary on stdout; its warnings once, on stderr, with those shown as they came."""
+    print(summary(result, with_error=False, with_warnings=False))
+    for warning in result.warnings:
+        if warning not in shown_warnings:
+            print(f"warning: {warning}", file=sys.stderr)
+
+
+def print_files(result):
+    for kind, path in result.files.items():
+        print(f"  {kind}: {path}")

@@ -22,6 +22,7 @@ from pathlib import Path
 from ..errors import OutputError
 from ..files import WriteFailed, files_in_place
 from ..scenario import metrics
+from ..version import package_version
 from .plots import plot
 
 FORMATS = ("csv", "mat", "npz")  # the first is the default, whose companions carry no format
@@ -238,15 +239,6 @@ def summary(result, with_error=True, with_warnings=True):
             line += f" ({result.metric_notes[metric['name']]})"
         lines.append(line)
     return "\n".join(lines)
-
-
-def package_version():
-    from importlib import metadata  # a twentieth of a second: only where a version is asked for
-
-    try:
-        return metadata.version("uuv-cosim")
-    except metadata.PackageNotFoundError:
-        return "unknown"
 
 
 def manifest(result, files=None):

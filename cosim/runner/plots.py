@@ -12,6 +12,7 @@ import textwrap
 from dataclasses import dataclass
 from typing import Optional
 
+from .figure_process import draw
 from .plan_view import beside
 
 RAD_TO_DEG = 180 / math.pi
@@ -208,6 +209,34 @@ def _draw_targets(axis, panel, metrics):
 
 
 def plot(result, path, panels=None):
-    """A column of recorded signals against time: ``panels`` (names), else the defaults."""
-    figure(result, panels).savefig(path, format="png", pil_kwargs=PNG_OPTIONS)
+    """A column of recorded signals against time: ``panels`` (names), else the defaults;
+    drawn by the run's figure process if it has one (:mod:`cosim.runner.figure_process`)."""
+    if not draw(write_png, path, result, panels):
+        write_png(path, result, panels)
     return path
+
+
+def write_png(path, result, panels=None):
+    """:func:`figure` written to ``path`` as a PNG."""
+    figure(result, panels).savefig(path, format="png", pil_kwargs=PNG_OPTIONS)
+
+
+def prepare():
+    """Import what :func:`figure` draws with and draw once (fonts loaded), for a process
+    that is to draw a figure soon."""
+    import io
+
+    import matplotlib
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+    from matplotlib.ticker import MaxNLocator
+
+    with matplotlib.rc_context({"axes.titley": 1.0}):
+        made = Figure(figsize=(1, 1), dpi=DPI)
+        FigureCanvasAgg(made)
+        axis = made.add_axes((0.2, 0.2, 0.7, 0.7))
+        axis.yaxis.set_major_locator(MaxNLocator(TICKS))
+        axis.plot([0.0, 1.0], [0.0, 1.0], label="response")
+        axis.legend(fontsize=7)
+        axis.set_title("warm", fontsize=TITLE_FONT_PT)
+        made.savefig(io.BytesIO(), format="png", pil_kwargs=PNG_OPTIONS)

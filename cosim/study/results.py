@@ -16,7 +16,8 @@ from pathlib import Path
 from typing import Dict, List, Optional
 
 from ..errors import SweepError
-from ..runner.outputs import now, package_version
+from ..runner.outputs import now
+from ..version import package_version
 from .files import RowAppender, csv_text, write_text
 from .plots import plot_sweep
 from .spec import SweepSpec

@@ -42,6 +42,7 @@ from ..errors import BuildCacheWarning
 from ..files import files_in_place
 from ..fmu import sources
 from ..fmu.portable import shared_libpython
+from ..version import installed_version
 from . import packaging, ssd, ssv
 from .ssd import SSD_TEMPLATE, SSP_NAME
 
@@ -155,7 +156,7 @@ def build_inputs(choices, versions, bundled=True):
         "parameter_sets": list(PARAMETER_SETS),
         "python": {"version": sys.version, "executable": sys.executable,
                    "libpython": _file_stamp(shared_libpython())},
-        "packages": {name: _package_version(name) for name in BUILD_PACKAGES},
+        "packages": {name: installed_version(name) for name in BUILD_PACKAGES},
         "compiler": _file_stamp(shutil.which(os.environ.get("CC", "cc"))),
     }
 
@@ -194,15 +195,6 @@ def _file_stamp(path):
         return None
     status = os.stat(path)
     return {"path": str(path), "size": status.st_size, "mtime_ns": status.st_mtime_ns}
-
-
-def _package_version(name):
-    from importlib import metadata  # a twentieth of a second: only where a build's key is made
-
-    try:
-        return metadata.version(name)
-    except metadata.PackageNotFoundError:
-        return None
 
 
 # -- reading an entry -------------------------------------------------------------------

@@ -1,0 +1,99 @@
+"""A run's figure drawn by a process of its own, started when the run starts.
+
+Importing matplotlib costs a process 0.6-0.9 s, about as much as drawing and
+writing the PNG after it: `uuv-cosim run` (:func:`drawn_aside`) starts a child
+that imports it while the run simulates, on another core, and
+:func:`cosim.runner.plots.plot` hands it the finished result to draw
+(:func:`draw`). The child calls the function the parent would have called, with
+the same arguments; should it be gone, fail or hang, the parent calls it
+instead, so the PNG is the same either way.
+
+The child ignores Ctrl-C and SIGTERM (its parent decides what a signal ends, and
+may still write what a stopped run recorded) and ends when its input closes,
+which happens also when the parent dies of a signal it cannot handle.
+"""
+import contextlib
+import importlib
+import os
+import pickle
+import signal
+import subprocess
+import sys
+from pathlib import Path
+
+# s: how long a figure may take in the child before it is drawn here instead
+DRAW_TIMEOUT = 120.0
+
+_child = None  # the process of the run in progress (a CLI process runs one run)
+
+
+@contextlib.contextmanager
+def drawn_aside(prepare):
+    """While in the block, the first :func:`draw` is done by a child started now, which calls
+    ``prepare()`` (a module's function: it imports what drawing needs) while it waits; none
+    on a machine with one core, where it would only add its start."""
+    global _child
+    if (os.cpu_count() or 1) < 2:
+        yield
+        return
+    _child = _start(prepare)
+    try:
+        yield
+    finally:
+        child, _child = _child, None
+        if child is not None:
+            _end(child)
+
+
+def draw(function, path, *args):
+    """``function(path, *args)`` (a module's function, which writes the file ``path``) done by
+    the child: True if it did and the file is there; False, nothing done, if there is no child
+    or it did not (then the caller calls ``function``)."""
+    global _child
+    child, _child = _child, None  # one figure per child
+    if child is None:
+        return False
+    try:
+        child.communicate(pickle.dumps((function, str(path), args), protocol=pickle.HIGHEST_PROTOCOL),
+                          timeout=DRAW_TIMEOUT)
+    except (OSError, subprocess.TimeoutExpired, pickle.PicklingError):
+        _end(child)
+        return False
+    return child.returncode == 0 and Path(path).is_file()
+
+
+def _start(prepare):
+    """The child, running ``prepare``; None if it cannot be started."""
+    here = str(Path(__file__).resolve().parents[2])  # the folder cosim is imported from
+    environment = dict(os.environ, PYTHONPATH=os.pathsep.join(filter(None, [here, os.environ.get("PYTHONPATH")])))
+    try:
+        return subprocess.Popen([sys.executable, "-m", __name__, prepare.__module__, prepare.__qualname__],
+                                stdin=subprocess.PIPE, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                                env=environment)
+    except OSError:
+        return None
+
+
+def _end(child):
+    if child.poll() is None:
+        child.kill()
+    child.wait()
+    with contextlib.suppress(OSError):
+        child.stdin.close()
+
+
+def _serve(module, name):
+    """The child: ``module.name()`` now, then the call that arrives (none: end)."""
+    for number in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(number, signal.SIG_IGN)
+    getattr(importlib.import_module(module), name)()
+    payload = sys.stdin.buffer.read()
+    if not payload:
+        return 0
+    function, path, args = pickle.loads(payload)
+    function(path, *args)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(_serve(*sys.argv[1:3]))

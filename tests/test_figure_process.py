@@ -1,0 +1,55 @@
+"""`uuv-cosim run` draws its figure in a child process started with the run (matplotlib's
+import overlaps the simulation): the PNG is the one the run's own process draws, and a child
+that is gone or fails leaves the figure to the run's process."""
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import cosim
+from cosim.runner import figure_process, plots
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def test_the_child_draws_the_same_png_and_the_run_imports_no_matplotlib(built_ssp, tmp_path):
+    script = f"""
+import json, os, sys
+from cosim.cli.main import main
+from cosim.runner import figure_process
+arguments = ['run', 'dive', '--ssp', {str(built_ssp)!r}, '--stop-time', '3']
+main(arguments + ['--out', {str(tmp_path / 'child')!r}])
+drawn_aside = 'matplotlib' not in sys.modules
+figure_process.os.cpu_count = lambda: 1  # one core: no child, the run's process draws
+main(arguments + ['--out', {str(tmp_path / 'here')!r}])
+print(json.dumps([drawn_aside, 'matplotlib' in sys.modules]))
+"""
+    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=300,
+                          env={**os.environ, "PYTHONPATH": str(ROOT)}, cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    assert json.loads(done.stdout.strip().splitlines()[-1]) == [True, True]
+    child, here = (tmp_path / "child" / "dive.png").read_bytes(), (tmp_path / "here" / "dive.png").read_bytes()
+    assert child[:8] == b"\x89PNG\r\n\x1a\n" and child == here
+
+
+def test_a_child_that_fails_leaves_the_figure_to_this_process(built_ssp, tmp_path, monkeypatch):
+    result = cosim.run("dive", ssp=built_ssp, stop_time=2.0)
+    failing = [sys.executable, "-c", "import sys; sys.stdin.buffer.read(); sys.exit(3)"]
+    monkeypatch.setattr(figure_process, "_start", lambda prepare: subprocess.Popen(
+        failing, stdin=subprocess.PIPE, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
+    monkeypatch.setattr(figure_process.os, "cpu_count", lambda: 2)
+    with figure_process.drawn_aside(plots.prepare):
+        child = figure_process._child
+        plots.plot(result, tmp_path / "fallback.png")
+    assert child.returncode == 3
+    plots.write_png(tmp_path / "direct.png", result)
+    assert (tmp_path / "fallback.png").read_bytes() == (tmp_path / "direct.png").read_bytes()
+
+
+def test_a_child_given_no_figure_is_ended(monkeypatch):
+    monkeypatch.setattr(figure_process.os, "cpu_count", lambda: 2)
+    with figure_process.drawn_aside(plots.prepare):
+        child = figure_process._child
+        assert child is not None and child.poll() is None
+    assert child.returncode is not None and figure_process._child is None

@@ -31,6 +31,7 @@ failure at error, so a host can still terminate and free the instance safely.
 """
 import hashlib
 import math
+import operator
 import uuid
 from dataclasses import dataclass, field
 from typing import Tuple
@@ -40,6 +41,7 @@ from .units import unit_element_attributes
 
 GUID_NAMESPACE = uuid.UUID("6f1c2d7e-3a5b-4c8d-9e0f-1a2b3c4d5e6f")
 GENERATION_DATE = "1970-01-01T00:00:00Z"  # fixed: the same sources give the same bytes
+MOVERS_KEPT = 64  # lists of value references whose get or set function an instance keeps
 
 
 @dataclass(frozen=True)
@@ -80,6 +82,7 @@ class BlockSlave:
         self.start_time = 0.0  # set by the exporter from the host's start time
         self.variable_units = {}  # variable name -> unit, for the model description
         self._real_getters = {}  # Real variable name -> getter, for exact start values
+        self._stores = {}  # variable name -> the dict its value is kept in
 
     # -- hooks for the blocks ------------------------------------------------
     def make_model(self, values):
@@ -118,6 +121,9 @@ class BlockSlave:
         for port in self.outputs:
             table.append((port.name, "Real", "output", "continuous", port.description, port.unit,
                           self._getter(self.output_values, port.name), None))
+        self._stores.update({name: self.parameters for name in self.specs})
+        self._stores.update({port.name: self.input_values for port in self.inputs})
+        self._stores.update({port.name: self.output_values for port in self.outputs})
         for name, kind, _, _, _, unit, getter, _ in table:
             self.variable_units[name] = unit
             if kind == "Real":
@@ -125,34 +131,81 @@ class BlockSlave:
         return table
 
     def bind_real_access(self, real_type):
-        """Index the getters and setters of every scalar variable of ``real_type`` (the
-        exporter library's Real or Float64) by value reference, once all are registered.
-        The exchange gets and sets every step, and the libraries' own loops check each
-        variable's type on every call; :meth:`get_reals` and :meth:`set_reals` skip that."""
-        self._real_get = {vr: v.getter for vr, v in self.vars.items() if isinstance(v, real_type)}
-        self._real_set = {vr: v.setter for vr, v in self.vars.items()
-                          if isinstance(v, real_type) and v.setter is not None}
+        """Index where the value of every scalar variable of ``real_type`` (the exporter
+        library's Real or Float64) is kept, by value reference, once all are registered.
+        The exchange gets and sets the same references every step, and the libraries' own
+        loops call a getter and check a type per variable and call: :meth:`get_reals` and
+        :meth:`set_reals` make, once per list of references, one function that moves them all."""
+        reals = {vr: v for vr, v in self.vars.items() if isinstance(v, real_type)}
+        self._real_get = {vr: v.getter for vr, v in reals.items()}
+        self._real_set = {vr: v.setter for vr, v in reals.items() if v.setter is not None}
+        # where the block keeps a value (the libraries add variables of their own: FMI 3.0's time)
+        self._real_at = {vr: (self._stores[v.name], v.name) for vr, v in reals.items() if v.name in self._stores}
+        self._readers, self._writers = {}, {}
 
     def get_reals(self, vrs, library_get):
         """The Real values of ``vrs``; ``library_get(self, vrs)`` (the library's own
-        getter) for a reference that is not a Real, so that its error names it."""
+        getter) for a list with a reference that is not a Real, so that its error names it."""
         if self._stale or self.failure is not None:
             self.before_get()
-        getters = self._real_get
-        try:
-            return [float(getters[vr]()) for vr in vrs]
-        except KeyError:
-            return library_get(self, vrs)
+        key = tuple(vrs)
+        reader = self._readers.get(key) or self._made(self._readers, key, self._reader)
+        return library_get(self, vrs) if reader is None else reader()
 
     def set_reals(self, vrs, values, library_set):
         """Set the Real values of ``vrs``; ``library_set`` as for :meth:`get_reals`."""
-        setters = self._real_set
-        try:
-            for vr, value in zip(vrs, values):
-                setters[vr](value)
-        except KeyError:
+        key = tuple(vrs)
+        writer = self._writers.get(key) or self._made(self._writers, key, self._writer)
+        if writer is None:
             library_set(self, vrs, values)
+        else:
+            writer(values)
         self._stale = True
+
+    @staticmethod
+    def _made(functions, key, make):
+        """``make(key)``, kept in ``functions`` unless there are many (a host that asks for
+        ever other lists is served, only not faster)."""
+        function = make(key)
+        if function is not None and len(functions) < MOVERS_KEPT:
+            functions[key] = function
+        return function
+
+    def _reader(self, vrs):
+        """A function of no arguments: the values of ``vrs`` as a list of floats; None if one is not a Real."""
+        if not all(vr in self._real_get for vr in vrs):
+            return None
+        store = self._one_store(vrs)
+        if store is None:
+            getters = [self._real_get[vr] for vr in vrs]
+            return lambda: [float(getter()) for getter in getters]
+        names = [self._real_at[vr][1] for vr in vrs]
+        if len(names) == 1:
+            return lambda name=names[0]: [float(store[name])]
+        gather = operator.itemgetter(*names)
+        return lambda: list(map(float, gather(store)))
+
+    def _writer(self, vrs):
+        """A function of the values of ``vrs`` that sets them; None if one cannot be set as a Real."""
+        if not all(vr in self._real_set for vr in vrs):
+            return None
+        store = self._one_store(vrs)
+        if store is None:
+            setters = [self._real_set[vr] for vr in vrs]
+
+            def set_each(values):
+                for setter, value in zip(setters, values):
+                    setter(value)
+            return set_each
+        names = [self._real_at[vr][1] for vr in vrs]
+        return lambda values: store.update(zip(names, values))
+
+    def _one_store(self, vrs):
+        """The dict the block keeps every value of ``vrs`` in, if it is one and the same; else None."""
+        stores = {id(self._real_at[vr][0]): self._real_at[vr][0] for vr in vrs if vr in self._real_at}
+        if len(stores) == 1 and all(vr in self._real_at for vr in vrs):
+            return next(iter(stores.values()))
+        return None
 
     def unit_definitions(self):
         """The UnitDefinitions element of every unit a registered variable uses (the

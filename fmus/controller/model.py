@@ -40,6 +40,11 @@ PARAMETER_FILE = Path(__file__).with_name("parameters.json")
 SPECS = load_specs(PARAMETER_FILE)
 
 FIN_NAMES = ("LF", "LB", "RF", "RB")
+# the inputs' and outputs' names, made once: a step looks them up, not builds them
+STROKE_BIAS_NAMES = tuple(f"Phi_bias_{fin}" for fin in FIN_NAMES)
+CURVATURE_NAMES = tuple(f"kappa_{fin}" for fin in FIN_NAMES)
+STROKE_COMMAND_NAMES = tuple(f"Phi_cmd_{fin}" for fin in FIN_NAMES)
+CURVATURE_COMMAND_NAMES = tuple(f"kappa_cmd_{fin}" for fin in FIN_NAMES)
 LEFT = (True, True, False, False)
 
 
@@ -106,8 +111,8 @@ class Controller:
         commands, guidance commands)."""
         k = self.params
         if k["open_loop"]:
-            return self.open_loop([u[f"Phi_cmd_{f}"] for f in FIN_NAMES],
-                                  [u[f"kappa_cmd_{f}"] for f in FIN_NAMES])
+            return self.open_loop([u[name] for name in STROKE_COMMAND_NAMES],
+                                  [u[name] for name in CURVATURE_COMMAND_NAMES])
         z_com, psi_com, u_com = self.set_points(u)
         return (self.depth_law(u["depth"], u["roll"], u["pitch"], u["p"], u["q"], z_com),
                 self.heading_law(u["heading"], u["r"], psi_com, u_com))
@@ -120,7 +125,8 @@ class Controller:
 
     def outputs(self):
         out = {}
-        for i, fin in enumerate(FIN_NAMES):
-            out[f"Phi_bias_{fin}"] = float(self.stroke_bias[i])
-            out[f"kappa_{fin}"] = float(self.curvature[i])
+        for bias_name, curvature_name, bias, curvature in zip(STROKE_BIAS_NAMES, CURVATURE_NAMES,
+                                                              self.stroke_bias, self.curvature):
+            out[bias_name] = float(bias)
+            out[curvature_name] = float(curvature)
         return out

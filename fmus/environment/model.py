@@ -35,6 +35,7 @@ SPECS = load_specs(PARAMETER_FILE)
 
 AXES = ("N", "E", "D")
 OUTPUT_NAMES = tuple(f"current_{axis}" for axis in AXES)
+MEAN_NAMES = tuple(f"mean_{axis}" for axis in AXES)
 TUNABLE = tuple(name for name, spec in SPECS.items() if spec.variability == "tunable")
 
 
@@ -76,7 +77,7 @@ class Current:
 
     def velocity(self):
         """The current now, [N, E, D] in m/s (earth axes)."""
-        return [self.params[f"mean_{axis}"] + x for axis, x in zip(AXES, self.fluctuation)]
+        return [self.params[name] + x for name, x in zip(MEAN_NAMES, self.fluctuation)]
 
     def outputs(self):
         """Everything the FMU outputs, as a dict of floats (SI)."""

@@ -28,6 +28,11 @@ PARAMETER_FILE = Path(__file__).with_name("parameters.json")
 SPECS = load_specs(PARAMETER_FILE)
 
 FIN_NAMES = ("LF", "LB", "RF", "RB")
+# the outputs' and inputs' names, made once: a step looks them up, not builds them
+THRUST_NAMES = tuple(f"thrust_{fin}" for fin in FIN_NAMES)
+LIFT_NAMES = tuple(f"lift_{fin}" for fin in FIN_NAMES)
+STROKE_BIAS_NAMES = tuple(f"Phi_bias_{fin}" for fin in FIN_NAMES)
+CURVATURE_NAMES = tuple(f"kappa_{fin}" for fin in FIN_NAMES)
 
 
 def thrust_law_coefficients(T_rev, T_balance, kappa_balance, T_fwd):
@@ -119,8 +124,8 @@ class QuasiSteadyFins:
         """Per-fin thrust and lift and the body forces they make, as a dict of floats."""
         tau = self.body_forces(thrust, lift)
         out = {}
-        for i, fin in enumerate(FIN_NAMES):
-            out[f"thrust_{fin}"] = float(thrust[i])
-            out[f"lift_{fin}"] = float(lift[i])
+        for thrust_name, lift_name, fin_thrust, fin_lift in zip(THRUST_NAMES, LIFT_NAMES, thrust, lift):
+            out[thrust_name] = float(fin_thrust)
+            out[lift_name] = float(fin_lift)
         out.update({name: float(value) for name, value in zip(("X", "Y", "Z", "K", "M", "N"), tau)})
         return out

@@ -1,6 +1,14 @@
 """Slave of the cycle-averaged fins (model in ``model.py``)."""
 from ..common.slave import BlockSlave, Port
-from .model import FIN_NAMES, SPECS, QuasiSteadyFins, thrust_law_coefficients, zero_thrust_curvature
+from .model import (
+    CURVATURE_NAMES,
+    FIN_NAMES,
+    SPECS,
+    STROKE_BIAS_NAMES,
+    QuasiSteadyFins,
+    thrust_law_coefficients,
+    zero_thrust_curvature,
+)
 
 # inputs start in the hover gait (zero still-water thrust) of the default fins
 HOVER_CURVATURE = zero_thrust_curvature(*thrust_law_coefficients(
@@ -37,8 +45,8 @@ class FinsSlave(BlockSlave):
 
     def evaluate(self, initializing):
         u = self.input_values
-        return self.model.outputs([u[f"Phi_bias_{f}"] for f in FIN_NAMES],
-                                  [u[f"kappa_{f}"] for f in FIN_NAMES], u["U"])
+        return self.model.outputs([u[name] for name in STROKE_BIAS_NAMES], [u[name] for name in CURVATURE_NAMES],
+                                  u["U"])
 
     def advance(self, t, h):
         pass  # quasi-steady: outputs follow the inputs at every communication point

@@ -28,6 +28,7 @@ PARAMETER_FILE = Path(__file__).with_name("parameters.json")
 SPECS = load_specs(PARAMETER_FILE)
 
 CHANNELS = ("gyro", "accel", "compass", "depth")
+PERIOD_NAMES = {channel: f"T_{channel}" for channel in CHANNELS}  # each channel's sample-period parameter
 OUTPUT_NAMES = ("gyro_p", "gyro_q", "gyro_r", "acc_x", "acc_y", "acc_z",
                 "heading", "depth_m", "roll", "pitch")
 
@@ -68,13 +69,13 @@ class Sensors:
         """``count`` white-noise samples of the channel (no draw at all when density is 0)."""
         if density <= 0:
             return (0.0,) * count
-        sigma = density * math.sqrt(1.0 / (2.0 * self.params[f"T_{channel}"]))
+        sigma = density * math.sqrt(1.0 / (2.0 * self.params[PERIOD_NAMES[channel]]))
         gauss = self.rng[channel].gauss
         return tuple(gauss(0.0, sigma) for _ in range(count))
 
     def _due(self, channel, t):
         """True when ``t`` is at or past the channel's next sample instant."""
-        return self.clocks[channel].due(t, self.params[f"T_{channel}"])
+        return self.clocks[channel].due(t, self.params[PERIOD_NAMES[channel]])
 
     def measure_gyro(self, omega):
         p = self.params

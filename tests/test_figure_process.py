@@ -53,3 +53,28 @@ def test_a_child_given_no_figure_is_ended(monkeypatch):
         child = figure_process._child
         assert child is not None and child.poll() is None
     assert child.returncode is not None and figure_process._child is None
+
+
+def test_a_data_file_that_cannot_be_written_ends_the_child_and_leaves_no_part_file(built_ssp, tmp_path, monkeypatch):
+    import errno
+
+    from cosim.runner import outputs
+    result = cosim.run("dive", ssp=built_ssp, stop_time=2.0)
+    calls = []
+
+    def full_disk(result, path):
+        calls.append(path)
+        if len(calls) == 1:  # the output folder's; the fallback folder takes the files
+            raise OSError(errno.ENOSPC, "No space left on device", str(path))
+        return outputs.write_csv.__wrapped__(result, path)
+
+    full_disk.__wrapped__ = outputs.write_csv
+    monkeypatch.setattr(outputs, "write_csv", full_disk)
+    monkeypatch.setattr(figure_process.os, "cpu_count", lambda: 2)
+    with figure_process.drawn_aside(plots.prepare):
+        child = figure_process._child
+        files = outputs.write_outputs(result, tmp_path / "out")
+    assert child.poll() is not None
+    assert sorted(p.name for p in (tmp_path / "out").iterdir()) == []
+    assert files["png"].parent != tmp_path / "out" and files["png"].read_bytes()[:4] == b"\x89PNG"
+    assert "No space left on device" in result.write_error

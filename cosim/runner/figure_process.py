@@ -3,8 +3,8 @@
 Importing matplotlib costs a process 0.6-0.9 s, about as much as drawing and
 writing the PNG after it: `uuv-cosim run` (:func:`drawn_aside`) starts a child
 that imports it while the run simulates, on another core, and
-:func:`cosim.runner.plots.plot` hands it the finished result to draw
-(:func:`draw`). The child calls the function the parent would have called, with
+:func:`cosim.runner.plots.start_plot` hands it the finished result to draw
+(:func:`hand_over`) while the data file is written. The child calls the function the parent would have called, with
 the same arguments; should it be gone, fail or hang, the parent calls it
 instead, so the PNG is the same either way.
 
@@ -45,21 +45,40 @@ def drawn_aside(prepare):
             _end(child)
 
 
-def draw(function, path, *args):
-    """``function(path, *args)`` (a module's function, which writes the file ``path``) done by
-    the child: True if it did and the file is there; False, nothing done, if there is no child
-    or it did not (then the caller calls ``function``)."""
+def hand_over(function, path, *args):
+    """Have the child call ``function(path, *args)`` (a module's function, which writes the
+    file ``path``), which it does while the caller goes on: a :class:`Handed`, or None if
+    there is no child (then the caller calls ``function``)."""
     global _child
     child, _child = _child, None  # one figure per child
     if child is None:
-        return False
+        return None
     try:
-        child.communicate(pickle.dumps((function, str(path), args), protocol=pickle.HIGHEST_PROTOCOL),
-                          timeout=DRAW_TIMEOUT)
-    except (OSError, subprocess.TimeoutExpired, pickle.PicklingError):
+        child.stdin.write(pickle.dumps((function, str(path), args), protocol=pickle.HIGHEST_PROTOCOL))
+        child.stdin.close()
+    except (OSError, pickle.PicklingError):  # a child that is gone: BrokenPipeError
         _end(child)
-        return False
-    return child.returncode == 0 and Path(path).is_file()
+    return Handed(child, Path(path))
+
+
+class Handed:
+    """A call handed to the child: :meth:`done` waits for it, :meth:`cancel` ends it."""
+
+    def __init__(self, child, path):
+        self.child, self.path = child, path
+
+    def done(self):
+        """True if the child made the file; False (the child ended) if it did not, in time."""
+        try:
+            self.child.wait(timeout=DRAW_TIMEOUT)
+        except subprocess.TimeoutExpired:
+            _end(self.child)
+            return False
+        return self.child.returncode == 0 and self.path.is_file()
+
+    def cancel(self):
+        """End the child if it is still at work (its file may be half written: the caller's to remove)."""
+        _end(self.child)
 
 
 def _start(prepare):

@@ -23,7 +23,7 @@ from ..errors import OutputError
 from ..files import WriteFailed, files_in_place
 from ..scenario import metrics
 from ..version import package_version
-from .plots import plot
+from .plots import start_plot
 
 FORMATS = ("csv", "mat", "npz")  # the first is the default, whose companions carry no format
 CSV_CHUNK_ROWS = 10_000  # rows converted to text at a time: the memory a CSV write takes
@@ -130,11 +130,17 @@ def _write_files(result, paths, panels):
         paths.pop("png")
     files = {kind: paths["data"], **{k: paths[k] for k in ("png", "summary", "manifest") if k in paths}}
     with files_in_place(paths) as (hidden, tracker):
-        with tracker.writing("data") as data:
-            {"csv": write_csv, "mat": write_mat, "npz": write_npz}[kind](result, data)
-        if "png" in paths:
-            with tracker.writing("png") as png:
-                plot(result, png, panels)
+        # the figure is drawn (by the run's figure process, if it has one) while the data is written
+        drawing = start_plot(result, hidden["png"], panels) if "png" in paths else None
+        try:
+            with tracker.writing("data") as data:
+                {"csv": write_csv, "mat": write_mat, "npz": write_npz}[kind](result, data)
+            if drawing is not None:
+                with tracker.writing("png"):
+                    drawing.finish()
+        finally:
+            if drawing is not None:
+                drawing.cancel()  # before files_in_place removes what an error leaves
         with tracker.writing("summary") as text:
             text.write_text(summary(result) + "\n", encoding="utf-8")
         with tracker.writing("manifest") as text:

@@ -12,7 +12,7 @@ import textwrap
 from dataclasses import dataclass
 from typing import Optional
 
-from .figure_process import draw
+from .figure_process import hand_over
 from .plan_view import beside
 
 RAD_TO_DEG = 180 / math.pi
@@ -209,11 +209,34 @@ def _draw_targets(axis, panel, metrics):
 
 
 def plot(result, path, panels=None):
-    """A column of recorded signals against time: ``panels`` (names), else the defaults;
-    drawn by the run's figure process if it has one (:mod:`cosim.runner.figure_process`)."""
-    if not draw(write_png, path, result, panels):
-        write_png(path, result, panels)
+    """A column of recorded signals against time: ``panels`` (names), else the defaults."""
+    drawing = start_plot(result, path, panels)
+    try:
+        drawing.finish()
+    finally:
+        drawing.cancel()
     return path
+
+
+def start_plot(result, path, panels=None):
+    """:func:`plot`, begun: by the run's figure process if it has one, which draws while the
+    caller goes on (:mod:`cosim.runner.figure_process`). The caller then calls ``finish()``
+    (the file is written when it returns: drawn here if the figure process did not) and, in
+    any case, ``cancel()``, which stops a figure process still drawing (a no-op after finish)."""
+    return _Drawing(hand_over(write_png, path, result, panels), path, result, panels)
+
+
+class _Drawing:
+    def __init__(self, handed, path, result, panels):
+        self.handed, self.path, self.result, self.panels = handed, path, result, panels
+
+    def finish(self):
+        if self.handed is None or not self.handed.done():
+            write_png(self.path, self.result, self.panels)
+
+    def cancel(self):
+        if self.handed is not None:
+            self.handed.cancel()
 
 
 def write_png(path, result, panels=None):

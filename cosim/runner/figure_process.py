@@ -4,9 +4,9 @@ Importing matplotlib costs a process 0.6-0.9 s, about as much as drawing and
 writing the PNG after it: `uuv-cosim run` (:func:`drawn_aside`) starts a child
 that imports it while the run simulates, on another core, and
 :func:`cosim.runner.plots.start_plot` hands it the finished result to draw
-(:func:`hand_over`) while the data file is written. The child calls the function the parent would have called, with
-the same arguments; should it be gone, fail or hang, the parent calls it
-instead, so the PNG is the same either way.
+(:func:`hand_over`) while the data file is written. The child calls the
+function the parent would have called, with the same arguments; should it be
+gone, fail or hang, the parent calls it instead, so the PNG is the same either way.
 
 The child ignores Ctrl-C and SIGTERM (its parent decides what a signal ends, and
 may still write what a stopped run recorded) and ends when its input closes,
@@ -29,7 +29,7 @@ _child = None  # the process of the run in progress (a CLI process runs one run)
 
 @contextlib.contextmanager
 def drawn_aside(prepare):
-    """While in the block, the first :func:`draw` is done by a child started now, which calls
+    """While in the block, the first :func:`hand_over` goes to a child started now, which calls
     ``prepare()`` (a module's function: it imports what drawing needs) while it waits; none
     on a machine with one core, where it would only add its start."""
     global _child

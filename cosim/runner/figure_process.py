@@ -82,7 +82,10 @@ class Handed:
 
 
 def _start(prepare):
-    """The child, running ``prepare``; None if it cannot be started."""
+    """The child, running ``prepare``; None if it cannot be started (also when this Python
+    does not know its own interpreter, as an embedding host's may not)."""
+    if not sys.executable:
+        return None
     here = str(Path(__file__).resolve().parents[2])  # the folder cosim is imported from
     environment = dict(os.environ, PYTHONPATH=os.pathsep.join(filter(None, [here, os.environ.get("PYTHONPATH")])))
     try:

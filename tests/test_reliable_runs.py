@@ -72,6 +72,38 @@ def csv_rows(path):
 
 
 # -- signals -------------------------------------------------------------------------
+@pytest.mark.parametrize("moment", ["reset", "after the last step"])
+def test_a_signal_between_a_runs_handlers_and_its_steps_still_stops_it(moment, ssp, monkeypatch):
+    """A reused execution is reset after the run's signal handlers are in place (a sweep's second
+    run, a paper worker's): a signal then, or one after the last step, still stops the run."""
+    from cosim.errors import Interrupted
+    from cosim.runner.runner import execute, new_execution
+    from cosim.scenario.definition import load
+    from cosim.system.ssd import load_system
+
+    scenario = load("dive")
+    scenario.stop_time = 0.5
+    execution = new_execution(load_system(ssp), scenario)
+    try:
+        assert execute(execution, scenario)[1] is None  # a first run: the next one resets
+        method = "reset" if moment == "reset" else "run"
+        original = getattr(execution, method)
+
+        def signalled(*args):
+            if method == "reset":
+                os.kill(os.getpid(), signal.SIGHUP)
+            result = original(*args)
+            if method == "run":
+                os.kill(os.getpid(), signal.SIGHUP)
+            return result
+        monkeypatch.setattr(execution, method, signalled)
+        result, failure = execute(execution, scenario)
+        assert isinstance(failure, Interrupted) and failure.signum == signal.SIGHUP
+        assert len(result.results) == (1 if moment == "reset" else 51)
+    finally:
+        execution.terminate()
+
+
 @pytest.mark.skipif(not Path("/proc/self/fd").is_dir(), reason="needs /proc to see the run start stepping")
 @pytest.mark.parametrize("signum, status", [(signal.SIGTERM, 143), (signal.SIGHUP, 129), (signal.SIGINT, 130)])
 def test_a_signal_stops_the_run_at_a_communication_point_and_keeps_the_rows(

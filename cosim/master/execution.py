@@ -45,6 +45,10 @@ class Execution:
         """Stop at the next communication point (safe from a signal handler: it only sets a flag)."""
         self.stop_requested = True
 
+    def clear_stop_request(self):
+        """Forget a stop asked for before (a run clears it before it lets a signal ask)."""
+        self.stop_requested = False
+
     # setup
     def instantiate(self):
         from fmpy import extract
@@ -71,7 +75,6 @@ class Execution:
             slave.call(slave.fmu.reset, "reset")
         self.exchange.clear()
         self.time = self.start_time
-        self.stop_requested = False
 
     def apply_parameters(self, values):
         """Set start values before initialization: {component: {variable: value}}."""

@@ -228,9 +228,12 @@ def execute(execution, scenario, progress=False, space=None):
     execution.observers[:] = [recorder]
     execution.manipulators[:] = [Schedule(scenario.schedule)]
     failure = None
+    execution.clear_stop_request()  # before the handlers can ask: a reset must not forget a signal
     try:
         with stop_on_interrupt(execution) as received:
             _step_through(execution, scenario, parameters, progress)
+        if received:  # after the last step: the run is whole, and the caller stops all the same
+            failure = Interrupted(execution.time, signum=received[0])
     except RunError as stopped:
         failure = Interrupted(stopped.time, signum=received[0]) if isinstance(stopped, Interrupted) and received \
             else stopped

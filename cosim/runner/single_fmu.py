@@ -192,6 +192,9 @@ class FmuExecution:
     def request_stop(self):
         self.inner.request_stop()
 
+    def clear_stop_request(self):
+        self.inner.clear_stop_request()
+
     def instantiate(self):
         self.inner.instantiate()
         slave = self.slaves[self.instance]

@@ -111,13 +111,14 @@ def test_a_signal_stops_the_run_at_a_communication_point_and_keeps_the_rows(
     out = tmp_path / "out"
     process = start_cli(["run", "dive", "--ssp", ssp, "--stop-time", "600", "--out", out], private_tmp)
     wait_until(recording(process, private_tmp), process)
+    time.sleep(0.2)  # into the stepping (a loaded machine may still stop it at t = 0, its first point)
     process.send_signal(signum)
     stdout, stderr = process.communicate(timeout=120)
     assert process.returncode == status, stderr
     assert "Traceback" not in stderr and "interrupted" in stderr
     stopped_at = float(stderr.split("at t = ")[1].split()[0])
-    rows = csv_rows(out / "dive.csv")
-    assert 0 < stopped_at < 600 and rows["time_s"][-1] == pytest.approx(stopped_at)
+    rows = np.atleast_1d(csv_rows(out / "dive.csv"))
+    assert 0 <= stopped_at < 600 and rows["time_s"][-1] == pytest.approx(stopped_at)
     assert f"the {len(rows)} rows recorded are written in {out}" in stderr
     assert (out / "dive_manifest.json").is_file() and "STOPPED EARLY" in (out / "dive_summary.txt").read_text()
     assert list(private_tmp.iterdir()) == []  # the run's folder and the unpacked FMUs are gone

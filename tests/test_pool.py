@@ -59,3 +59,21 @@ def test_closing_a_pool_that_was_never_ready_ends_its_waiting_workers():
     pool.close()
     gone, alive = psutil.wait_procs(started, timeout=10)
     assert not alive and not folder.exists()
+
+
+def test_a_killed_pools_manager_thread_fails_quietly_and_other_threads_do_not(monkeypatch):
+    import threading
+
+    from cosim.study import pool as pool_module
+    seen = []
+    monkeypatch.setattr(threading, "excepthook", lambda arguments: seen.append(type(arguments.exc_value)))
+    pool_module._quiet_manager_thread()
+
+    class _ExecutorManagerThread(threading.Thread):  # concurrent.futures' name for it
+        def run(self):
+            raise OSError("handle is closed")
+
+    for thread in (_ExecutorManagerThread(), threading.Thread(target=lambda: 1 / 0)):
+        thread.start()
+        thread.join()
+    assert seen == [ZeroDivisionError]

@@ -100,12 +100,29 @@ def _kill_workers(pool):
     """End the pool's workers now (their unfinished runs are given up): they ignore SIGTERM.
     Python 3.14 has ProcessPoolExecutor.kill_workers(); before it, the pool's processes
     are only in its _processes."""
+    _quiet_manager_thread()
     if hasattr(pool, "kill_workers"):
         pool.kill_workers()
         return
     for process in list((getattr(pool, "_processes", None) or {}).values()):
         if process.is_alive():
             process.kill()
+
+
+def _quiet_manager_thread():
+    """Once a pool's workers are killed, its manager thread (concurrent.futures'
+    _ExecutorManagerThread) can fail on the queues its shutdown closes under it, and
+    threading prints that as a traceback (seen on Python 3.11 after a SIGTERM stopped a
+    sweep): the pool is given up by then, so this process drops what that thread raises."""
+    previous = threading.excepthook
+    if getattr(previous, "drops_manager_thread", False):
+        return
+
+    def hook(arguments):
+        if type(arguments.thread).__name__ != "_ExecutorManagerThread":
+            previous(arguments)
+    hook.drops_manager_thread = True
+    threading.excepthook = hook
 
 
 def _executor(workers, initializer=None, initargs=()):

@@ -175,11 +175,10 @@ class BlockSlave:
         """A function of no arguments: the values of ``vrs`` as a list of floats; None if one is not a Real."""
         if not all(vr in self._real_get for vr in vrs):
             return None
-        store = self._one_store(vrs)
+        store, names = self._kept_together(vrs)
         if store is None:
             getters = [self._real_get[vr] for vr in vrs]
             return lambda: [float(getter()) for getter in getters]
-        names = [self._real_at[vr][1] for vr in vrs]
         if len(names) == 1:
             return lambda name=names[0]: [float(store[name])]
         gather = operator.itemgetter(*names)
@@ -189,23 +188,23 @@ class BlockSlave:
         """A function of the values of ``vrs`` that sets them; None if one cannot be set as a Real."""
         if not all(vr in self._real_set for vr in vrs):
             return None
-        store = self._one_store(vrs)
-        if store is None:
-            setters = [self._real_set[vr] for vr in vrs]
+        store, names = self._kept_together(vrs)
+        if store is not None:
+            return lambda values: store.update(zip(names, values))
+        setters = [self._real_set[vr] for vr in vrs]
 
-            def set_each(values):
-                for setter, value in zip(setters, values):
-                    setter(value)
-            return set_each
-        names = [self._real_at[vr][1] for vr in vrs]
-        return lambda values: store.update(zip(names, values))
+        def set_each(values):
+            for setter, value in zip(setters, values):
+                setter(value)
+        return set_each
 
-    def _one_store(self, vrs):
-        """The dict the block keeps every value of ``vrs`` in, if it is one and the same; else None."""
-        stores = {id(self._real_at[vr][0]): self._real_at[vr][0] for vr in vrs if vr in self._real_at}
-        if len(stores) == 1 and all(vr in self._real_at for vr in vrs):
-            return next(iter(stores.values()))
-        return None
+    def _kept_together(self, vrs):
+        """(the dict the block keeps every value of ``vrs`` in, their names in it) if that is
+        one and the same dict; else (None, None)."""
+        places = [self._real_at.get(vr) for vr in vrs]
+        if not places or None in places or any(store is not places[0][0] for store, _ in places):
+            return None, None
+        return places[0][0], [name for _, name in places]
 
     def unit_definitions(self):
         """The UnitDefinitions element of every unit a registered variable uses (the

@@ -12,7 +12,6 @@ over the inputs the paper leaves open; it does not enter the check.
 import math
 import os
 import tempfile
-from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Optional
@@ -20,9 +19,10 @@ from typing import Optional
 from ..catalog import use_table
 from ..errors import RunError
 from ..runner.checks import late_changes
+from ..runner.plots import PNG_OPTIONS
 from ..runner.runner import execute, new_execution, run
 from ..scenario.definition import load
-from ..study.pool import WorkerPool, map_in_processes
+from ..study.pool import map_in_processes, started_pool
 from ..system.ssd import load_system
 from . import sensitivity
 
@@ -140,17 +140,11 @@ def scenario_names():
     return names
 
 
-@contextmanager
 def report_pool(workers=None):
     """The report's :class:`cosim.study.pool.WorkerPool` (one worker per core by default),
     started now so that its workers start while the caller builds the system, for
     :func:`run_report` (its runs and its sensitivity cases alike); None for 1 worker."""
-    workers = workers or os.cpu_count() or 1
-    if workers <= 1:
-        yield None
-        return
-    with WorkerPool(workers, _warm_up) as pool:
-        yield pool
+    return started_pool(workers or os.cpu_count() or 1, _warm_up)
 
 
 _warm = {}  # in a report's worker: the system it runs ("system") and an execution per algorithm
@@ -293,7 +287,7 @@ def plot_figures(results, out_dir):
         axis.grid(True, alpha=0.3)
         axis.legend(fontsize=8, loc="lower right" if column == "vehicle.depth" else "best")
         path = out_dir / f"{name}.png"
-        figure.savefig(path, format="png", pil_kwargs={"compress_level": 1})
+        figure.savefig(path, format="png", pil_kwargs=PNG_OPTIONS)
         paths[name] = path
     return paths
 

@@ -249,17 +249,13 @@ def prepare():
     that is to draw a figure soon."""
     import io
 
-    import matplotlib
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
-    from matplotlib.ticker import MaxNLocator
 
-    with matplotlib.rc_context({"axes.titley": 1.0}):
-        made = Figure(figsize=(1, 1), dpi=DPI)
-        FigureCanvasAgg(made)
-        axis = made.add_axes((0.2, 0.2, 0.7, 0.7))
-        axis.yaxis.set_major_locator(MaxNLocator(TICKS))
-        axis.plot([0.0, 1.0], [0.0, 1.0], label="response")
-        axis.legend(fontsize=7)
-        axis.set_title("warm", fontsize=TITLE_FONT_PT)
-        made.savefig(io.BytesIO(), format="png", pil_kwargs=PNG_OPTIONS)
+    made = Figure(figsize=(1, 1), dpi=DPI)
+    FigureCanvasAgg(made)
+    axis = made.add_subplot()
+    axis.plot([0.0, 1.0], [0.0, 1.0], label="response")
+    axis.legend(fontsize=7)
+    axis.set_title("warm", fontsize=TITLE_FONT_PT)
+    made.savefig(io.BytesIO(), format="png", pil_kwargs=PNG_OPTIONS)

@@ -209,6 +209,17 @@ class WorkerPool:
         self.close()
 
 
+@contextmanager
+def started_pool(workers, warm_up):
+    """A :class:`WorkerPool` of ``workers`` processes, started now, as a context; None (the
+    caller runs its items in its own process) for one worker."""
+    if workers <= 1:
+        yield None
+        return
+    with WorkerPool(workers, warm_up) as pool:
+        yield pool
+
+
 def _started():
     """The item each worker is started by (it returns once the worker is warm)."""
 

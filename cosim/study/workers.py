@@ -21,7 +21,7 @@ from pathlib import Path
 from ..errors import Interrupted, RunError, ScenarioError, SweepError, SystemDescriptionError, Terminated, VariantError
 from ..runner.runner import execute, new_execution
 from ..system.ssd import load_system
-from .pool import WorkerPool
+from .pool import started_pool
 from .run_setup import run_scenario
 
 DASK_TIMEOUT = 10.0  # s, to connect to a scheduler
@@ -113,17 +113,11 @@ class Runner:
 
 
 # -- running a sweep's tasks -------------------------------------------------------------------------
-@contextmanager
 def local_workers(workers, runs):
     """The sweep's :class:`WorkerPool` of ``workers`` processes (at most one per run), started
     now, so that the workers start while the sweep builds; None if the runs go in this
     process (one worker, or no run)."""
-    workers = min(workers or os.cpu_count() or 1, runs)
-    if workers <= 1:
-        yield None
-        return
-    with WorkerPool(workers, _start_runner) as pool:
-        yield pool
+    return started_pool(min(workers or os.cpu_count() or 1, runs), _start_runner)
 
 
 def run_tasks(tasks, scenario, spec, workers=None, client=None, ssps=None, scratch=None, pool=None):

@@ -27,6 +27,7 @@ import cosim.runner.runner
 from cosim.cli import main as cli
 from cosim.cli import paper
 from cosim.errors import ScenarioError, SystemDescriptionError
+from cosim.runner.outputs import check_output_folder
 from cosim.scenario.definition import load
 from cosim.system.ssd import load_system
 
@@ -153,6 +154,33 @@ def test_a_read_only_out_folder_is_refused(tmp_path, capsys):
     finally:
         subprocess.run(unlock, check=True)
     assert status == 2 and "permission denied" in err
+
+
+def test_checking_a_missing_out_folder_makes_nothing_and_races_nothing(tmp_path):
+    """Two runs into one new folder: one's check must not fail on the folder the other
+    makes meanwhile, nor take away the folder or the files the other made."""
+    out = tmp_path / "new" / "out"
+    check_output_folder(out)
+    assert list(tmp_path.iterdir()) == []
+    failures, both_ready = [], threading.Barrier(2)
+
+    def other_run(folder):
+        both_ready.wait()
+        folder.mkdir(parents=True, exist_ok=True)
+        (folder / "dive.csv").write_text("t\n")
+
+    for attempt in range(100):
+        folder = tmp_path / f"run{attempt}" / "out"
+        other = threading.Thread(target=other_run, args=(folder,))
+        other.start()
+        both_ready.wait()
+        try:
+            check_output_folder(folder)
+        except (cosim.OutputError, OSError) as error:
+            failures.append(str(error))
+        other.join()
+        assert (folder / "dive.csv").read_text() == "t\n"
+    assert failures == []
 
 
 def test_results_survive_an_output_folder_that_breaks_during_the_run(ssp, tmp_path, monkeypatch):

@@ -43,20 +43,14 @@ def check_output_folder(out_dir, name="out_dir"):
     if not os.access(existing, os.W_OK | os.X_OK):
         raise OutputError(f"{name} {out_dir}: cannot write into {existing} (permission denied)")
     # what the permissions do not tell (a read-only or virtual file system such as /proc):
-    # create the missing folders and a file in the innermost, and take them away again
-    created = []
+    # make a nameless file in the innermost folder there is. The missing folders are not
+    # made here: a check that made and removed them would race another run into the same
+    # folder (one's mkdir or rmdir failing on the other's folder or files).
     try:
-        for folder in reversed([out_dir, *out_dir.parents]):
-            if not folder.exists():
-                folder.mkdir()
-                created.append(folder)
-        with tempfile.TemporaryFile(dir=out_dir):
+        with tempfile.TemporaryFile(dir=existing):
             pass
     except OSError as error:
         raise OutputError(f"{name} {out_dir}: cannot write there ({error.strerror or error})") from None
-    finally:
-        for folder in reversed(created):
-            folder.rmdir()
 
 
 def check_format(data_format, name="data_format"):

@@ -129,6 +129,23 @@ def test_reset_instances_give_the_rows_of_fresh_ones(realistic_ssp):
     np.testing.assert_array_equal(reused.results, fresh.results)
 
 
+def test_a_sweep_runs_its_scenarios_own_variants_unless_the_spec_chooses_others(tmp_path):
+    """A scenario file's ``use`` holds in a sweep of it, as in `uuv-cosim run` of it; a spec's
+    ``use`` of a block wins over the scenario's."""
+    scenario = tmp_path / "dive_realistic.toml"
+    scenario.write_text('use = { sensors = "realistic" }\n' + Path(SHORT_DIVE).read_text())
+    metric = "depth at 1.5-2 s"
+    near = {"controller.z_com": 0.01}  # a command the fins follow unsaturated, so the sensors matter
+    spec = {"scenario": str(scenario), "metrics": [metric], "seeds": [7], "parameters": near}
+    swept = sweeps.sweep(spec, workers=1).rows
+    chosen = sweeps.sweep(dict(spec, use=[{"sensors": "ideal"}]), workers=1).rows
+    alone = cosim.run(str(scenario), overrides={"sensors.seed": 7, **near})
+    ideal = cosim.run(SHORT_DIVE, overrides=near)
+    assert swept[0]["use"] == "sensors=realistic" and swept[0][metric] == alone.metrics[metric]
+    assert chosen[0]["use"] == "sensors=ideal" and chosen[0][metric] == ideal.metrics[metric]
+    assert alone.metrics[metric] != ideal.metrics[metric]  # the variants differ in this metric
+
+
 # -- where the runs go -----------------------------------------------------------------------------------
 @pytest.fixture(scope="module")
 def in_process(tmp_path_factory):

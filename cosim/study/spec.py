@@ -7,7 +7,7 @@ A sweep spec (TOML) names a scenario and the runs::
     step_size = 0.01                   # optional, s
     parameters = { "vehicle.xg" = 0.002 }   # optional: start values of every run, over the scenario's
     seeds = [1, 2, 3]                  # optional: every component's `seed` parameter, one more axis
-    use = [{}, { fins = "flapping" }]  # optional: block variants, one more axis ({} = the defaults)
+    use = [{}, { fins = "flapping" }]  # optional: block variants, one more axis ({} = the scenario's)
     metrics = ["dive: time to 90 % of z_com"]   # optional: which of the scenario's metrics (default all)
     traces = ["vehicle.depth"]         # optional: signals to keep per run (DIR/traces/run_<id>.csv)
     [grid]                             # the Cartesian product of these values

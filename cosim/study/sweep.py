@@ -10,6 +10,7 @@
     results.py     SweepResult and the files: sweep.csv, manifest.json, traces/
     plots.py       the plots next to sweep.csv
 """
+import dataclasses
 import signal
 import tempfile
 import warnings as python_warnings
@@ -69,6 +70,7 @@ def sweep(spec, workers=None, client=None, out_dir=None, resume=False, overwrite
     """
     spec = load_spec(spec)
     scenario = _scenario(spec)
+    spec = _with_scenario_variants(spec, scenario)
     if workers is not None:
         readers.whole_number(names[1], workers, 1, SweepError)
     done_rows = []
@@ -95,6 +97,15 @@ def _scenario(spec):
     if spec.step_size is not None:
         scenario.step_size = spec.step_size
     return scenario
+
+
+def _with_scenario_variants(spec, scenario):
+    """The spec with its scenario's own variants (the scenario file's ``use``) under each
+    of its variant choices, as `uuv-cosim run` runs the scenario: a spec's choice of a
+    block's variant wins over the scenario's."""
+    if not scenario.use:
+        return spec
+    return dataclasses.replace(spec, use=[{**scenario.use, **use} for use in spec.use])
 
 
 def _build_systems(spec, folder, rebuild=False):

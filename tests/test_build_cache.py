@@ -82,6 +82,18 @@ def test_a_run_says_in_its_manifest_whether_its_build_came_from_the_cache(cache_
     assert first.results.tobytes() == second.results.tobytes()
 
 
+def test_a_sweep_says_in_its_manifest_whether_its_builds_came_from_the_cache(cache_copy, tmp_path):
+    folder, entry = cache_copy
+    shutil.rmtree(folder)
+    spec = {"scenario": "dive", "stop_time": 0.1, "grid": {"controller.K_z": [300.0]}}
+    for out in ("first", "second"):
+        cosim.sweep(spec, workers=1, out_dir=tmp_path / out)
+    manifests = [json.loads((tmp_path / out / "manifest.json").read_text())["systems"][0]["build"]
+                 for out in ("first", "second")]
+    assert manifests == [{"from_cache": False, "key": entry.name, "cache_entry": str(entry)},
+                         {"from_cache": True, "key": entry.name, "cache_entry": str(entry)}]
+
+
 def test_a_changed_source_that_an_fmu_bundles_builds_afresh(cache_copy, tmp_path, monkeypatch):
     model = tmp_path / "fmus"
     shutil.copytree(sources.SOURCE_ROOT, model, ignore=shutil.ignore_patterns("__pycache__"))

@@ -176,9 +176,10 @@ def _fmu_checksums(ssp):
                 for name in sorted(archive.namelist()) if name.endswith(".fmu")}
 
 
-def write_manifest(out_dir, spec, ssps, digests, total, units):
+def write_manifest(out_dir, spec, builds, digests, total, units):
     """manifest.json: the spec, the runs' count, the columns' units and the systems
-    ({use key: .ssp path}, with their digests) of a sweep."""
+    ({use key: :class:`cosim.system.cache.Build`}: their digests, and whether the build
+    cache gave them) of a sweep."""
     manifest = {
         "spec_file": str(spec.path) if spec.path else None,
         "spec": spec.text,
@@ -187,7 +188,7 @@ def write_manifest(out_dir, spec, ssps, digests, total, units):
         "units": units,   # sweep.csv column -> unit: swept values in the variables' declared units
         "package_version": package_version(),
         "started": now(),
-        "systems": [{"use": dict(key), "ssp_sha256_16": digests[key], "fmus": _fmu_checksums(path)}
-                    for key, path in ssps.items()],
+        "systems": [{"use": dict(key), "ssp_sha256_16": digests[key], "fmus": _fmu_checksums(build.ssp),
+                     "build": build.provenance()} for key, build in builds.items()],
     }
     write_text(out_dir / MANIFEST_NAME, json.dumps(manifest, indent=2) + "\n")

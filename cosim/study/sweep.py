@@ -81,12 +81,13 @@ def sweep(spec, workers=None, client=None, out_dir=None, resume=False, overwrite
     with dask_connection(client, names[2]) as client, \
             tempfile.TemporaryDirectory(prefix="uuv_cosim_sweep_") as tmp, \
             local_workers(workers if client is None else 1, len(expand(spec)) - len(done_rows)) as pool:
-        ssps = _build_systems(spec, Path(tmp), rebuild)
+        builds = _build_systems(spec, Path(tmp), rebuild)
+        ssps = {key: build.ssp for key, build in builds.items()}
         spec = check_values(spec, scenario, [load_system(path, extract_dir=Path(tmp) / f"check_{i}")
                                              for i, path in enumerate(ssps.values())])
         for message in late_changes(scenario):  # as a run warns of them, once the spec is known to be good
             python_warnings.warn(message, ScenarioWarning, stacklevel=2)
-        return _run_all(spec, scenario, ssps, pool, client, out_dir, done_rows, progress, names[0], Path(tmp))
+        return _run_all(spec, scenario, builds, pool, client, out_dir, done_rows, progress, names[0], Path(tmp))
 
 
 def _scenario(spec):
@@ -109,16 +110,19 @@ def _with_scenario_variants(spec, scenario):
 
 
 def _build_systems(spec, folder, rebuild=False):
-    """{use key ((block, variant), ...): built .ssp} of each variant choice the spec sweeps."""
-    ssps = {}
+    """{use key ((block, variant), ...): :class:`cosim.system.cache.Build`} of each variant
+    choice the spec sweeps."""
+    builds = {}
     for use in spec.use:
-        ssps[tuple(sorted(use.items()))] = cached_build(folder / f"build_{len(ssps)}", use=use, rebuild=rebuild).ssp
-    return ssps
+        builds[tuple(sorted(use.items()))] = cached_build(folder / f"build_{len(builds)}", use=use, rebuild=rebuild)
+    return builds
 
 
-def _run_all(spec, scenario, ssps, pool, client, out_dir, done_rows, progress, out_name, scratch):
-    """The runs of a checked spec not among done_rows, their rows written to out_dir as they
-    finish; local workers unpack into ``scratch`` (the sweep's temporary folder)."""
+def _run_all(spec, scenario, builds, pool, client, out_dir, done_rows, progress, out_name, scratch):
+    """The runs of a checked spec not among done_rows, on the ``builds`` of
+    :func:`_build_systems`, their rows written to out_dir as they finish; local workers
+    unpack into ``scratch`` (the sweep's temporary folder)."""
+    ssps = {key: build.ssp for key, build in builds.items()}
     runs = expand(spec)
     metric_names = [m["name"] for m in scenario.metrics if spec.metrics is None or m["name"] in spec.metrics]
     result = SweepResult(spec, sweep_columns(spec, metric_names), list(done_rows), len(runs), out_dir)
@@ -127,7 +131,7 @@ def _run_all(spec, scenario, ssps, pool, client, out_dir, done_rows, progress, o
     if out_dir is not None:
         units = dict(spec.units, **{m["name"]: m.get("unit", "") for m in scenario.metrics
                                     if m["name"] in metric_names})
-        writer = _start_output(out_dir, out_name, result, ssps, digests, units)
+        writer = _start_output(out_dir, out_name, result, builds, digests, units)
     done_ids = {int(row["run_id"]) for row in done_rows}
     tasks = [{"run": run, "digest": digests[run.use], "ssp": str(ssps[run.use]), "sweep": spec.text}
              for run in runs if run.run_id not in done_ids]
@@ -161,14 +165,14 @@ def _finish_stopped(result, writer):
         return result
 
 
-def _start_output(out_dir, out_name, result, ssps, digests, units):
+def _start_output(out_dir, out_name, result, builds, digests, units):
     """The output folder with its manifest.json, and the writer of its sweep.csv
     (appended to when resuming)."""
     try:
         out_dir.mkdir(parents=True, exist_ok=True)
     except OSError as error:
         raise SweepError(f"{out_name} {out_dir}: cannot create the folder ({error.strerror or error})") from None
-    write_manifest(out_dir, result.spec, ssps, digests, result.total, units)
+    write_manifest(out_dir, result.spec, builds, digests, result.total, units)
     return RowWriter(out_dir / CSV_NAME, result.columns, append=bool(result.rows))
 
 

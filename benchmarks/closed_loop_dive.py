@@ -3,9 +3,11 @@
   (a) by our master (cosim, Gauss-Seidel, on fmpy),
   (b) by libcosim (libcosimpy) on the same .ssp,
   (c) as the same pure models called in one Python loop, no FMI,
+  (p) as the FMUs' own block slaves called by the master's algorithm in this
+      process, no FMI (cosim.reports.pure_loop): a - p is what the FMI calls cost,
 
 all in this process, and printed as wall times, real-time factors and the
-ratios a/b and a/c. Usage: python benchmarks/closed_loop_dive.py [--repeat N]
+ratios a/b, a/c and a/p. Usage: python benchmarks/closed_loop_dive.py [--repeat N]
 """
 import argparse
 import tempfile
@@ -16,6 +18,8 @@ import numpy as np
 from libcosim_dive import RESURFACE_TIME, STEP, STOP_TIME, run_libcosim  # b, and the dive's times
 
 import cosim
+from cosim.master.manipulators import Change
+from cosim.reports import pure_loop
 from fmus.controller.model import Controller
 from fmus.environment.model import Current
 from fmus.fins.model import FIN_NAMES, QuasiSteadyFins
@@ -52,11 +56,19 @@ def run_pure_models():
     return float(vehicle.eta[2])
 
 
+def run_block_slaves():
+    """The same closed loop on the block slaves the FMUs wrap, through the master's algorithm
+    and exchange rules, without FMI."""
+    resurface = [Change(RESURFACE_TIME, "controller", "z_com", 0.0)]
+    return float(pure_loop.run(stop_time=STOP_TIME, step_size=STEP, schedule=resurface)["vehicle.depth"][-1])
+
+
 def cases(ssp):
-    """[(label, function, arguments)] of a, b and c on the built ``ssp``."""
+    """[(label, function, arguments)] of a, b, c and p on the built ``ssp``."""
     return [("a: our master (fmpy, Gauss-Seidel)", run_master, (ssp,)),
             ("b: libcosim (libcosimpy)", run_libcosim, (ssp,)),
-            ("c: pure models, one Python loop", run_pure_models, ())]
+            ("c: pure models, one Python loop", run_pure_models, ()),
+            ("p: block slaves, no FMI (pure_loop)", run_block_slaves, ())]
 
 
 def timed(function, *args, repeat=1):
@@ -82,6 +94,7 @@ def main():
                   f"final depth {depth:.4f} m")
     print(f"a/b = {times['a'] / times['b']:.2f}   (target <= 0.4)")
     print(f"a/c = {times['a'] / times['c']:.2f}   (target <= 1.6)")
+    print(f"a/p = {times['a'] / times['p']:.2f}   (the FMI calls' share: 1 - p/a = {1 - times['p'] / times['a']:.0%})")
 
 
 if __name__ == "__main__":

@@ -143,6 +143,41 @@ def test_an_fmu_without_pythonfmus_python_side_records_where_it_is():
     assert f"pythonpath = {pythonfmu_folder}" in portable.runtime_config(portable.pythonfmu_path(entries, 2))
 
 
+DIRECT_PATH_RUN = """
+import sys
+import cosim
+from fmpy.fmi2 import fmi2LastSuccessfulTime
+result = cosim.run("dive", ssp=sys.argv[1], stop_time=3.0, write_files=False)
+open(sys.argv[2], "wb").write(result.results.tobytes())
+execution = cosim.runner.runner.new_execution(cosim.system.ssd.load_system(sys.argv[1]),
+                                              cosim.scenario.definition.load("dive"))
+execution.instantiate()
+execution.initialize()
+execution.run(0.05, 0.01)
+fmu = execution.slaves["vehicle"].fmu
+print(fmu.getRealStatus(fmi2LastSuccessfulTime))
+fmu.reset()  # the direct calls go to the slave pythonfmu makes anew
+print(fmu.getRealStatus(fmi2LastSuccessfulTime))
+"""
+
+
+def test_the_loaders_direct_calls_give_what_pythonfmus_give(built, tmp_path):
+    """getReal, setReal and doStep straight to the block slaves (loader_fast.h) or through
+    pythonfmu's C++ (UUV_COSIM_FAST_PATH=0): the same run to the bit, and the time of the
+    last completed step."""
+    ssp, _ = built
+    printed = {}
+    for direct in ("1", "0"):
+        done = subprocess.run([sys.executable, "-c", DIRECT_PATH_RUN, str(ssp), str(tmp_path / direct)],
+                              capture_output=True, text=True, timeout=300,
+                              env={**os.environ, "UUV_COSIM_FAST_PATH": direct})
+        assert done.returncode == 0, done.stderr
+        printed[direct] = [float(line) for line in done.stdout.split()]
+    assert (tmp_path / "1").read_bytes() == (tmp_path / "0").read_bytes()
+    assert printed["1"][0] == pytest.approx(0.05, abs=1e-12) and printed["1"][1] == 0.0
+    assert printed["0"][0] == pytest.approx(0.05, abs=1e-12)
+
+
 @pytest.mark.parametrize("preload", [False, True], ids=["clean", "LD_PRELOAD"])
 def test_dive_in_the_libcosim_c_host_equals_our_jacobi_run(built, hosts, ours, tmp_path, preload):
     """Also with LD_PRELOAD=<libpython>, which libcosim's C API once refused (a garbage home)."""

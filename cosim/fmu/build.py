@@ -69,6 +69,7 @@ class {identifier}(Block, Export, Fmi3Slave):
     """{description}"""
 '''
 ENTRY_TEMPLATES = {2: ENTRY_TEMPLATE, 3: ENTRY_TEMPLATE_FMI3}
+FAST_PATH_ENTRY = "resources/uuv_cosim_fast_path.txt"  # read by cosim/fmu/loader_fast.h
 
 
 def _stage(recipe, staging, fmi):
@@ -94,6 +95,8 @@ def _finish(path, recipe, loader, fmi, python):
         # pythonfmu3 adds its C++ wrapper as sources/; FMI 3.0 reserves that folder for sources
         # the FMU can be compiled from (with a buildDescription.xml), which these are not
         entries = {name: data for name, data in entries.items() if not name.startswith("sources/")}
+    else:  # the module whose take_made_instance() gives the loader the slave it calls directly
+        entries[FAST_PATH_ENTRY] = f"{recipe.package_for(fmi)}.common.fmi2_export\n".encode()
     write_archive(path, make_portable(entries, recipe.identifier, loader, fmi, python))
 
 

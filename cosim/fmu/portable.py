@@ -34,7 +34,8 @@ from ..errors import PortabilityWarning
 from .runtime import bundled_config, probe_modules, runtime_files
 
 LOADER_SOURCE = Path(__file__).with_name("pythonfmu_loader.c")
-LOADER_HEADERS = (Path(__file__).with_name("loader_python.h"),)  # included by the loader's source
+LOADER_HEADERS = (Path(__file__).with_name("loader_python.h"),  # included by the loader's source
+                  Path(__file__).with_name("loader_fast.h"))
 # the start of the CPython an FMU carries: compiled against this interpreter's headers
 BUNDLED_SOURCE = Path(__file__).with_name("loader_bundled.c")
 PYTHON_CHOICES = ("bundled", "system")  # --python: the FMU carries its CPython, or uses the machine's

@@ -22,7 +22,8 @@
  *      the bundled model package and pythonfmu's bundled Python side) imports on
  *      the interpreter it started: the FMU needs a CPython 3 with its standard
  *      library and nothing else (no numpy); then loads pythonfmu's binary beside
- *      this file and forwards every FMI call to it.
+ *      this file and forwards the FMI calls to it, but for FMI 2.0's getReal,
+ *      setReal and doStep, which call the Python slave directly (loader_fast.h).
  *
  * Any failure is reported through the FMI logger and on stderr (some hosts, such
  * as ecos, show no FMU log and run on when instantiate fails), and the
@@ -77,8 +78,9 @@ typedef struct {
     fmi2ComponentEnvironment componentEnvironment;
 } fmi2CallbackFunctions;
 
-/* Every forwarded function that returns fmi2Status: X(name, parameters, arguments). */
-#define FMI2_STATUS_FUNCTIONS(X)                                                                    \
+/* Every function forwarded to pythonfmu as it is that returns fmi2Status:
+ * X(name, parameters, arguments). */
+#define FMI2_FORWARDED_FUNCTIONS(X)                                                                    \
     X(fmi2SetDebugLogging, (fmi2Component c, fmi2Boolean on, size_t n, const fmi2String cat[]),    \
       (c, on, n, cat))                                                                              \
     X(fmi2SetupExperiment,                                                                          \
@@ -88,15 +90,11 @@ typedef struct {
     X(fmi2EnterInitializationMode, (fmi2Component c), (c))                                          \
     X(fmi2ExitInitializationMode, (fmi2Component c), (c))                                           \
     X(fmi2Terminate, (fmi2Component c), (c))                                                        \
-    X(fmi2Reset, (fmi2Component c), (c))                                                            \
-    X(fmi2GetReal, (fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Real v[]), (c, vr, n, v)) \
     X(fmi2GetInteger, (fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Integer v[]),  \
       (c, vr, n, v))                                                                                \
     X(fmi2GetBoolean, (fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Boolean v[]),  \
       (c, vr, n, v))                                                                                \
     X(fmi2GetString, (fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2String v[]),    \
-      (c, vr, n, v))                                                                                \
-    X(fmi2SetReal, (fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Real v[]),  \
       (c, vr, n, v))                                                                                \
     X(fmi2SetInteger,                                                                               \
       (fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Integer v[]), (c, vr, n, v)) \
@@ -123,13 +121,21 @@ typedef struct {
     X(fmi2GetRealOutputDerivatives,                                                                 \
       (fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Integer order[], fmi2Real v[]), \
       (c, vr, n, order, v))                                                                         \
-    X(fmi2DoStep, (fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean noSetPrior), (c, t, h, noSetPrior)) \
     X(fmi2CancelStep, (fmi2Component c), (c))                                                       \
     X(fmi2GetStatus, (fmi2Component c, const fmi2StatusKind k, fmi2Status *v), (c, k, v))           \
-    X(fmi2GetRealStatus, (fmi2Component c, const fmi2StatusKind k, fmi2Real *v), (c, k, v))         \
     X(fmi2GetIntegerStatus, (fmi2Component c, const fmi2StatusKind k, fmi2Integer *v), (c, k, v))   \
     X(fmi2GetBooleanStatus, (fmi2Component c, const fmi2StatusKind k, fmi2Boolean *v), (c, k, v))   \
     X(fmi2GetStringStatus, (fmi2Component c, const fmi2StatusKind k, fmi2String *v), (c, k, v))
+
+/* The ones the loader answers itself when it can (loader_fast.h), else forwards. */
+#define FMI2_DIRECT_FUNCTIONS(X)                                                                    \
+    X(fmi2Reset, (fmi2Component c), (c))                                                            \
+    X(fmi2GetReal, (fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Real v[]), (c, vr, n, v)) \
+    X(fmi2SetReal, (fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Real v[]),  \
+      (c, vr, n, v))                                                                                \
+    X(fmi2DoStep, (fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean noSetPrior), (c, t, h, noSetPrior)) \
+    X(fmi2GetRealStatus, (fmi2Component c, const fmi2StatusKind k, fmi2Real *v), (c, k, v))
+#define FMI2_STATUS_FUNCTIONS(X) FMI2_FORWARDED_FUNCTIONS(X) FMI2_DIRECT_FUNCTIONS(X)
 
 #define DECLARE_POINTER(name, params, args) fmi2Status(*name) params;
 static struct {
@@ -262,6 +268,9 @@ static int own_folder(char *out, size_t size) {
 }
 
 #include "loader_python.h"
+#ifndef UUV_COSIM_FMI3
+#include "loader_fast.h"
+#endif
 
 /* pythonfmu's binary, released when this loader is unloaded, as the host would
  * release it without the loader (glibc keeps it mapped: see below). */
@@ -328,7 +337,11 @@ static void set_up(void) {
     }
     snprintf(relative, sizeof relative, "%s/../../resources", folder);
     if (!realpath(relative, resources)) snprintf(resources, sizeof resources, "%s", relative);
-    if (start_python(resources)) load_real_binary(folder);
+    if (start_python(resources) && load_real_binary(folder)) {
+#ifndef UUV_COSIM_FMI3
+        set_up_fast_path(resources);
+#endif
+    }
 }
 
 /* Set up once, on the first instantiate; the error, or "" once the real binary is loaded. */
@@ -363,18 +376,79 @@ EXPORT fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String 
         fprintf(stderr, "%s: uuv-cosim loader: %s\n", name ? name : "FMU", setup_error);
         return NULL;
     }
-    return real.fmi2Instantiate(name, type, guid, resources, callbacks, visible, loggingOn);
+    instance *x = calloc(1, sizeof *x);
+    if (!x) return NULL;
+    if (!(x->real = real.fmi2Instantiate(name, type, guid, resources, callbacks, visible, loggingOn))) {
+        free(x);
+        return NULL;
+    }
+    if (callbacks) x->logger = callbacks->logger, x->environment = callbacks->componentEnvironment;
+    snprintf(x->name, sizeof x->name, "%s", name ? name : "");
+    take_slave(x);
+    return x;
 }
 
 /* Until an instance exists the host has no component to pass: these guards only
  * keep a host that calls out of order from jumping through a NULL pointer. */
 EXPORT void fmi2FreeInstance(fmi2Component c) {
-    if (real.fmi2FreeInstance && c) real.fmi2FreeInstance(c);
+    instance *x = c;
+    if (!real.fmi2FreeInstance || !x) return;
+    if (x->slave) {
+        int gil = fast.ensure();
+        drop_slave(x);
+        fast.release(gil);
+    }
+    real.fmi2FreeInstance(x->real);
+    free(x);
 }
 
-#define FORWARD(name, params, args) \
-    EXPORT fmi2Status name params { return real.name ? real.name args : fmi2Error; }
-FMI2_STATUS_FUNCTIONS(FORWARD)
+/* The host's handle is the loader's instance: pythonfmu gets its own. */
+#define FORWARD(name, params, args)                            \
+    EXPORT fmi2Status name params {                            \
+        if (!real.name || !c) return fmi2Error;                \
+        c = ((instance *)c)->real;                             \
+        return real.name args;                                 \
+    }
+FMI2_FORWARDED_FUNCTIONS(FORWARD)
+
+#define INSTANCE_OR_ERROR(name)                                \
+    instance *x = c;                                           \
+    if (!real.name || !x) return fmi2Error;                    \
+    if (x->fatal) return fmi2Fatal;
+
+EXPORT fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Real v[]) {
+    INSTANCE_OR_ERROR(fmi2GetReal)
+    return x->slave ? direct_get_real(x, vr, n, v) : real.fmi2GetReal(x->real, vr, n, v);
+}
+
+EXPORT fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Real v[]) {
+    INSTANCE_OR_ERROR(fmi2SetReal)
+    return x->slave ? direct_set_real(x, vr, n, v) : real.fmi2SetReal(x->real, vr, n, v);
+}
+
+EXPORT fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean noSetPrior) {
+    INSTANCE_OR_ERROR(fmi2DoStep)
+    return x->slave ? direct_do_step(x, t, h) : real.fmi2DoStep(x->real, t, h, noSetPrior);
+}
+
+/* pythonfmu's record of the last completed step misses the direct steps: the loader's. */
+EXPORT fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind k, fmi2Real *v) {
+    INSTANCE_OR_ERROR(fmi2GetRealStatus)
+    if (x->slave && k == fmi2LastSuccessfulTime && v) {
+        *v = x->last_successful_time;
+        return fmi2OK;
+    }
+    return real.fmi2GetRealStatus(x->real, k, v);
+}
+
+/* pythonfmu's reset makes a new Python slave: the direct calls go to that one. */
+EXPORT fmi2Status fmi2Reset(fmi2Component c) {
+    INSTANCE_OR_ERROR(fmi2Reset)
+    fmi2Status status = real.fmi2Reset(x->real);
+    if (x->slave) take_slave(x);
+    x->last_successful_time = 0.0;
+    return status;
+}
 #else /* FMI 3.0 */
 
 EXPORT const char *fmi3GetVersion(void) { return fmi3Version; }

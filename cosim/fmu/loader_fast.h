@@ -41,7 +41,7 @@ static struct {
     PyObj (*import)(const char *), (*get_attr)(PyObj, const char *), (*call_method)(PyObj, PyObj, ...),
         (*call_object)(PyObj, PyObj), (*list_new)(ssize_t), (*list_get)(PyObj, ssize_t),
         (*from_index)(size_t), (*from_double)(double), (*error_occurred)(void), (*to_str)(PyObj),
-        (*intern)(const char *);
+        (*intern)(const char *), (*vectorcall_method)(PyObj, PyObj const *, size_t, PyObj);
     int (*list_set)(PyObj, ssize_t, PyObj), (*is_true)(PyObj);
     ssize_t (*list_size)(PyObj);
     double (*as_double)(PyObj);
@@ -74,6 +74,7 @@ static void set_up_fast_path(const char *resources) {
     RESOLVE(fetch, "PyErr_Fetch") RESOLVE(clear_error, "PyErr_Clear") RESOLVE(to_str, "PyObject_Str")
     RESOLVE(utf8, "PyUnicode_AsUTF8") RESOLVE(decref, "Py_DecRef") RESOLVE(intern, "PyUnicode_InternFromString")
     RESOLVE(none, "_Py_NoneStruct")
+    RESOLVE(vectorcall_method, "PyObject_VectorcallMethod") /* 3.9 and newer; else call_method */
 #undef RESOLVE
     if (!(fast.ensure && fast.release && fast.import && fast.get_attr && fast.call_method && fast.call_object &&
           fast.list_new && fast.list_get && fast.list_set && fast.list_size && fast.from_index &&
@@ -89,6 +90,14 @@ static void set_up_fast_path(const char *resources) {
         fast.module[0] = '\0';
     }
     fast.release(gil);
+}
+
+/* slave.name(*args): by vectorcall where the interpreter has it (no tuple, no bound method). */
+static PyObj call(PyObj slave, PyObj name, PyObj first, PyObj second) {
+    PyObj args[3] = {slave, first, second};
+    size_t n = second ? 3 : 2;
+    if (fast.vectorcall_method) return fast.vectorcall_method(name, args, n, NULL);
+    return fast.call_method(slave, name, first, second, NULL);
 }
 
 static void drop_slave(instance *x) {
@@ -168,7 +177,7 @@ static PyObj references(const fmi2ValueReference vr[], size_t n) {
 static fmi2Status direct_get_real(instance *x, const fmi2ValueReference vr[], size_t n, fmi2Real v[]) {
     fmi2Status status = fmi2OK;
     int gil = fast.ensure(), pending;
-    PyObj refs = references(vr, n), got = refs ? fast.call_method(x->slave, fast.get_real, refs, NULL) : NULL;
+    PyObj refs = references(vr, n), got = refs ? call(x->slave, fast.get_real, refs, NULL) : NULL;
     if (refs) fast.decref(refs);
     if (!got) status = python_failed(x, "getReal");
     for (size_t i = 0; got && i < n; i++) {
@@ -196,7 +205,7 @@ static fmi2Status direct_set_real(instance *x, const fmi2ValueReference vr[], si
             values = NULL;
         }
     }
-    if (values) done = fast.call_method(x->slave, fast.set_real, refs, values, NULL);
+    if (values) done = call(x->slave, fast.set_real, refs, values);
     if (!done) status = python_failed(x, "setReal");
     else fast.decref(done);
     if (values) fast.decref(values);
@@ -211,7 +220,7 @@ static fmi2Status direct_do_step(instance *x, fmi2Real t, fmi2Real h) {
     fmi2Status status;
     int gil = fast.ensure(), pending, ok;
     PyObj start = fast.from_double(t), size = start ? fast.from_double(h) : NULL,
-          done = size ? fast.call_method(x->slave, fast.do_step, start, size, NULL) : NULL;
+          done = size ? call(x->slave, fast.do_step, start, size) : NULL;
     if (size) fast.decref(size);
     if (start) fast.decref(start);
     ok = done ? fast.is_true(done) : -1;

@@ -8,8 +8,7 @@ failed call raises :class:`cosim.errors.RunError` naming the component, what
 was being done and the FMU's own message, and marks the instance failed so
 that :meth:`cosim.master.execution.Execution.terminate` frees it safely.
 """
-import functools
-from ctypes import byref
+from ctypes import byref, c_double, c_int, c_size_t, c_void_p
 from typing import List, Tuple
 
 from ..errors import RunError
@@ -66,10 +65,13 @@ class Slave:
         callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
         self._logger_ref = callbacks  # ctypes callbacks must outlive the instance
         self.fmu.instantiate(callbacks=callbacks, loggingOn=True)
-        functions, instance = self.fmu._functions, self.fmu.component
-        self.raw = {"getReal": functools.partial(functions["fmi2GetReal"], instance),
-                    "setReal": functools.partial(functions["fmi2SetReal"], instance),
-                    "doStep": lambda t, h, step=functions["fmi2DoStep"]: step(instance, t, h, fmi2True)}
+        # the library's functions without fmpy's argtypes, called with ctypes objects of the
+        # C types (half the cost of a call that converts each argument)
+        library, instance = self.fmu.dll, c_void_p(self.fmu.component)
+        get, put, step, true = library["fmi2GetReal"], library["fmi2SetReal"], library["fmi2DoStep"], c_int(fmi2True)
+        self.raw = {"getReal": lambda vrs, n, values: get(instance, vrs, c_size_t(n), values),
+                    "setReal": lambda vrs, n, values: put(instance, vrs, c_size_t(n), values),
+                    "doStep": lambda t, h: step(instance, c_double(t), c_double(h), true)}
 
     def initialization_calls(self, start_time):
         """[(function, what)] that enter initialization mode at ``start_time``."""

@@ -21,12 +21,12 @@ VARIABLE_TYPES = {"Real": Real, "Integer": Integer, "Boolean": Boolean, "String"
 # uuv-cosim's loader (cosim/fmu/loader_fast.h) calls an instance's get_real, set_real and
 # do_step itself, without pythonfmu's C++ around each call: it takes the instance pythonfmu
 # has just made (at fmi2Instantiate, and anew at fmi2Reset) on the same thread from here.
-_made = {}  # thread id -> the instance made last on it, until taken
+_made_on_thread = {}  # thread id -> the instance made last on it, until taken
 
 
 def take_made_instance():
     """The instance made last on this thread, forgotten here; None if there is none."""
-    return _made.pop(threading.get_ident(), None)
+    return _made_on_thread.pop(threading.get_ident(), None)
 
 
 class Fmi2Export(BlockSlave, Fmi2Slave):
@@ -48,7 +48,7 @@ class Fmi2Export(BlockSlave, Fmi2Slave):
         self.bind_real_access(Real)
         self.default_experiment = DefaultExperiment(start_time=experiment.START_TIME, stop_time=experiment.STOP_TIME,
                                                     step_size=experiment.STEP_SIZE)
-        _made[threading.get_ident()] = self
+        _made_on_thread[threading.get_ident()] = self
 
     def to_xml(self, model_options=dict()):
         root = super().to_xml(model_options)

@@ -170,23 +170,24 @@ class Slave3(Slave):
             self.log.append((status, message.decode(errors="replace") if message else ""))
 
         self.fmu.instantiate(loggingOn=True, logMessage=log_message)  # fmpy keeps the callback alive
-        functions, instance = self.fmu._functions, self.fmu.component
-        get, put = functions["fmi3GetFloat64"], functions["fmi3SetFloat64"]
+        # as for FMI 2.0: the library's functions without fmpy's argtypes, on ctypes objects
+        library, instance = self.fmu.dll, c_void_p(self.fmu.component)
+        get, put, step = library["fmi3GetFloat64"], library["fmi3SetFloat64"], library["fmi3DoStep"]
         flags = [fmi3Boolean() for _ in range(3)]  # eventHandlingNeeded, terminateSimulation, earlyReturn
         references = [byref(flag) for flag in flags]
         last_time = fmi3Float64()
-        last_time_reference = byref(last_time)
+        last_time_reference, no_set_prior = byref(last_time), fmi3Boolean(True)
 
-        def do_step(t, h, step=functions["fmi3DoStep"]):
-            status = step(instance, t, h, True, *references, last_time_reference)
+        def do_step(t, h):
+            status = step(instance, c_double(t), c_double(h), no_set_prior, *references, last_time_reference)
             if flags[1].value and status <= fmi2Warning:  # the FMU ends the simulation: stop as on an error
                 self.log.append((fmi3Error, f"asked to terminate the simulation (terminateSimulation) at "
                                             f"t = {last_time.value:g} s"))
                 return fmi3Error
             return status
 
-        self.raw = {"getReal": lambda vrs, n, values: get(instance, vrs, n, values, n),
-                    "setReal": lambda vrs, n, values: put(instance, vrs, n, values, n),
+        self.raw = {"getReal": lambda vrs, n, values: get(instance, vrs, c_size_t(n), values, c_size_t(n)),
+                    "setReal": lambda vrs, n, values: put(instance, vrs, c_size_t(n), values, c_size_t(n)),
                     "doStep": do_step}
 
     def initialization_calls(self, start_time):

@@ -82,9 +82,8 @@ def sweep(spec, workers=None, client=None, out_dir=None, resume=False, overwrite
             tempfile.TemporaryDirectory(prefix="uuv_cosim_sweep_") as tmp, \
             local_workers(workers if client is None else 1, len(expand(spec)) - len(done_rows)) as pool:
         builds = _build_systems(spec, Path(tmp), rebuild)
-        ssps = {key: build.ssp for key, build in builds.items()}
-        spec = check_values(spec, scenario, [load_system(path, extract_dir=Path(tmp) / f"check_{i}")
-                                             for i, path in enumerate(ssps.values())])
+        spec = check_values(spec, scenario, [load_system(build.ssp, extract_dir=Path(tmp) / f"check_{i}")
+                                             for i, build in enumerate(builds.values())])
         for message in late_changes(scenario):  # as a run warns of them, once the spec is known to be good
             python_warnings.warn(message, ScenarioWarning, stacklevel=2)
         return _run_all(spec, scenario, builds, pool, client, out_dir, done_rows, progress, names[0], Path(tmp))

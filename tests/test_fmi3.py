@@ -148,13 +148,17 @@ class Driven:
         self._out = (fmi2ValueReference * len(self.output_names))(
             *[self.slave.vr(name) for name in self.output_names])
         self._out_values = (fmi2Real * len(self.output_names))()
+        # unchecked: the tests judge the statuses (a discard, a failed instance's getReal)
+        self._set = self.slave.transfer("setReal", self._in, self._in_values, checked=False)
+        self._get = self.slave.transfer("getReal", self._out, self._out_values, checked=False)
+        self._step = self.slave.stepper(checked=False)
 
     def set_inputs(self, values):
         self._in_values[:] = values
-        assert self.slave.raw["setReal"](self._in, len(self.inputs), self._in_values) == 0
+        assert self._set() == 0
 
     def outputs(self):
-        assert self.slave.raw["getReal"](self._out, len(self.output_names), self._out_values) == 0
+        assert self._get() == 0
         return dict(zip(self.output_names, self._out_values))
 
     def initialize(self, start_time, inputs):
@@ -164,7 +168,7 @@ class Driven:
         self.slave.fmu.exitInitializationMode()
 
     def step(self, t, h):
-        return self.slave.raw["doStep"](t, h)
+        return self._step(t, h)
 
     def free(self):
         self.slave.fmu.terminate()

@@ -28,13 +28,13 @@ PARAMETER_CAUSALITIES = ("parameter", "calculatedParameter")
 
 class _Binding:
     """One component's part of the exchange, bound once after instantiation: its checked
-    FMI functions (:meth:`cosim.master.slaves.Slave.checked`), value-reference and value
+    FMI functions (:meth:`cosim.master.slaves.Slave.transfer`, ``stepper``), value-reference and value
     buffers (the output buffer is the component's own part of the slots), and where its
     inputs come from (``gather(slots)``). ``current``: the slots hold what a getReal of
     the outputs would return now (no input set and no step since they were read);
     ``settings`` counts the values the master set on it other than by the exchange
     (parameters, unconnected inputs), so that a reader knows when to read them again."""
-    __slots__ = ("get", "set", "step", "out_vrs", "out_values", "n_out", "first", "last",
+    __slots__ = ("get", "set", "step", "out_vrs", "out_values", "out_view", "n_out", "first", "last",
                  "in_vrs", "in_values", "n_in", "gather", "current", "settings")
 
     def __init__(self, exchange, slave):
@@ -42,19 +42,21 @@ class _Binding:
         name = slave.name
         outputs, connections = exchange.read_of[name], exchange.inputs_of[name]
         self.current, self.settings = False, 0
-        self.get, self.set = slave.checked("getReal"), slave.checked("setReal")
-        self.step = slave.checked("doStep", "doStep at t = {0:g} s")
+        self.step = slave.stepper()
         self.n_out, self.n_in = len(outputs), len(connections)
         self.out_vrs = (fmi2ValueReference * self.n_out)(*[slave.vr(o) for o in outputs])
         self.first = exchange.slot_of[(name, outputs[0])] if outputs else 0
         self.last = self.first + self.n_out
         # getReal writes into the slots themselves: no copy, no list per read
         self.out_values = (fmi2Real * self.n_out).from_buffer(exchange.slots, self.first * 8)
+        self.out_view = exchange.view[self.first:self.last]
         self.in_vrs = (fmi2ValueReference * self.n_in)(*[slave.vr(c.end_connector) for c in connections])
         self.in_values = (fmi2Real * self.n_in)()
+        self.get = slave.transfer("getReal", self.out_vrs, self.out_values)
+        self.set = slave.transfer("setReal", self.in_vrs, self.in_values)
         sources = [exchange.slot_of[(c.start_element, c.start_connector)] for c in connections]
         self.gather = (operator.itemgetter(*sources) if len(sources) > 1
-                       else lambda slots, i=(sources or [0])[0]: (slots[i],))
+                       else lambda view, i=(sources or [0])[0]: (view[i],))
 
 
 class Exchange:
@@ -77,6 +79,9 @@ class Exchange:
         self.slot_of: Dict[Tuple[str, str], int] = {(name, output): index for index, (name, output) in enumerate(
             (name, output) for name, outputs in self.read_of.items() for output in outputs)}
         self.slots = (fmi2Real * len(self.slot_of))()
+        # the slots as doubles to Python: a ctypes array makes a float object per item
+        # through its own item access, ten times slower to sum or index than a memoryview
+        self.view = memoryview(self.slots).cast("B").cast("d")
         self._bindings: Dict[str, _Binding] = {}
         self._slaves = {}
 
@@ -103,12 +108,12 @@ class Exchange:
         x = self._bindings[name]
         if not x.n_out:
             return None
-        get, vrs, count, values, isfinite = x.get, x.out_vrs, x.n_out, x.out_values, math.isfinite
+        get, values, view, isfinite = x.get, x.out_values, x.out_view, math.isfinite
         outputs = self.read_of[name]
 
         def read_outputs(t, h=None):
-            get(vrs, count, values)
-            if not isfinite(sum(values)):  # a NaN or an infinity, or (harmlessly) an overflow of the sum
+            get()
+            if not isfinite(sum(view)):  # a NaN or an infinity, or (harmlessly) an overflow of the sum
                 for output, value in zip(outputs, values):
                     if not isfinite(value):
                         x.current = False
@@ -123,12 +128,12 @@ class Exchange:
         x = self._bindings[name]
         if not x.n_in:
             return None
-        set_real, vrs, count, values, gather, slots = x.set, x.in_vrs, x.n_in, x.in_values, x.gather, self.slots
+        set_real, values, gather, view = x.set, x.in_values, x.gather, self.view
 
         def transfer_inputs(t=None, h=None):
-            values[:] = gather(slots)
+            values[:] = gather(view)
             x.current = False
-            set_real(vrs, count, values)
+            set_real()
         return transfer_inputs
 
     def step_function(self, name):
@@ -231,11 +236,11 @@ class Exchange:
         count = len(real_positions)
         vrs = (fmi2ValueReference * count)(*[slave.vr(variables[i]) for i in real_positions])
         values = (fmi2Real * count)()
-        get = slave.checked("getReal")
+        get = slave.transfer("getReal", vrs, values)
 
         def read():
             if count:
-                get(vrs, count, values)
+                get()
             if not others:
                 return values[:]
             row = [0.0] * len(variables)

@@ -2,8 +2,9 @@
 
 A :class:`Slave` knows its variables by name, keeps the FMU's log, and is the
 only place that judges the outcome of an FMI call (:meth:`Slave.check`): the
-exchange's calls go through :meth:`Slave.checked` (straight through ctypes, the
-hot path), every other call through :meth:`Slave.call` (fmpy's wrappers). A
+exchange's calls go through :meth:`Slave.transfer` and :meth:`Slave.stepper`
+(straight through ctypes, the hot path), every other call through
+:meth:`Slave.call` (fmpy's wrappers). A
 failed call raises :class:`cosim.errors.RunError` naming the component, what
 was being done and the FMU's own message, and marks the instance failed so
 that :meth:`cosim.master.execution.Execution.terminate` frees it safely.
@@ -17,10 +18,10 @@ from ..errors import RunError
 class Slave:
     """One FMI 2.0 FMU instance: value references by name, checked calls, its log.
 
-    ``raw[kind]`` are the exchange's FMI functions straight through ctypes, bound to
-    the instance, unchecked ("getReal", "setReal": (value references, count, values);
-    "doStep": (t, h)), their C names in ``FUNCTION_NAMES``; :meth:`checked` gives them
-    checked. :class:`Slave3` is the FMI 3.0 one.
+    The exchange's FMI functions ("getReal", "setReal", "doStep"; their C names in
+    ``FUNCTION_NAMES``) are called straight through ctypes, bound to the instance and
+    to their arguments once (:meth:`transfer`, :meth:`stepper`), each call checked.
+    :class:`Slave3` is the FMI 3.0 one.
     """
     FUNCTION_NAMES = {"getReal": "fmi2GetReal", "setReal": "fmi2SetReal", "doStep": "fmi2DoStep"}
     # variable type -> (fmpy getter, fmpy setter, Python type of a value)
@@ -65,13 +66,18 @@ class Slave:
         callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
         self._logger_ref = callbacks  # ctypes callbacks must outlive the instance
         self.fmu.instantiate(callbacks=callbacks, loggingOn=True)
-        # the library's functions without fmpy's argtypes, called with ctypes objects of the
-        # C types (half the cost of a call that converts each argument)
-        library, instance = self.fmu.dll, c_void_p(self.fmu.component)
-        get, put, step, true = library["fmi2GetReal"], library["fmi2SetReal"], library["fmi2DoStep"], c_int(fmi2True)
-        self.raw = {"getReal": lambda vrs, n, values: get(instance, vrs, c_size_t(n), values),
-                    "setReal": lambda vrs, n, values: put(instance, vrs, c_size_t(n), values),
-                    "doStep": lambda t, h: step(instance, c_double(t), c_double(h), true)}
+        self._bind_functions()
+        true, step, instance = c_int(fmi2True), self._functions["doStep"], self._instance
+        self._step = lambda t, h: step(instance, c_double(t), c_double(h), true)
+
+    def _bind_functions(self):
+        """The library's exchange functions without fmpy's argtypes, to be called with ctypes
+        objects of the C types (half the cost of a call that converts each argument)."""
+        self._instance = c_void_p(self.fmu.component)
+        self._functions = {kind: self.fmu.dll[c_name] for kind, c_name in self.FUNCTION_NAMES.items()}
+
+    def _transfer_arguments(self, vrs, values):
+        return self._instance, vrs, c_size_t(len(vrs)), values
 
     def initialization_calls(self, start_time):
         """[(function, what)] that enter initialization mode at ``start_time``."""
@@ -104,19 +110,38 @@ class Slave:
         return ""
 
     # -- the outcome of a call -------------------------------------------------
-    def checked(self, kind, what=None):
-        """``raw[kind]`` with every call's outcome checked (:meth:`check`); ``what`` (default
-        ``kind``) names the call in a message and is formatted with the call's arguments
-        ("doStep at t = {0:g} s"), only when it failed."""
+    def transfer(self, kind, vrs, values, checked=True):
+        """A function of no arguments that gets ("getReal") the Real values of the value
+        references ``vrs`` (a ctypes array) into ``values`` (one of doubles as long), or sets
+        ("setReal") them from it, and returns the status; each call checked (:meth:`check`)
+        unless ``checked`` is False (a caller that judges the status itself)."""
         from fmpy.fmi2 import fmi2Warning
-        function, log, check = self.raw[kind], self.log, self.check
-        what, c_name = what or kind, self.FUNCTION_NAMES[kind]
+        function, arguments = self._functions[kind], self._transfer_arguments(vrs, values)
+        if not checked:
+            return lambda: function(*arguments)
+        log, check, c_name = self.log, self.check, self.FUNCTION_NAMES[kind]
 
-        def call(*args):
+        def call():
             seen = len(log)
-            status = function(*args)
+            status = function(*arguments)
             if status > fmi2Warning or len(log) > seen:  # fmi3Warning alike; check() finds out which
-                check(seen, what.format(*args), status=status, function=c_name)
+                check(seen, kind, status=status, function=c_name)
+            return status
+        return call
+
+    def stepper(self, checked=True):
+        """A function of (t, h) that steps the instance from ``t`` by ``h`` and returns the
+        status, checked as :meth:`transfer`'s calls are."""
+        from fmpy.fmi2 import fmi2Warning
+        if not checked:
+            return self._step
+        step, log, check, c_name = self._step, self.log, self.check, self.FUNCTION_NAMES["doStep"]
+
+        def call(t, h):
+            seen = len(log)
+            status = step(t, h)
+            if status > fmi2Warning or len(log) > seen:
+                check(seen, f"doStep at t = {t:g} s", status=status, function=c_name)
             return status
         return call
 
@@ -170,9 +195,8 @@ class Slave3(Slave):
             self.log.append((status, message.decode(errors="replace") if message else ""))
 
         self.fmu.instantiate(loggingOn=True, logMessage=log_message)  # fmpy keeps the callback alive
-        # as for FMI 2.0: the library's functions without fmpy's argtypes, on ctypes objects
-        library, instance = self.fmu.dll, c_void_p(self.fmu.component)
-        get, put, step = library["fmi3GetFloat64"], library["fmi3SetFloat64"], library["fmi3DoStep"]
+        self._bind_functions()
+        step, instance = self._functions["doStep"], self._instance
         flags = [fmi3Boolean() for _ in range(3)]  # eventHandlingNeeded, terminateSimulation, earlyReturn
         references = [byref(flag) for flag in flags]
         last_time = fmi3Float64()
@@ -186,9 +210,11 @@ class Slave3(Slave):
                 return fmi3Error
             return status
 
-        self.raw = {"getReal": lambda vrs, n, values: get(instance, vrs, c_size_t(n), values, c_size_t(n)),
-                    "setReal": lambda vrs, n, values: put(instance, vrs, c_size_t(n), values, c_size_t(n)),
-                    "doStep": do_step}
+        self._step = do_step
+
+    def _transfer_arguments(self, vrs, values):
+        n = c_size_t(len(vrs))
+        return self._instance, vrs, n, values, n
 
     def initialization_calls(self, start_time):
         return [(lambda: self.fmu.enterInitializationMode(startTime=start_time), "enterInitializationMode")]

@@ -134,33 +134,15 @@ class BlockSlave:
         """Index where the value of every scalar variable of ``real_type`` (the exporter
         library's Real or Float64) is kept, by value reference, once all are registered.
         The exchange gets and sets the same references every step, and the libraries' own
-        loops call a getter and check a type per variable and call: :meth:`get_reals` and
-        :meth:`set_reals` make, once per list of references, one function that moves them all."""
+        loops call a getter and check a type per variable and call: the exporters' getter and
+        setter (:func:`real_getter`, :func:`real_setter`) make, once per list of references,
+        one function that moves them all (:meth:`_reader`, :meth:`_writer`)."""
         reals = {vr: v for vr, v in self.vars.items() if isinstance(v, real_type)}
         self._real_get = {vr: v.getter for vr, v in reals.items()}
         self._real_set = {vr: v.setter for vr, v in reals.items() if v.setter is not None}
         # where the block keeps a value (the libraries add variables of their own: FMI 3.0's time)
         self._real_at = {vr: (self._stores[v.name], v.name) for vr, v in reals.items() if v.name in self._stores}
         self._readers, self._writers = {}, {}
-
-    def get_reals(self, vrs, library_get):
-        """The Real values of ``vrs``; ``library_get(self, vrs)`` (the library's own
-        getter) for a list with a reference that is not a Real, so that its error names it."""
-        if self._stale or self.failure is not None:
-            self.before_get()
-        key = tuple(vrs)
-        reader = self._readers.get(key) or self._made(self._readers, key, self._reader)
-        return library_get(self, vrs) if reader is None else reader()
-
-    def set_reals(self, vrs, values, library_set):
-        """Set the Real values of ``vrs``; ``library_set`` as for :meth:`get_reals`."""
-        key = tuple(vrs)
-        writer = self._writers.get(key) or self._made(self._writers, key, self._writer)
-        if writer is None:
-            library_set(self, vrs, values)
-        else:
-            writer(values)
-        self._stale = True
 
     @staticmethod
     def _made(functions, key, make):
@@ -179,10 +161,12 @@ class BlockSlave:
         if store is None:
             getters = [self._real_get[vr] for vr in vrs]
             return lambda: [float(getter()) for getter in getters]
+        # the values as kept (floats; a parameter may be an int): the C side reads each with
+        # PyFloat_AsDouble, which takes either
         if len(names) == 1:
-            return lambda name=names[0]: [float(store[name])]
+            return lambda name=names[0]: [store[name]]
         gather = operator.itemgetter(*names)
-        return lambda: list(map(float, gather(store)))
+        return lambda: list(gather(store))
 
     def _writer(self, vrs):
         """A function of the values of ``vrs`` that sets them; None if one cannot be set as a Real."""
@@ -318,28 +302,40 @@ class BlockSlave:
 
     def _finite(self, values, kind, time):
         """True if every value is finite; else fail naming the first that is not."""
-        if all(map(math.isfinite, values.values())):
+        if math.isfinite(sum(values.values())):  # a NaN or an infinity makes the sum one (fast)
             return True
         for name, value in values.items():
             if not math.isfinite(value):
                 when = "at initialization" if time is None else f"at t = {time:g} s"
                 return self.fail(f"{self.instance_name}: {kind} {name} = {value!r} is not finite {when}")
-        return True
+        return True  # the sum overflowed: every value is finite
 
 
 # The exporters' getters and setters, made from their library's own (unbound) ones: the
 # library calls them by its names (get_real, get_float64, set_int32, ...).
 def real_getter(library_get):
-    """A getter of Real values through :meth:`BlockSlave.get_reals`."""
+    """A getter of the Real values of ``vrs`` by the function :meth:`BlockSlave._reader` makes
+    for them; by ``library_get(self, vrs)`` (the library's own getter) for a list with a
+    reference that is not a Real, so that its error names it."""
     def get(self, vrs):
-        return self.get_reals(vrs, library_get)
+        if self._stale or self.failure is not None:
+            self.before_get()
+        key = tuple(vrs)
+        reader = self._readers.get(key) or self._made(self._readers, key, self._reader)
+        return library_get(self, vrs) if reader is None else reader()
     return get
 
 
 def real_setter(library_set):
-    """A setter of Real values through :meth:`BlockSlave.set_reals`."""
+    """A setter of Real values, as :func:`real_getter` gets them (:meth:`BlockSlave._writer`)."""
     def set_values(self, vrs, values):
-        self.set_reals(vrs, values, library_set)
+        key = tuple(vrs)
+        writer = self._writers.get(key) or self._made(self._writers, key, self._writer)
+        if writer is None:
+            library_set(self, vrs, values)
+        else:
+            writer(values)
+        self._stale = True
     return set_values
 
 

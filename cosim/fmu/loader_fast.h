@@ -10,6 +10,11 @@
  * an fmi2GetInteger of no value (a call with no effect on our slaves) has pythonfmu
  * deliver them, with its own filtering, to the host's logger.
  *
+ * Once per list of value references, the loader asks the slave for a function that reads
+ * (real_reader) or writes (real_writer) that list whole, and keeps it: a host gets and
+ * sets the same lists every step, and the call then builds no list of references and
+ * looks nothing up (fmus/common/slave.py).
+ *
  * The slave: resources/uuv_cosim_fast_path.txt names the module whose
  * take_made_instance() returns the instance pythonfmu made last on this thread
  * (fmus/common/fmi2_export.py); it is taken right after fmi2Instantiate and fmi2Reset
@@ -24,10 +29,22 @@
 
 enum { fmi2OK = 0, fmi2Discard = 2, fmi2Fatal = 4, fmi2LastSuccessfulTime = 2 };
 
+/* The slave's whole read (real_reader) or write (real_writer) of one list of value
+ * references, asked for once per list: a host gets and sets the same lists every step. */
+typedef struct {
+    size_t n;
+    fmi2ValueReference *vr;     /* the list (a copy) */
+    PyObj function;             /* owned; NULL: the slave has none (through get_real / set_real) */
+} mover;
+
+enum { MOVERS_KEPT = 16 };      /* lists per instance and direction; more go through get_real / set_real */
+
 /* What the host holds: pythonfmu's instance and, when the direct path is on, the slave. */
 typedef struct {
     fmi2Component real;
     PyObj slave, log_queue;     /* owned references; slave NULL: everything through pythonfmu */
+    mover readers[MOVERS_KEPT], writers[MOVERS_KEPT];
+    int n_readers, n_writers;
     fmi2Real last_successful_time;
     int fatal;                  /* a Python exception ended the instance */
     fmi2CallbackLogger logger;
@@ -41,13 +58,14 @@ static struct {
     PyObj (*import)(const char *), (*get_attr)(PyObj, const char *), (*call_method)(PyObj, PyObj, ...),
         (*call_object)(PyObj, PyObj), (*list_new)(ssize_t), (*list_get)(PyObj, ssize_t),
         (*from_index)(size_t), (*from_double)(double), (*error_occurred)(void), (*to_str)(PyObj),
-        (*intern)(const char *), (*vectorcall_method)(PyObj, PyObj const *, size_t, PyObj);
+        (*intern)(const char *), (*vectorcall_method)(PyObj, PyObj const *, size_t, PyObj),
+        (*vectorcall)(PyObj, PyObj const *, size_t, PyObj), (*call_function)(PyObj, ...);
     int (*list_set)(PyObj, ssize_t, PyObj), (*is_true)(PyObj);
     ssize_t (*list_size)(PyObj);
     double (*as_double)(PyObj);
     void (*fetch)(PyObj *, PyObj *, PyObj *), (*clear_error)(void), (*decref)(PyObj);
     const char *(*utf8)(PyObj);
-    PyObj none, get_real, set_real, do_step, log_queue;
+    PyObj none, get_real, set_real, do_step, log_queue, real_reader, real_writer;
     char module[256];           /* of take_made_instance; "": no direct path */
 } fast;
 
@@ -74,18 +92,22 @@ static void set_up_fast_path(const char *resources) {
     RESOLVE(fetch, "PyErr_Fetch") RESOLVE(clear_error, "PyErr_Clear") RESOLVE(to_str, "PyObject_Str")
     RESOLVE(utf8, "PyUnicode_AsUTF8") RESOLVE(decref, "Py_DecRef") RESOLVE(intern, "PyUnicode_InternFromString")
     RESOLVE(none, "_Py_NoneStruct")
+    RESOLVE(call_function, "PyObject_CallFunctionObjArgs")
     RESOLVE(vectorcall_method, "PyObject_VectorcallMethod") /* 3.9 and newer; else call_method */
+    RESOLVE(vectorcall, "PyObject_Vectorcall")              /* 3.9 and newer; else call_function */
 #undef RESOLVE
     if (!(fast.ensure && fast.release && fast.import && fast.get_attr && fast.call_method && fast.call_object &&
           fast.list_new && fast.list_get && fast.list_set && fast.list_size && fast.from_index &&
           fast.from_double && fast.as_double && fast.is_true && fast.error_occurred && fast.fetch &&
-          fast.clear_error && fast.to_str && fast.utf8 && fast.decref && fast.intern && fast.none)) {
+          fast.clear_error && fast.to_str && fast.utf8 && fast.decref && fast.intern && fast.none &&
+          fast.call_function)) {
         fast.module[0] = '\0';
         return;
     }
     int gil = fast.ensure();
     if (!(fast.get_real = fast.intern("get_real")) || !(fast.set_real = fast.intern("set_real")) ||
-        !(fast.do_step = fast.intern("do_step")) || !(fast.log_queue = fast.intern("_get_log_queue"))) {
+        !(fast.do_step = fast.intern("do_step")) || !(fast.log_queue = fast.intern("_get_log_queue")) ||
+        !(fast.real_reader = fast.intern("real_reader")) || !(fast.real_writer = fast.intern("real_writer"))) {
         fast.clear_error();
         fast.module[0] = '\0';
     }
@@ -100,7 +122,23 @@ static PyObj call(PyObj slave, PyObj name, PyObj first, PyObj second) {
     return fast.call_method(slave, name, first, second, NULL);
 }
 
+/* function(first) or function(): by vectorcall where the interpreter has it. */
+static PyObj call_with(PyObj function, PyObj first) {
+    if (fast.vectorcall) return fast.vectorcall(function, &first, first ? 1 : 0, NULL);
+    return fast.call_function(function, first, NULL);
+}
+
+static void drop_movers(mover *kept, int *count) {
+    for (int i = 0; i < *count; i++) {
+        if (kept[i].function) fast.decref(kept[i].function);
+        free(kept[i].vr);
+    }
+    *count = 0;
+}
+
 static void drop_slave(instance *x) {
+    drop_movers(x->readers, &x->n_readers);
+    drop_movers(x->writers, &x->n_writers);
     if (x->slave) fast.decref(x->slave);
     if (x->log_queue) fast.decref(x->log_queue);
     x->slave = x->log_queue = NULL;
@@ -174,10 +212,39 @@ static PyObj references(const fmi2ValueReference vr[], size_t n) {
     return list;
 }
 
+/* The slave's mover for vr[0..n-1] (slave.real_reader(refs) or real_writer(refs), by
+ * ``make``), asked for once per list and kept; NULL when there is none for the list (no
+ * room, or the slave made none: the call then goes through get_real / set_real, whose
+ * exception, if any, names the fault). */
+static PyObj mover_for(instance *x, mover *kept, int *count, PyObj make, const fmi2ValueReference vr[], size_t n) {
+    PyObj refs, made;
+    fmi2ValueReference *copy;
+    for (int i = 0; i < *count; i++)
+        if (kept[i].n == n && !memcmp(kept[i].vr, vr, n * sizeof *vr)) return kept[i].function;
+    if (*count >= MOVERS_KEPT || !(refs = references(vr, n))) {
+        if (fast.error_occurred()) fast.clear_error();
+        return NULL;
+    }
+    made = call(x->slave, make, refs, NULL);
+    fast.decref(refs);
+    if (!made) fast.clear_error(); /* kept as none: get_real / set_real then tell what is wrong */
+    if (made == fast.none) fast.decref(made), made = NULL;
+    if (!(copy = malloc(n * sizeof *vr + 1))) {
+        if (made) fast.decref(made);
+        return NULL;
+    }
+    memcpy(copy, vr, n * sizeof *vr);
+    kept[*count].n = n, kept[*count].vr = copy, kept[*count].function = made;
+    (*count)++;
+    return made;
+}
+
 static fmi2Status direct_get_real(instance *x, const fmi2ValueReference vr[], size_t n, fmi2Real v[]) {
     fmi2Status status = fmi2OK;
     int gil = fast.ensure(), pending;
-    PyObj refs = references(vr, n), got = refs ? call(x->slave, fast.get_real, refs, NULL) : NULL;
+    PyObj reader = mover_for(x, x->readers, &x->n_readers, fast.real_reader, vr, n), refs = NULL, got;
+    if (reader) got = call_with(reader, NULL);
+    else got = (refs = references(vr, n)) ? call(x->slave, fast.get_real, refs, NULL) : NULL;
     if (refs) fast.decref(refs);
     if (!got) status = python_failed(x, "getReal");
     for (size_t i = 0; got && i < n; i++) {
@@ -198,14 +265,16 @@ static fmi2Status direct_get_real(instance *x, const fmi2ValueReference vr[], si
 static fmi2Status direct_set_real(instance *x, const fmi2ValueReference vr[], size_t n, const fmi2Real v[]) {
     fmi2Status status = fmi2OK;
     int gil = fast.ensure(), pending;
-    PyObj refs = references(vr, n), values = refs ? fast.list_new((ssize_t)n) : NULL, done = NULL, item;
+    PyObj writer = mover_for(x, x->writers, &x->n_writers, fast.real_writer, vr, n),
+          refs = writer ? NULL : references(vr, n), values = writer || refs ? fast.list_new((ssize_t)n) : NULL,
+          done = NULL, item;
     for (size_t i = 0; values && i < n; i++) {
         if (!(item = fast.from_double(v[i])) || fast.list_set(values, (ssize_t)i, item) != 0) {
             fast.decref(values);
             values = NULL;
         }
     }
-    if (values) done = call(x->slave, fast.set_real, refs, values);
+    if (values) done = writer ? call_with(writer, values) : call(x->slave, fast.set_real, refs, values);
     if (!done) status = python_failed(x, "setReal");
     else fast.decref(done);
     if (values) fast.decref(values);

@@ -136,7 +136,7 @@ class BlockSlave:
         The exchange gets and sets the same references every step, and the libraries' own
         loops call a getter and check a type per variable and call: the exporters' getter and
         setter (:func:`real_getter`, :func:`real_setter`) make, once per list of references,
-        one function that moves them all (:meth:`_reader`, :meth:`_writer`)."""
+        one function that moves them all (:meth:`real_reader`, :meth:`real_writer`)."""
         reals = {vr: v for vr, v in self.vars.items() if isinstance(v, real_type)}
         self._real_get = {vr: v.getter for vr, v in reals.items()}
         self._real_set = {vr: v.setter for vr, v in reals.items() if v.setter is not None}
@@ -153,33 +153,49 @@ class BlockSlave:
             functions[key] = function
         return function
 
-    def _reader(self, vrs):
-        """A function of no arguments: the values of ``vrs`` as a list of floats; None if one is not a Real."""
+    # A read or write of a list of Real values, whole: what the exporters' getter and setter
+    # do for the list, and what uuv-cosim's loader (cosim/fmu/loader_fast.h) calls instead of
+    # get_real and set_real once it has one for a list (it asks once per list, by these names).
+    def real_reader(self, vrs):
+        """A function of no arguments that returns the values of ``vrs`` as a list, as the
+        getter does (after :meth:`before_get`'s check, stale outputs brought up to date);
+        None if one of ``vrs`` is not a Real."""
         if not all(vr in self._real_get for vr in vrs):
             return None
         store, names = self._kept_together(vrs)
         if store is None:
             getters = [self._real_get[vr] for vr in vrs]
-            return lambda: [float(getter()) for getter in getters]
+            gather = lambda _: [float(getter()) for getter in getters]  # noqa: E731
+        elif len(names) == 1:
+            gather = lambda store, name=names[0]: (store[name],)  # noqa: E731
+        else:
+            gather = operator.itemgetter(*names)
+
         # the values as kept (floats; a parameter may be an int): the C side reads each with
         # PyFloat_AsDouble, which takes either
-        if len(names) == 1:
-            return lambda name=names[0]: [store[name]]
-        gather = operator.itemgetter(*names)
-        return lambda: list(gather(store))
+        def read():
+            if self._stale or self.failure is not None:
+                self.before_get()
+            return list(gather(store))
+        return read
 
-    def _writer(self, vrs):
-        """A function of the values of ``vrs`` that sets them; None if one cannot be set as a Real."""
+    def real_writer(self, vrs):
+        """A function of the values of ``vrs`` that sets them, as the setter does (the outputs
+        are then stale); None if one of ``vrs`` cannot be set as a Real."""
         if not all(vr in self._real_set for vr in vrs):
             return None
         store, names = self._kept_together(vrs)
         if store is not None:
-            return lambda values: store.update(zip(names, values))
+            def write(values):
+                store.update(zip(names, values))
+                self._stale = True
+            return write
         setters = [self._real_set[vr] for vr in vrs]
 
         def set_each(values):
             for setter, value in zip(setters, values):
                 setter(value)
+            self._stale = True
         return set_each
 
     def _kept_together(self, vrs):
@@ -314,27 +330,28 @@ class BlockSlave:
 # The exporters' getters and setters, made from their library's own (unbound) ones: the
 # library calls them by its names (get_real, get_float64, set_int32, ...).
 def real_getter(library_get):
-    """A getter of the Real values of ``vrs`` by the function :meth:`BlockSlave._reader` makes
-    for them; by ``library_get(self, vrs)`` (the library's own getter) for a list with a
-    reference that is not a Real, so that its error names it."""
+    """A getter of the Real values of ``vrs`` by the function :meth:`BlockSlave.real_reader`
+    makes for them; by ``library_get(self, vrs)`` (the library's own getter) for a list with
+    a reference that is not a Real, so that its error names it."""
     def get(self, vrs):
+        key = tuple(vrs)
+        reader = self._readers.get(key) or self._made(self._readers, key, self.real_reader)
+        if reader is not None:
+            return reader()
         if self._stale or self.failure is not None:
             self.before_get()
-        key = tuple(vrs)
-        reader = self._readers.get(key) or self._made(self._readers, key, self._reader)
-        return library_get(self, vrs) if reader is None else reader()
+        return library_get(self, vrs)
     return get
 
 
 def real_setter(library_set):
-    """A setter of Real values, as :func:`real_getter` gets them (:meth:`BlockSlave._writer`)."""
+    """A setter of Real values, as :func:`real_getter` gets them (:meth:`BlockSlave.real_writer`)."""
     def set_values(self, vrs, values):
         key = tuple(vrs)
-        writer = self._writers.get(key) or self._made(self._writers, key, self._writer)
-        if writer is None:
-            library_set(self, vrs, values)
-        else:
-            writer(values)
+        writer = self._writers.get(key) or self._made(self._writers, key, self.real_writer)
+        if writer is not None:
+            return writer(values)
+        library_set(self, vrs, values)
         self._stale = True
     return set_values
 

@@ -33,7 +33,7 @@ def run_master(ssp):
 
 
 def run_pure_models():
-    """The same closed loop, in the Gauss-Seidel order, with the numpy models."""
+    """The same closed loop, in the Gauss-Seidel order, on the block models themselves."""
     vehicle, fins, sensors, controller = Vehicle(), QuasiSteadyFins(), Sensors(), Controller()
     water = Current()  # the environment block: still water, as in the .ssp
     steps = int(round(STOP_TIME / STEP))

@@ -33,6 +33,7 @@ THRUST_NAMES = tuple(f"thrust_{fin}" for fin in FIN_NAMES)
 LIFT_NAMES = tuple(f"lift_{fin}" for fin in FIN_NAMES)
 STROKE_BIAS_NAMES = tuple(f"Phi_bias_{fin}" for fin in FIN_NAMES)
 CURVATURE_NAMES = tuple(f"kappa_{fin}" for fin in FIN_NAMES)
+BODY_FORCE_NAMES = ("X", "Y", "Z", "K", "M", "N")
 
 
 def thrust_law_coefficients(T_rev, T_balance, kappa_balance, T_fwd):
@@ -62,8 +63,10 @@ def zero_thrust_curvature(a, b, c):
 
 
 def clip(value, low, high):
-    """value limited to [low, high]."""
-    return min(high, max(low, value))
+    """value limited to [low, high]: min(high, max(low, value)), NaN and signed zeros alike,
+    without the two builtin calls (eight commands a step)."""
+    value = value if value > low else low
+    return value if value < high else high
 
 
 class QuasiSteadyFins:
@@ -88,8 +91,8 @@ class QuasiSteadyFins:
     def saturate(self, stroke_bias, curvature):
         """Commands clipped to the hardware range: |Phi| <= Phi_max (deg), kappa in [0, 1]."""
         limit = self.params["Phi_max"]
-        return (tuple(clip(float(phi), -limit, limit) for phi in stroke_bias),
-                tuple(clip(float(kappa), 0.0, 1.0) for kappa in curvature))
+        return (tuple([clip(float(phi), -limit, limit) for phi in stroke_bias]),
+                tuple([clip(float(kappa), 0.0, 1.0) for kappa in curvature]))
 
     def still_water_thrust(self, curvature):
         """f_T0(kappa), N, of one fin at curvature kappa (the rebuilt eq. 6)."""
@@ -101,7 +104,8 @@ class QuasiSteadyFins:
         phi, kappa = self.saturate(stroke_bias, curvature)
         flow = self.params["thrust_flow_slope"] * U
         k_lift = self.params["k_lift"]
-        return tuple(self.still_water_thrust(k) + flow for k in kappa), tuple(k_lift * f for f in phi)
+        thrust = self.still_water_thrust
+        return tuple([thrust(k) + flow for k in kappa]), tuple([k_lift * f for f in phi])
 
     def body_forces(self, thrust, lift):
         """tau = [X Y Z K M N] about the body origin from per-fin thrust and lift:
@@ -127,5 +131,5 @@ class QuasiSteadyFins:
         for thrust_name, lift_name, fin_thrust, fin_lift in zip(THRUST_NAMES, LIFT_NAMES, thrust, lift):
             out[thrust_name] = float(fin_thrust)
             out[lift_name] = float(fin_lift)
-        out.update({name: float(value) for name, value in zip(("X", "Y", "Z", "K", "M", "N"), tau)})
+        out.update(zip(BODY_FORCE_NAMES, map(float, tau)))
         return out

@@ -80,14 +80,14 @@ class Sensors:
     def measure_gyro(self, omega):
         p = self.params
         noise = self._noise("gyro", p["gyro_noise_density"], 3)
-        return tuple(quantize(x + p["gyro_bias"] + n, p["gyro_resolution"], p["gyro_range"])
-                     for x, n in zip(omega, noise))
+        bias, resolution, full_range = p["gyro_bias"], p["gyro_resolution"], p["gyro_range"]
+        return tuple([quantize(x + bias + n, resolution, full_range) for x, n in zip(omega, noise)])
 
     def measure_accel(self, specific_force):
         p = self.params
         noise = self._noise("accel", p["accel_noise_density"], 3)
-        return tuple(quantize(x + p["accel_bias"] + n, p["accel_resolution"], p["accel_range"])
-                     for x, n in zip(specific_force, noise))
+        bias, resolution, full_range = p["accel_bias"], p["accel_resolution"], p["accel_range"]
+        return tuple([quantize(x + bias + n, resolution, full_range) for x, n in zip(specific_force, noise)])
 
     def measure_heading(self, psi):
         p = self.params
@@ -118,5 +118,4 @@ class Sensors:
             self.held["heading"] = self.measure_heading(truth["psi"])
         if self._due("depth", t):
             self.held["depth_m"] = self.measure_depth(truth["depth"])
-        self.held = {k: float(v) for k, v in self.held.items()}
-        return dict(self.held)
+        return dict(self.held)  # floats: quantize and atan2 make nothing else

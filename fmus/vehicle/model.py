@@ -199,15 +199,17 @@ class Vehicle:
         n = max(1, math.ceil(dt / self.h_max - 1e-9))
         h = dt / n
         x = [float(value) for value in (*self.eta, *self.nu)]  # numpy scalars set from outside would be slow
-        rhs = self._rhs
+        rhs, cos = self._rhs, math.cos
+        half, sixth = 0.5 * h, h / 6.0  # as the products 0.5 * h * k and (h / 6.0) * (...) round them
         for i in range(n):
             try:
                 k1 = rhs(x, tau, current)
-                k2 = rhs([xi + 0.5 * h * ki for xi, ki in zip(x, k1)], tau, current)
-                k3 = rhs([xi + 0.5 * h * ki for xi, ki in zip(x, k2)], tau, current)
+                k2 = rhs([xi + half * ki for xi, ki in zip(x, k1)], tau, current)
+                k3 = rhs([xi + half * ki for xi, ki in zip(x, k2)], tau, current)
                 k4 = rhs([xi + h * ki for xi, ki in zip(x, k3)], tau, current)
-                new = [xi + (h / 6.0) * (a + 2.0 * b + 2.0 * c + d) for xi, a, b, c, d in zip(x, k1, k2, k3, k4)]
-                if math.cos(new[4]) * math.cos(x[4]) <= 0.0 or abs(math.cos(new[4])) < marine.GIMBAL_LOCK_COS:
+                new = [xi + sixth * (a + 2.0 * b + 2.0 * c + d) for xi, a, b, c, d in zip(x, k1, k2, k3, k4)]
+                cos_theta = cos(new[4])
+                if cos_theta * cos(x[4]) <= 0.0 or abs(cos_theta) < marine.GIMBAL_LOCK_COS:
                     raise marine.GimbalLockError(
                         f"pitch theta reaches +-90 deg ({math.degrees(x[4]):.2f} -> {math.degrees(new[4]):.2f} deg): "
                         "the Euler-angle kinematics eta' = J(eta) nu are singular there")

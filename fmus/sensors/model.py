@@ -71,7 +71,7 @@ class Sensors:
             return (0.0,) * count
         sigma = density * math.sqrt(1.0 / (2.0 * self.params[PERIOD_NAMES[channel]]))
         gauss = self.rng[channel].gauss
-        return tuple(gauss(0.0, sigma) for _ in range(count))
+        return tuple([gauss(0.0, sigma) for _ in range(count)])
 
     def _due(self, channel, t):
         """True when ``t`` is at or past the channel's next sample instant."""

@@ -24,11 +24,18 @@ FORCE_NAMES = ("X", "Y", "Z", "K", "M", "N")
 STILL_WATER = (0.0, 0.0, 0.0)
 
 
+def _diagonal(matrix):
+    """The diagonal of a diagonal matrix, as floats; None if an entry off it is not zero."""
+    if all(value == 0.0 for i, row in enumerate(matrix) for j, value in enumerate(row) if i != j):
+        return tuple(float(row[i]) for i, row in enumerate(matrix))
+    return None
+
+
 def _product(matrix):
     """v -> matrix @ v on plain floats, as a function: entrywise for a diagonal matrix (the
     paper's M_RB and M, whose origin is the CG), over each row's non-zero entries otherwise."""
-    if all(value == 0.0 for i, row in enumerate(matrix) for j, value in enumerate(row) if i != j):
-        diagonal = [float(row[i]) for i, row in enumerate(matrix)]
+    diagonal = _diagonal(matrix)
+    if diagonal is not None:
         return lambda v: list(map(operator.mul, diagonal, v))
     rows = [[(j, float(value)) for j, value in enumerate(row) if value != 0.0] for row in matrix]
     return lambda v: [sum(m * v[j] for j, m in row) for row in rows]
@@ -68,6 +75,8 @@ class Vehicle:
         self._M_RB_times = _product(self.M_RB)
         self._M_A = [self.M_A[i][i] for i in range(6)]
         self._M_inv_times = _product(self.M_inv)
+        # _rhs applies diagonal ones entrywise itself, as _product does, without a call
+        self._M_RB_diagonal, self._M_inv_diagonal = _diagonal(self.M_RB), _diagonal(self.M_inv)
         self._D_linear = list(self.D_linear)
         self._D_quadratic = list(self.D_quadratic)
         # the restoring forces' weight and moment arms
@@ -145,7 +154,11 @@ class Vehicle:
         else:  # still water
             ur, vr, wr = u, v, w
             rate0 = rate1 = rate2 = 0.0
-        a0, a1, a2, b0, b1, b2 = self._M_RB_times((u, v, w, p, q, r))
+        M_RB = self._M_RB_diagonal
+        if M_RB is None:
+            a0, a1, a2, b0, b1, b2 = self._M_RB_times((u, v, w, p, q, r))
+        else:
+            a0, a1, a2, b0, b1, b2 = M_RB[0] * u, M_RB[1] * v, M_RB[2] * w, M_RB[3] * p, M_RB[4] * q, M_RB[5] * r
         # C_RB(nu) nu = [omega x a, v x a + omega x b], plus C_A(nu_r) nu_r's angular-velocity block
         f0, f1, f2 = q * a2 - r * a1, r * a0 - p * a2, p * a1 - q * a0
         f3 = v * a2 - w * a1 + q * b2 - r * b1
@@ -170,13 +183,17 @@ class Vehicle:
         net, gy, gz, gx = self._restoring  # W - B, yg W - yb B, zg W - zb B, xg W - xb B
         t0, t1, t2, t3, t4, t5 = tau
         # tau - C nu - D(nu_r) nu_r - g(eta) + M_A nu_c_dot
-        derivative += self._M_inv_times((
-            t0 - f0 - (DL0 + DQ0 * abs(ur)) * ur - net * sth + rate0,
-            t1 - f1 - (DL1 + DQ1 * abs(vr)) * vr - -net * cth * sphi + rate1,
-            t2 - f2 - (DL2 + DQ2 * abs(wr)) * wr - -net * cth * cphi + rate2,
-            t3 - f3 - (DL3 + DQ3 * abs(p)) * p - (-gy * cth * cphi + gz * cth * sphi),
-            t4 - f4 - (DL4 + DQ4 * abs(q)) * q - (gz * sth + gx * cth * cphi),
-            t5 - f5 - (DL5 + DQ5 * abs(r)) * r - (-gx * cth * sphi - gy * sth)))
+        e0 = t0 - f0 - (DL0 + DQ0 * abs(ur)) * ur - net * sth + rate0
+        e1 = t1 - f1 - (DL1 + DQ1 * abs(vr)) * vr - -net * cth * sphi + rate1
+        e2 = t2 - f2 - (DL2 + DQ2 * abs(wr)) * wr - -net * cth * cphi + rate2
+        e3 = t3 - f3 - (DL3 + DQ3 * abs(p)) * p - (-gy * cth * cphi + gz * cth * sphi)
+        e4 = t4 - f4 - (DL4 + DQ4 * abs(q)) * q - (gz * sth + gx * cth * cphi)
+        e5 = t5 - f5 - (DL5 + DQ5 * abs(r)) * r - (-gx * cth * sphi - gy * sth)
+        M_inv = self._M_inv_diagonal
+        if M_inv is None:
+            derivative += self._M_inv_times((e0, e1, e2, e3, e4, e5))
+        else:
+            derivative += (M_inv[0] * e0, M_inv[1] * e1, M_inv[2] * e2, M_inv[3] * e3, M_inv[4] * e4, M_inv[5] * e5)
         return derivative
 
     # -- integration -------------------------------------------------------

@@ -156,15 +156,19 @@ execution.initialize()
 execution.run(0.05, 0.01)
 fmu = execution.slaves["vehicle"].fmu
 print(fmu.getRealStatus(fmi2LastSuccessfulTime))
+import gc, weakref
+gc.disable()  # what reset drops is freed at once, not by a collection (no reference cycle)
+old = weakref.ref(next(o for o in gc.get_objects() if type(o).__name__ == "UuvVehicle"))
 fmu.reset()  # the direct calls go to the slave pythonfmu makes anew
 print(fmu.getRealStatus(fmi2LastSuccessfulTime))
+print(float(old() is None))
 """
 
 
 def test_the_loaders_direct_calls_give_what_pythonfmus_give(built, tmp_path):
     """getReal, setReal and doStep straight to the block slaves (loader_fast.h) or through
-    pythonfmu's C++ (UUV_COSIM_FAST_PATH=0): the same run to the bit, and the time of the
-    last completed step."""
+    pythonfmu's C++ (UUV_COSIM_FAST_PATH=0): the same run to the bit, the time of the
+    last completed step, and the slave a reset replaces freed with what the loader kept of it."""
     ssp, _ = built
     printed = {}
     for direct in ("1", "0"):
@@ -176,6 +180,7 @@ def test_the_loaders_direct_calls_give_what_pythonfmus_give(built, tmp_path):
     assert (tmp_path / "1").read_bytes() == (tmp_path / "0").read_bytes()
     assert printed["1"][0] == pytest.approx(0.05, abs=1e-12) and printed["1"][1] == 0.0
     assert printed["0"][0] == pytest.approx(0.05, abs=1e-12)
+    assert printed["1"][2] == printed["0"][2] == 1.0
 
 
 @pytest.mark.parametrize("preload", [False, True], ids=["clean", "LD_PRELOAD"])

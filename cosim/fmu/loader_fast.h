@@ -220,7 +220,7 @@ static PyObj mover_for(instance *x, mover *kept, int *count, PyObj make, const f
     PyObj refs, made;
     fmi2ValueReference *copy;
     for (int i = 0; i < *count; i++)
-        if (kept[i].n == n && !memcmp(kept[i].vr, vr, n * sizeof *vr)) return kept[i].function;
+        if (kept[i].n == n && (!n || !memcmp(kept[i].vr, vr, n * sizeof *vr))) return kept[i].function;
     if (*count >= MOVERS_KEPT || !(refs = references(vr, n))) {
         if (fast.error_occurred()) fast.clear_error();
         return NULL;
@@ -233,7 +233,7 @@ static PyObj mover_for(instance *x, mover *kept, int *count, PyObj make, const f
         if (made) fast.decref(made);
         return NULL;
     }
-    memcpy(copy, vr, n * sizeof *vr);
+    if (n) memcpy(copy, vr, n * sizeof *vr); /* vr may be NULL when n is 0 */
     kept[*count].n = n, kept[*count].vr = copy, kept[*count].function = made;
     (*count)++;
     return made;

@@ -28,10 +28,11 @@ PARAMETER_CAUSALITIES = ("parameter", "calculatedParameter")
 
 class _Binding:
     """One component's part of the exchange, bound once after instantiation: its checked
-    FMI functions (:meth:`cosim.master.slaves.Slave.transfer`, ``stepper``), value-reference and value
-    buffers (the output buffer is the component's own part of the slots), and where its
-    inputs come from (``gather(slots)``). ``current``: the slots hold what a getReal of
-    the outputs would return now (no input set and no step since they were read);
+    FMI functions (:meth:`cosim.master.slaves.Slave.transfer`, ``stepper``), value-reference
+    and value buffers (the output buffer is the component's own part of the slots), and
+    where its inputs come from (``gather(view)``, ``view`` the slots as a memoryview).
+    ``current``: the slots hold what a getReal of the outputs would return now (no input
+    set and no step since they were read);
     ``settings`` counts the values the master set on it other than by the exchange
     (parameters, unconnected inputs), so that a reader knows when to read them again."""
     __slots__ = ("get", "set", "step", "out_vrs", "out_values", "out_view", "n_out", "first", "last",

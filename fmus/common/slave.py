@@ -33,6 +33,7 @@ import hashlib
 import math
 import operator
 import uuid
+import weakref
 from dataclasses import dataclass, field
 from typing import Tuple
 from xml.etree.ElementTree import Element, SubElement
@@ -171,11 +172,14 @@ class BlockSlave:
         else:
             gather = operator.itemgetter(*names)
 
+        instance = weakref.ref(self)  # kept by the instance: no reference cycle through it
+
         # the values as kept (floats; a parameter may be an int): the C side reads each with
         # PyFloat_AsDouble, which takes either
         def read():
-            if self._stale or self.failure is not None:
-                self.before_get()
+            slave = instance()
+            if slave._stale or slave.failure is not None:
+                slave.before_get()
             return list(gather(store))
         return read
 
@@ -185,17 +189,18 @@ class BlockSlave:
         if not all(vr in self._real_set for vr in vrs):
             return None
         store, names = self._kept_together(vrs)
+        instance = weakref.ref(self)  # as in real_reader
         if store is not None:
             def write(values):
                 store.update(zip(names, values))
-                self._stale = True
+                instance()._stale = True
             return write
         setters = [self._real_set[vr] for vr in vrs]
 
         def set_each(values):
             for setter, value in zip(setters, values):
                 setter(value)
-            self._stale = True
+            instance()._stale = True
         return set_each
 
     def _kept_together(self, vrs):

@@ -4,13 +4,14 @@ with its goal, the machine's core count and its load before and after.
 Whole-process rows run their commands in turn (A, B, A, B, ...) after one warm-up round
 that is not counted (it compiles the bytecode, fills the build cache and the page cache),
 and give the median of --repeat rounds; the closed-loop rows run benchmarks/closed_loop_dive.py's
-three cases in this process, in turn, and give their medians. The children run on this
+four cases in this process, in turn, and the outputs rows benchmarks/write_outputs.py's three, and
+give their medians. The children run on this
 tree's sources (PYTHONPATH), with bytecode written to a folder of their own (an installed
 package has its bytecode; PYTHONDONTWRITEBYTECODE is dropped) and a build cache of their
 own (UUV_COSIM_CACHE). The machine's speed drifts, so only a row's ratio says much.
 
 Usage: python benchmarks/table.py [--repeat N] [--only ROW,...] [--skip ROW,...]
-rows: start, run, ssp, loop, paper, montecarlo, sweep, cache
+rows: start, run, ssp, loop, outputs, paper, montecarlo, sweep, cache
 """
 import argparse
 import os
@@ -28,11 +29,12 @@ ROOT = HERE.parent
 sys.path[:0] = [str(HERE), str(ROOT)]  # closed_loop_dive, and cosim from this tree
 
 import closed_loop_dive  # noqa: E402
+import write_outputs  # noqa: E402
 
 import cosim  # noqa: E402
 from cosim.system.cache import CACHE_VARIABLE, cached_build  # noqa: E402
 
-ROWS = ("start", "run", "ssp", "loop", "paper", "montecarlo", "sweep", "cache")
+ROWS = ("start", "run", "ssp", "loop", "outputs", "paper", "montecarlo", "sweep", "cache")
 SWEEP_SPEC = """scenario = "dive"
 stop_time = 30.0
 metrics = ["dive: time to 90 % of z_com"]
@@ -159,6 +161,16 @@ def loop_rows(children, repeat, ssp):
             ("real-time factor of that 60 s dive through the FMUs (a)", f"{stop / a:.1f}x", "", ">= 60x"),
             _ratio_row("a / the same models in one Python loop (a/c)", a, c, "<= 1.6"),
             _ratio_row("a / the FMUs' block slaves without FMI, same master rules (a/p)", a, p, "")]
+
+
+def outputs_rows(children, repeat, ssp):
+    """In this process (benchmarks/write_outputs.py): the dive's CSV against numpy.savetxt, its PNG."""
+    with tempfile.TemporaryDirectory(dir=children.scratch) as folder:
+        got = write_outputs.measure(write_outputs.dive_result(ssp), folder, repeat)
+    return [_ratio_row("the dive's CSV (every signal, 6001 rows) / `numpy.savetxt` of the same values",
+                       got["csv"], got["savetxt"], "<= 1"),
+            ("the dive's PNG, matplotlib imported before (as the run's figure process has it)",
+             f"{got['png']:.3f} s", "", "<= 0.2 s")]
 
 
 def paper_rows(children, repeat, ssp):

@@ -4,11 +4,11 @@ with its goal, the machine's core count and its load before and after.
 Whole-process rows run their commands in turn (A, B, A, B, ...) after one warm-up round
 that is not counted (it compiles the bytecode, fills the build cache and the page cache),
 and give the median of --repeat rounds; the closed-loop rows run benchmarks/closed_loop_dive.py's
-four cases in this process, in turn, and the outputs rows benchmarks/write_outputs.py's three, and
-give their medians. The children run on this
-tree's sources (PYTHONPATH), with bytecode written to a folder of their own (an installed
-package has its bytecode; PYTHONDONTWRITEBYTECODE is dropped) and a build cache of their
-own (UUV_COSIM_CACHE). The machine's speed drifts, so only a row's ratio says much.
+four cases, and the outputs rows benchmarks/write_outputs.py's three, in this process, in
+turn, and give their medians. The children run on this tree's sources (PYTHONPATH), with
+bytecode written to a folder of their own (an installed package has its bytecode;
+PYTHONDONTWRITEBYTECODE is dropped) and a build cache of their own (UUV_COSIM_CACHE). The
+machine's speed drifts, so only a row's ratio says much.
 
 Usage: python benchmarks/table.py [--repeat N] [--only ROW,...] [--skip ROW,...]
 rows: start, run, ssp, loop, outputs, paper, montecarlo, sweep, cache

@@ -1,6 +1,7 @@
 """Slave of the cycle-averaged fins (model in ``model.py``)."""
 from ..common.slave import BlockSlave, Port
 from .model import (
+    BODY_FORCE_NAMES,
     CURVATURE_NAMES,
     FIN_NAMES,
     SPECS,
@@ -29,7 +30,7 @@ FIN_OUTPUTS = tuple(
          depends_on=(f"Phi_bias_{fin}",)) for fin in FIN_NAMES)
 BODY_OUTPUTS = tuple(Port(name, unit, f"sum of fin forces/moments {name} about the body origin, body axes",
                           depends_on=INPUT_NAMES)
-                     for name, unit in zip(("X", "Y", "Z", "K", "M", "N"), ("N", "N", "N", "N.m", "N.m", "N.m")))
+                     for name, unit in zip(BODY_FORCE_NAMES, ("N", "N", "N", "N.m", "N.m", "N.m")))
 
 
 class FinsSlave(BlockSlave):

@@ -25,6 +25,9 @@ from .pool import started_pool
 from .run_setup import run_scenario
 
 DASK_TIMEOUT = 10.0  # s, to connect to a scheduler
+# the client's loggers that print a lost scheduler's tracebacks (reconnection attempts; the
+# batched comm's INFO "Batched Comm Closed" with its traceback): quiet while a sweep's client is open
+QUIET_LOGS = ("distributed.client", "distributed.batched")
 
 
 class Runner:
@@ -163,9 +166,9 @@ def _pool_task(task):
 @contextmanager
 def dask_connection(client, name):
     """The dask.distributed Client to run on (or None): a scheduler address is connected
-    to here, before anything is written, and closed at the end; the log of a client
-    opened here is kept quiet (its reconnection tracebacks), as a lost scheduler is
-    said in one line (:class:`ClusterLost`)."""
+    to here, before anything is written, and closed at the end; the logs of a client
+    opened here are kept quiet (:data:`QUIET_LOGS`), as a lost scheduler is said in one
+    line (:class:`ClusterLost`)."""
     if not isinstance(client, str):
         yield client
         return
@@ -173,18 +176,20 @@ def dask_connection(client, name):
         from distributed import Client
     except ImportError:
         raise SweepError(f"{name}: a Dask cluster needs dask.distributed: pip install \"uuv-cosim[dask]\"") from None
-    log = logging.getLogger("distributed.client")
-    level = log.level
+    logs = [logging.getLogger(logger) for logger in QUIET_LOGS]
+    levels = [log.level for log in logs]
     try:
         opened = Client(client, timeout=DASK_TIMEOUT)
     except (OSError, ValueError, TypeError) as error:
         raise SweepError(f"{name} {client}: cannot reach the scheduler ({error})") from None
-    log.setLevel(logging.CRITICAL)
+    for log in logs:
+        log.setLevel(logging.CRITICAL)
     try:
         yield opened
     finally:
         opened.close()
-        log.setLevel(level)
+        for log, level in zip(logs, levels):
+            log.setLevel(level)
 
 
 class ClusterLost(Exception):

@@ -78,3 +78,28 @@ def test_a_data_file_that_cannot_be_written_ends_the_child_and_leaves_no_part_fi
     assert sorted(p.name for p in (tmp_path / "out").iterdir()) == []
     assert files["png"].parent != tmp_path / "out" and files["png"].read_bytes()[:4] == b"\x89PNG"
     assert "No space left on device" in result.write_error
+
+
+def test_a_sweep_draws_its_plots_in_the_child_the_same_as_in_its_own_process(tmp_path):
+    spec = tmp_path / "grid.toml"
+    short_dive = ROOT / "tests" / "data" / "short_dive.toml"
+    spec.write_text(f'scenario = {str(short_dive)!r}\nmetrics = ["depth at 1.5-2 s"]\n\n'
+                    '[grid]\n"controller.K_z" = [150.0, 300.0]\n', encoding="utf-8")
+    script = f"""
+import json, sys
+from cosim.cli.main import main
+from cosim.runner import figure_process
+arguments = ['sweep', {str(spec)!r}, '--workers', '1', '--out']
+main(arguments + [{str(tmp_path / 'child')!r}])
+drawn_aside = 'matplotlib' not in sys.modules
+figure_process.os.cpu_count = lambda: 1  # one core: no child, the sweep's process draws
+main(arguments + [{str(tmp_path / 'here')!r}])
+print(json.dumps([drawn_aside, 'matplotlib' in sys.modules]))
+"""
+    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=300,
+                          env={**os.environ, "PYTHONPATH": str(ROOT)}, cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    assert json.loads(done.stdout.strip().splitlines()[-1]) == [True, True]
+    name = "sweep_depth_at_1_5_2_s.png"
+    child, here = (tmp_path / "child" / name).read_bytes(), (tmp_path / "here" / name).read_bytes()
+    assert child[:8] == b"\x89PNG\r\n\x1a\n" and child == here

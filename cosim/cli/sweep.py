@@ -5,6 +5,8 @@ from pathlib import Path
 
 from ..errors import SweepInterrupted, SweepStopped, signal_name
 from ..readers import display_name
+from ..runner.figure_process import drawn_aside
+from ..study import plots
 from ..study.results import CSV_NAME
 from ..study.spec import builtin_specs, load_spec
 from ..study.sweep import sweep
@@ -27,9 +29,10 @@ def run(args):
     # SIGTERM and SIGHUP reach here as Ctrl-C does (cosim.cli.main raises Terminated, a run in this
     # process stops at its next step): the exception carries the signal
     try:
-        result = sweep(spec, workers=args.workers, client=args.dask, out_dir=out, resume=args.resume,
-                       overwrite=args.overwrite, progress=True, names=("--out", "--workers", "--dask"),
-                       rebuild=args.rebuild)
+        with drawn_aside(plots.prepare):  # matplotlib is imported by a child while the runs go
+            result = sweep(spec, workers=args.workers, client=args.dask, out_dir=out, resume=args.resume,
+                           overwrite=args.overwrite, progress=True, names=("--out", "--workers", "--dask"),
+                           rebuild=args.rebuild)
     except SweepInterrupted as stopped:
         print(f"{stopped}{_by(stopped.signum)}; the finished rows are in {display_name(out / CSV_NAME)}",
               file=sys.stderr)

@@ -1,10 +1,11 @@
-"""A run's figure drawn by a process of its own, started when the run starts.
+"""A command's figures drawn by a process of their own, started when the command starts.
 
 Importing matplotlib costs a process 0.6-0.9 s, about as much as drawing and
-writing the PNG after it: `uuv-cosim run` (:func:`drawn_aside`) starts a child
-that imports it while the run simulates, on another core, and
-:func:`cosim.runner.plots.start_plot` hands it the finished result to draw
-(:func:`hand_over`) while the data file is written. The child calls the
+writing the PNG after it: `uuv-cosim run` and `uuv-cosim sweep` (:func:`drawn_aside`)
+start a child that imports it while the runs simulate, on another core, and
+:func:`cosim.runner.plots.start_plot` (a run's figure, while its data file is
+written) or :func:`cosim.study.plots.plot_sweep` (a sweep's plots) hands it what
+to draw (:func:`hand_over`). The child calls the
 function the parent would have called, with the same arguments; should it be
 gone, fail or hang, the parent calls it instead, so the PNG is the same either way.
 
@@ -24,7 +25,7 @@ from pathlib import Path
 # s: how long a figure may take in the child before it is drawn here instead
 DRAW_TIMEOUT = 120.0
 
-_child = None  # the process of the run in progress (a CLI process runs one run)
+_child = None  # the process of the command in progress (a CLI process runs one command)
 
 
 @contextlib.contextmanager

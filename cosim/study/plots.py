@@ -16,6 +16,7 @@ import re
 import warnings
 
 from ..errors import ScenarioWarning
+from ..runner.figure_process import hand_over
 from ..scenario.definition import load as load_scenario
 from .files import written_aside
 
@@ -59,39 +60,74 @@ def _why_all_nan(rows, metric):
 
 
 def plot_sweep(result, out_dir):
-    """{f"plot {metric}": path} of the PNGs written into ``out_dir``."""
-    import matplotlib
+    """{f"plot {metric}": path} of the PNGs written into ``out_dir``: drawn by the figure
+    process of the sweep's command if it has one (:mod:`cosim.runner.figure_process`,
+    which imported matplotlib while the runs went), else here."""
     import numpy as np
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
 
     spec = _with_metric_units(result.spec)
     rows = [row for row in result.rows if row.get("status") == "ok"]
     metrics = [c for c in result.columns if c not in NOT_METRICS and c not in spec.variables]
     files = {}
     for metric in metrics:
-        y = _numeric(rows, metric)
-        if not np.isfinite(y).any():
+        if not np.isfinite(_numeric(rows, metric)).any():
             if rows:
                 warnings.warn(f"sweep: {metric} is NaN in all {len(rows)} finished runs "
                               f"({_why_all_nan(rows, metric)}): no plot of it", ScenarioWarning, stacklevel=2)
-            continue
+        elif len(spec.grid) in (1, 2) or spec.random:
+            files[f"plot {metric}"] = out_dir / f"sweep_{_slug(metric)}.png"
+    if not files:
+        return files
+    paths = list(files.values())
+    handed = hand_over(write_pngs, paths[0], paths[1:], spec, rows, list(files))
+    try:
+        if handed is None or not handed.done():
+            write_pngs(paths[0], paths[1:], spec, rows, list(files))
+    finally:
+        if handed is not None:
+            handed.cancel()
+    return files
+
+
+def write_pngs(first, others, spec, rows, plots):
+    """The PNG of each plot ("plot <metric>") to its path (``first``, then ``others``):
+    one metric of ``rows`` drawn as the spec's grid or random draws call for."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    for path, plot in zip([first, *others], plots):
+        metric = plot.removeprefix("plot ")
+        y = _numeric(rows, metric)
         grid = list(spec.grid)
         if len(grid) == 2:
             figure = _heat_map(plt, rows, grid, metric, y, spec)
         elif len(grid) == 1:
             figure = _against_one(plt, rows, grid[0], metric, y, spec)
-        elif spec.random:
-            figure = _spread(plt, rows, [d.targets[0] for d in spec.random.values()], metric, y, spec)
         else:
-            continue
-        path = out_dir / f"sweep_{_slug(metric)}.png"
+            figure = _spread(plt, rows, [d.targets[0] for d in spec.random.values()], metric, y, spec)
         figure.tight_layout()
         with written_aside(path) as aside:
             figure.savefig(aside, dpi=110, format="png")
         plt.close(figure)
-        files[f"plot {metric}"] = path
-    return files
+
+
+def prepare():
+    """Import what :func:`write_pngs` draws with and draw once (fonts loaded), for a
+    process that is to draw a sweep's plots soon."""
+    import io
+
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    figure, axis = plt.subplots(figsize=(1, 1))
+    axis.plot([0.0, 1.0], [0.0, 1.0], "o-")
+    axis.boxplot([[0.0, 1.0]], positions=[0.5], manage_ticks=False)
+    axis.set_title("warm", fontsize=9)
+    figure.tight_layout()
+    figure.savefig(io.BytesIO(), dpi=110, format="png")
+    plt.close(figure)
 
 
 def _against_one(plt, rows, variable, metric, y, spec):

@@ -204,20 +204,21 @@ def test_results_survive_an_output_folder_that_breaks_during_the_run(ssp, tmp_pa
 # -- Ctrl-C ---------------------------------------------------------------------
 def interrupt_once_running(monkeypatch, after_steps=400):
     """Send SIGINT from another thread shortly after the run has begun stepping."""
-    original = cosim.master.execution.Execution.step_function
+    original = cosim.master.algorithms._Algorithm.setup
     calls = []
 
-    def counting(self, name):
-        step = original(self, name)
+    def counting(self, execution):
+        original(self, execution)
+        step = self.step  # the step kernel's, where the run has it
 
-        def counted_step(t, h):
+        def counted_step(execution, t, h):
             calls.append(t)
             if len(calls) == after_steps:
                 threading.Timer(0.05, os.kill, (os.getpid(), signal.SIGINT)).start()
-            return step(t, h)
-        return counted_step
+            return step(execution, t, h)
+        self.step = counted_step
 
-    monkeypatch.setattr(cosim.master.execution.Execution, "step_function", counting)
+    monkeypatch.setattr(cosim.master.algorithms._Algorithm, "setup", counting)
 
 
 def test_ctrl_c_stops_at_a_communication_point_and_keeps_the_rows(ssp, tmp_path, capsys, monkeypatch):

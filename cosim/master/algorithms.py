@@ -42,12 +42,19 @@ class _Algorithm:
     order = None
 
     def setup(self, execution):
-        """Bind each component's transfer, step and read functions, and :meth:`plan` the step."""
+        """Bind each component's transfer, step and read functions in the order of :meth:`sequence`
+        (the step kernel's calls where the execution has it: ``compiled_step``)."""
         exchange = execution.exchange
         self._transfer = {name: exchange.transfer_function(name) for name in self.order}
         self._read = {name: exchange.read_function(name) for name in self.order}
         self._step = {name: execution.step_function(name) for name in self.order}
-        self._plan = [function for function in self.plan() if function is not None]
+        functions = {"transfer": self._transfer, "step": self._step, "read": self._read}
+        self._plan = [functions[kind][name] for kind, name in self.sequence() if functions[kind][name] is not None]
+        self.__dict__.pop("step", None)
+        compiled = getattr(execution, "compiled_step", None)
+        compiled = compiled(self.sequence()) if compiled is not None else None
+        if compiled is not None:  # the step kernel makes the plan's calls (cosim.master.kernel)
+            self.step = lambda execution, t, h: compiled(t, h)
 
     def _each(self, functions):
         return [functions[name] for name in self.order]
@@ -91,9 +98,8 @@ class GaussSeidel(_Algorithm):
             self.order = gauss_seidel_order(execution.system, execution.slaves)
         super().setup(execution)
 
-    def plan(self):
-        return [function for name in self.order
-                for function in (self._transfer[name], self._step[name], self._read[name])]
+    def sequence(self):
+        return [(kind, name) for name in self.order for kind in ("transfer", "step", "read")]
 
 
 class Jacobi(_Algorithm):
@@ -104,5 +110,5 @@ class Jacobi(_Algorithm):
         self.order = list(execution.system.components)
         super().setup(execution)
 
-    def plan(self):
-        return self._each(self._transfer) + self._each(self._step) + self._each(self._read)
+    def sequence(self):
+        return [(kind, name) for kind in ("transfer", "step", "read") for name in self.order]

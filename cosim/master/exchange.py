@@ -36,7 +36,7 @@ class _Binding:
     ``settings`` counts the values the master set on it other than by the exchange
     (parameters, unconnected inputs), so that a reader knows when to read them again."""
     __slots__ = ("get", "set", "step", "out_vrs", "out_values", "out_view", "n_out", "first", "last",
-                 "in_vrs", "in_values", "n_in", "gather", "current", "settings")
+                 "in_vrs", "in_values", "n_in", "sources", "gather", "current", "settings")
 
     def __init__(self, exchange, slave):
         from fmpy.fmi2 import fmi2Real, fmi2ValueReference
@@ -55,7 +55,7 @@ class _Binding:
         self.in_values = (fmi2Real * self.n_in)()
         self.get = slave.transfer("getReal", self.out_vrs, self.out_values)
         self.set = slave.transfer("setReal", self.in_vrs, self.in_values)
-        sources = [exchange.slot_of[(c.start_element, c.start_connector)] for c in connections]
+        self.sources = sources = [exchange.slot_of[(c.start_element, c.start_connector)] for c in connections]
         self.gather = (operator.itemgetter(*sources) if len(sources) > 1
                        else lambda view, i=(sources or [0])[0]: (view[i],))
 
@@ -109,19 +109,24 @@ class Exchange:
         x = self._bindings[name]
         if not x.n_out:
             return None
-        get, values, view, isfinite = x.get, x.out_values, x.out_view, math.isfinite
-        outputs = self.read_of[name]
+        get, view, isfinite, not_finite = x.get, x.out_view, math.isfinite, self._not_finite
 
         def read_outputs(t, h=None):
             get()
             if not isfinite(sum(view)):  # a NaN or an infinity, or (harmlessly) an overflow of the sum
-                for output, value in zip(outputs, values):
-                    if not isfinite(value):
-                        x.current = False
-                        raise RunError(f"component {name}: output {output} = {value!r} is not finite "
-                                       f"at t = {t:g} s")
+                error = not_finite(name, t)
+                if error is not None:
+                    x.current = False
+                    raise error
             x.current = True
         return read_outputs
+
+    def _not_finite(self, name, t):
+        """The RunError of a component's first output in its slots that is not finite, or None."""
+        for output, value in zip(self.read_of[name], self._bindings[name].out_values):
+            if not math.isfinite(value):
+                return RunError(f"component {name}: output {output} = {value!r} is not finite at t = {t:g} s")
+        return None
 
     def transfer_function(self, name):
         """A function of (t, h) that sets a component's connected inputs from the slots of the
@@ -146,6 +151,86 @@ class Exchange:
             x.current = False
             step(t, h)
         return do_step
+
+    def compiled_step(self, sequence):
+        """The calls of ``sequence`` [(kind, component)], kind "transfer", "step" or "read" in
+        the order an algorithm makes them, as one function of (t, h) that the step kernel
+        runs (:mod:`cosim.master.kernel`): the same calls, judged the same way, as the
+        functions above make; None where the kernel is off or cannot be had, or a
+        component's calls stay in Python (:meth:`cosim.master.slaves.Slave.kernel_functions`)."""
+        from ctypes import addressof, byref, c_int, c_long, c_size_t, pointer
+
+        from . import kernel
+        functions = {name: self._slaves[name].kernel_functions() for _, name in sequence}
+        run = kernel.step_function() if kernel.enabled() and None not in functions.values() else None
+        if run is None:
+            return None
+        plan, calls, buffers = [], [], []
+        for kind, name in sequence:
+            x, log_count = self._bindings[name], pointer(self._slaves[name].log_count)
+            instance, address = functions[name]
+            if kind == "transfer" and x.n_in:
+                sources = (c_size_t * x.n_in)(*x.sources)
+                buffers.append(sources)
+                call = kernel.Call(kernel.SET_INPUTS, address["setReal"], instance, addressof(x.in_vrs), x.n_in,
+                                   addressof(x.in_values), addressof(sources), log_count)
+            elif kind == "step":
+                call = kernel.Call(kernel.DO_STEP, address["doStep"], instance, None, 0, None, None, log_count)
+            elif kind == "read" and x.n_out:
+                call = kernel.Call(kernel.GET_OUTPUTS, address["getReal"], instance, addressof(x.out_vrs), x.n_out,
+                                   addressof(x.out_values), None, log_count)
+            else:
+                continue
+            plan.append((kind, name))
+            calls.append(call)
+        array, n, slots = (kernel.Call * len(calls))(*calls), len(calls), addressof(self.slots)
+        status, log_before = c_int(), c_long()
+        status_reference, log_before_reference = byref(status), byref(log_before)
+        final = self._currents_after(plan)
+        on_failure = [self._currents_after(plan[:i], failing=plan[i][1]) for i in range(n)]
+        judge = self._judge
+
+        def step(t, h):
+            first = 0
+            while True:
+                stopped = run(array, first, n, slots, t, h, status_reference, log_before_reference)
+                if stopped == n:
+                    break
+                try:
+                    judge(plan[stopped], t, status.value, log_before.value)
+                except BaseException:
+                    for x, current in on_failure[stopped]:
+                        x.current = current
+                    raise
+                first = stopped + 1  # the call logged what was no failure: the step goes on
+            for x, current in final:
+                x.current = current
+        step.buffers = (array, buffers)  # what the kernel reads: alive as long as the step is
+        return step
+
+    def _currents_after(self, plan, failing=None):
+        """[(binding, current)] of every component in ``plan`` after its calls (and after a
+        call of ``failing`` that failed)."""
+        current = {name: kind == "read" for kind, name in plan}
+        if failing is not None:
+            current[failing] = False
+        return [(self._bindings[name], value) for name, value in current.items()]
+
+    def _judge(self, call, t, status, log_before):
+        """Raise RunError for a call the step kernel stopped at, as the exchange's own
+        functions would have; return if the call logged only what is no failure."""
+        from .kernel import NOT_FINITE
+        kind, name = call
+        if status != NOT_FINITE:
+            slave = self._slaves[name]
+            what = {"transfer": "setReal", "read": "getReal"}.get(kind) or f"doStep at t = {t:g} s"
+            c_name = slave.FUNCTION_NAMES[{"transfer": "setReal", "read": "getReal"}.get(kind, "doStep")]
+            slave.check(len(slave.log) - (slave.log_count.value - log_before), what, status=status, function=c_name)
+            if kind != "read":
+                return
+        error = self._not_finite(name, t)
+        if error is not None:
+            raise error
 
     def changed(self, name):
         """The master set a value on a component (a parameter or an input): its outputs may have changed."""

@@ -98,6 +98,13 @@ class Execution:
     def step_function(self, name):
         return self.exchange.step_function(name)
 
+    def compiled_step(self, sequence):
+        """The algorithm's calls in the step kernel (:meth:`Exchange.compiled_step`), or None:
+        also when a subclass steps its components its own way (its ``step_function``)."""
+        if getattr(type(self).step_function, "__code__", None) is not _OWN_STEP_FUNCTION:
+            return None
+        return self.exchange.compiled_step(sequence)
+
     def value(self, component, variable):
         return self.exchange.value(component, variable)
 
@@ -147,3 +154,6 @@ class Execution:
         for folder in self._extracted.values():
             shutil.rmtree(folder, ignore_errors=True)
         self._extracted.clear()
+
+
+_OWN_STEP_FUNCTION = Execution.step_function.__code__

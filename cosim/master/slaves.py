@@ -9,7 +9,7 @@ failed call raises :class:`cosim.errors.RunError` naming the component, what
 was being done and the FMU's own message, and marks the instance failed so
 that :meth:`cosim.master.execution.Execution.terminate` frees it safely.
 """
-from ctypes import byref, c_double, c_int, c_size_t, c_void_p
+from ctypes import byref, c_double, c_int, c_long, c_size_t, c_void_p, cast
 from typing import List, Tuple
 
 from ..errors import RunError
@@ -34,6 +34,7 @@ class Slave:
         self.model_description = md
         self.variables = component.variables
         self.log: List[Tuple[int, str]] = []
+        self.log_count = c_long(0)  # entries logged since instantiation, for the step kernel to see
         self.failed = None  # "error" (only fmi2FreeInstance may follow) or "fatal" (nothing may)
         self.fmu = self._make_fmu(md, unzip_dir, component.name)
         self._logger_ref = None
@@ -59,6 +60,7 @@ class Slave:
         )
         def logger(component_environment, instance_name, status, category, message):
             self.log.append((status, message.decode(errors="replace") if message else ""))
+            self.log_count.value += 1
 
         callbacks = fmi2CallbackFunctions()
         callbacks.logger = fmi2CallbackLoggerTYPE(logger)
@@ -78,6 +80,12 @@ class Slave:
 
     def _transfer_arguments(self, vrs, values):
         return self._instance, vrs, c_size_t(len(vrs)), values
+
+    def kernel_functions(self):
+        """(instance, {kind: the address of its FMI function}) for the step kernel
+        (:mod:`cosim.master.kernel`), or None where its calls stay in Python."""
+        addresses = {kind: cast(function, c_void_p).value for kind, function in self._functions.items()}
+        return self._instance.value, addresses
 
     def initialization_calls(self, start_time):
         """[(function, what)] that enter initialization mode at ``start_time``."""
@@ -193,6 +201,7 @@ class Slave3(Slave):
         from fmpy.fmi3 import fmi3Boolean, fmi3Error, fmi3Float64
         def log_message(instance_environment, status, category, message):
             self.log.append((status, message.decode(errors="replace") if message else ""))
+            self.log_count.value += 1
 
         self.fmu.instantiate(loggingOn=True, logMessage=log_message)  # fmpy keeps the callback alive
         self._bind_functions()
@@ -215,6 +224,9 @@ class Slave3(Slave):
     def _transfer_arguments(self, vrs, values):
         n = c_size_t(len(vrs))
         return self._instance, vrs, n, values, n
+
+    def kernel_functions(self):
+        return None  # fmi3DoStep's flags (terminateSimulation) are judged in Python
 
     def initialization_calls(self, start_time):
         return [(lambda: self.fmu.enterInitializationMode(startTime=start_time), "enterInitializationMode")]

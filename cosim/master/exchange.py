@@ -17,9 +17,11 @@ a step looks nothing up by name.
 """
 import math
 import operator
+from ctypes import addressof, byref, c_int, c_long, c_size_t, pointer
 from typing import Dict, List, Tuple
 
 from ..errors import RunError
+from . import kernel
 
 # what a parameter's value can change by: only the master's own setter (FMI: parameters are
 # the environment's to set), so a recorder may keep the value it read until the next set
@@ -158,9 +160,6 @@ class Exchange:
         runs (:mod:`cosim.master.kernel`): the same calls, judged the same way, as the
         functions above make; None where the kernel is off or cannot be had, or a
         component's calls stay in Python (:meth:`cosim.master.slaves.Slave.kernel_functions`)."""
-        from ctypes import addressof, byref, c_int, c_long, c_size_t, pointer
-
-        from . import kernel
         functions = {name: self._slaves[name].kernel_functions() for _, name in sequence}
         run = kernel.step_function() if kernel.enabled() and None not in functions.values() else None
         if run is None:
@@ -219,9 +218,8 @@ class Exchange:
     def _judge(self, call, t, status, log_before):
         """Raise RunError for a call the step kernel stopped at, as the exchange's own
         functions would have; return if the call logged only what is no failure."""
-        from .kernel import NOT_FINITE
         kind, name = call
-        if status != NOT_FINITE:
+        if status != kernel.NOT_FINITE:
             slave = self._slaves[name]
             what = {"transfer": "setReal", "read": "getReal"}.get(kind) or f"doStep at t = {t:g} s"
             c_name = slave.FUNCTION_NAMES[{"transfer": "setReal", "read": "getReal"}.get(kind, "doStep")]

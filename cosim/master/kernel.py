@@ -24,6 +24,8 @@ import sys
 import tempfile
 from pathlib import Path
 
+from ..system.cache import cache_folder
+
 SOURCE = Path(__file__).with_name("step_kernel.c")
 SWITCH = "UUV_COSIM_STEP_KERNEL"  # "0": the master makes every FMI call from Python
 COMPILE_FLAGS = ["-shared", "-fPIC", "-O2"]
@@ -66,7 +68,6 @@ def step_function():
 def _cached(key, source, compiler):
     """The kernel from the cache folder, compiled there first if it is not yet; None if the
     folder cannot be written."""
-    from ..system.cache import cache_folder
     folder = cache_folder() / "kernel"
     target = folder / f"step_kernel_{key}.so"
     try:

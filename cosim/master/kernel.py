@@ -52,7 +52,10 @@ def step_function():
     compiler = shutil.which(os.environ.get("CC", "cc"))
     if compiler is None or sys.platform == "win32":
         return None
-    source = SOURCE.read_bytes()
+    try:
+        source = SOURCE.read_bytes()
+    except OSError:  # an installation without it
+        return None
     key = hashlib.sha256(source + compiler.encode()).hexdigest()[:16]
     library = _cached(key, source, compiler) or _compiled_aside(source, compiler)
     if library is None:

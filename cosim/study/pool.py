@@ -35,6 +35,10 @@ from multiprocessing.context import ForkServerContext, ForkServerProcess
 from ..errors import STOP_SIGNALS
 
 PR_SET_PDEATHSIG = 1      # linux/prctl.h
+# what a worker that runs FMUs imports (fmpy brings numpy), with the module of the function it
+# runs: imported once, by the forkserver as it starts, so that each worker it forks has them,
+# rather than each importing them anew, all at once, on the cores the parent is building on
+PRELOAD = ("fmpy.fmi2", "fmpy.model_description")
 
 _main_swap = threading.Lock()
 
@@ -125,9 +129,13 @@ def _quiet_manager_thread():
     threading.excepthook = hook
 
 
-def _executor(workers, initializer=None, initargs=()):
-    """A ProcessPoolExecutor of ``workers`` worker processes under this module's rules."""
-    return ProcessPoolExecutor(max_workers=workers, mp_context=_WorkerContext(), initializer=_start_worker,
+def _executor(workers, initializer=None, initargs=(), runs=None):
+    """A ProcessPoolExecutor of ``workers`` worker processes under this module's rules;
+    ``runs``, the function the workers will run (its module is preloaded: :data:`PRELOAD`;
+    only the first pool of a process starts the forkserver, and with it what it preloads)."""
+    context = _WorkerContext()
+    context.set_forkserver_preload([*PRELOAD, *([runs.__module__] if runs is not None else [])])
+    return ProcessPoolExecutor(max_workers=workers, mp_context=context, initializer=_start_worker,
                                initargs=(initializer, initargs))
 
 
@@ -153,7 +161,7 @@ def in_processes(function, items, workers, initializer=None, initargs=()):
     worker processes (each runs ``initializer(*initargs)`` once). The items start in
     the order given. Closing the generator (an error, Ctrl-C) cancels what has not
     started and kills the workers of what runs."""
-    pool = _executor(workers, initializer, initargs)
+    pool = _executor(workers, initializer, initargs, runs=function)
     clean = False
     try:
         yield from _finished(pool, function, items)
@@ -177,7 +185,8 @@ class WorkerPool:
         self._folder = tempfile.mkdtemp(prefix="uuv_cosim_pool_")
         self._setup_path = os.path.join(self._folder, "setup.pickle")
         self._ready = _WorkerContext().Event()
-        self._pool = _executor(workers, _wait_and_warm_up, (self._ready, self._setup_path, warm_up, self._folder))
+        self._pool = _executor(workers, _wait_and_warm_up, (self._ready, self._setup_path, warm_up, self._folder),
+                               runs=warm_up)
         self._clean = True
         for _ in range(workers):  # the executor starts a process per waiting item: all of them now
             self._pool.submit(_started)

@@ -1,6 +1,7 @@
-"""The warm worker pool (cosim.study.pool.WorkerPool): its workers start at once, before the
-caller has anything for them, each runs its warm-up once before its first item, and closing
-the pool ends every worker (also one still waiting) and removes its temporary files."""
+"""The warm worker pool (cosim.study.pool.WorkerPool): its forkserver starts at once, before the
+caller has anything for the workers, and they fork from it when the pool is ready; each runs
+its warm-up once before its first item, and closing the pool ends every worker and removes its
+temporary files."""
 import os
 import tempfile
 import time
@@ -34,11 +35,18 @@ def _workers_of(pool, count, timeout=20.0):
     raise AssertionError(f"fewer than {count} workers after {timeout} s")
 
 
-def test_workers_start_at_once_and_are_warm_before_their_first_item(tmp_path):
+def _forkserver_is_running():
+    from multiprocessing import forkserver
+    pid = getattr(forkserver._forkserver, "_forkserver_pid", None)
+    return pid is not None and psutil.pid_exists(pid)
+
+
+def test_the_forkserver_starts_at_once_and_the_workers_are_warm_before_their_first_item(tmp_path):
     with WorkerPool(2, _warm_up) as pool:
-        started = _workers_of(pool, 2)          # before ready(): nothing for them yet, but they run
-        assert not list(tmp_path.iterdir())     # and wait: no warm-up without the setup
+        assert _forkserver_is_running()         # importing what the workers need, before ready()
+        assert not list(tmp_path.iterdir())     # no worker, no warm-up without the setup
         pool.ready(str(tmp_path))
+        started = _workers_of(pool, 2)
         seen = [result for _, result in pool.results(_item, [str(tmp_path)] * 8)]
         again = [result for _, result in pool.results(_item, [str(tmp_path)] * 2)]  # a second batch, same workers
         folder = Path(pool._folder)
@@ -52,13 +60,25 @@ def test_workers_start_at_once_and_are_warm_before_their_first_item(tmp_path):
     assert not any(p.is_running() and p.status() != psutil.STATUS_ZOMBIE for p in started)
 
 
-def test_closing_a_pool_that_was_never_ready_ends_its_waiting_workers():
+def test_closing_a_pool_that_was_never_ready_leaves_no_worker_and_no_folder():
     pool = WorkerPool(2, _warm_up)
+    folder = Path(pool._folder)
+    pool.close()
+    assert not pool._pool._processes and not folder.exists()
+
+
+def test_closing_a_pool_while_its_workers_warm_up_ends_them(tmp_path):
+    pool = WorkerPool(2, _slow_warm_up)
+    pool.ready(str(tmp_path))
     started = _workers_of(pool, 2)
     folder = Path(pool._folder)
     pool.close()
-    gone, alive = psutil.wait_procs(started, timeout=10)
+    gone, alive = psutil.wait_procs(started, timeout=30)
     assert not alive and not folder.exists()
+
+
+def _slow_warm_up(folder):
+    time.sleep(1.0)
 
 
 def test_a_killed_pools_manager_thread_fails_quietly_and_other_threads_do_not(monkeypatch):

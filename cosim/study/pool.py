@@ -1,7 +1,8 @@
 """Local worker processes: the project's one process pool.
 
-The sweep's pool and the paper report's (:class:`WorkerPool`: started before
-the caller has built what its workers load, warm before their first item),
+The sweep's pool and the paper report's (:class:`WorkerPool`: its forkserver
+started, and importing what the workers need, while the caller builds what they
+load; the workers warm before their first item),
 :func:`map_in_processes` (the sensitivity study) and anything else that wants
 local worker processes go through :func:`_executor`, so the start method, the
 signal rules and the clean-up are decided here only:
@@ -20,6 +21,7 @@ signal rules and the clean-up are decided here only:
 import ctypes
 import multiprocessing
 import multiprocessing.connection
+import multiprocessing.forkserver
 import os
 import pickle
 import shutil
@@ -171,32 +173,33 @@ def in_processes(function, items, workers, initializer=None, initargs=()):
 
 
 class WorkerPool:
-    """``workers`` local worker processes, started at once, so that they start while the
-    caller builds what they will load; each waits for :meth:`ready` and then runs
-    ``warm_up(*setup)`` once (loading the systems it will run), so that it is warm
-    before its first item. :meth:`results` runs items on them (as many calls as
-    wanted: a report's runs and its sensitivity cases share the workers);
-    :meth:`close` ends them (at once, unfinished items given up, unless everything
-    finished). A worker's temporary files (``tempfile``'s folder) are in the pool's
-    own folder, which :meth:`close` removes, also after a worker was killed."""
+    """``workers`` local worker processes that are warm before their first item. The
+    forkserver they fork from starts at once, and imports what they need (:data:`PRELOAD`)
+    while the caller builds what they will load; :meth:`ready` forks them, and each runs
+    ``warm_up(*setup)`` once (loading the systems it will run) before its first item.
+    :meth:`results` runs items on them (as many calls as wanted: a report's runs and its
+    sensitivity cases share the workers); :meth:`close` ends them (at once, unfinished
+    items given up, unless everything finished). A worker's temporary files
+    (``tempfile``'s folder) are in the pool's own folder, which :meth:`close` removes,
+    also after a worker was killed."""
 
     def __init__(self, workers, warm_up):
         self.workers = workers
         self._folder = tempfile.mkdtemp(prefix="uuv_cosim_pool_")
         self._setup_path = os.path.join(self._folder, "setup.pickle")
-        self._ready = _WorkerContext().Event()
-        self._pool = _executor(workers, _wait_and_warm_up, (self._ready, self._setup_path, warm_up, self._folder),
-                               runs=warm_up)
+        self._pool = _executor(workers, _warm_up_once, (self._setup_path, warm_up, self._folder), runs=warm_up)
+        self._forked = False
         self._clean = True
-        for _ in range(workers):  # the executor starts a process per waiting item: all of them now
-            self._pool.submit(_started)
+        multiprocessing.forkserver.ensure_running()  # it preloads while the caller builds: no waiting here
 
     def ready(self, *setup):
-        """Hand ``setup`` (picklable) to every worker's ``warm_up``."""
+        """Hand ``setup`` (picklable) to every worker's ``warm_up``, and fork the workers."""
         with open(self._setup_path + ".part", "wb") as file:
             pickle.dump(setup, file)
         os.replace(self._setup_path + ".part", self._setup_path)
-        self._ready.set()
+        self._forked = True
+        for _ in range(self.workers):  # the executor starts a process per waiting item: all of them now
+            self._pool.submit(_started)
 
     def results(self, function, items):
         """(index, function(items[index])) as each item finishes; closing the generator
@@ -206,9 +209,9 @@ class WorkerPool:
         self._clean = True
 
     def close(self):
-        if not self._clean or not self._ready.is_set():
-            _kill_workers(self._pool)  # a worker still waiting for its setup, or running an item given up
-        self._pool.shutdown(wait=self._clean and self._ready.is_set(), cancel_futures=True)
+        if not self._clean:
+            _kill_workers(self._pool)  # running an item given up
+        self._pool.shutdown(wait=self._clean and self._forked, cancel_futures=True)
         shutil.rmtree(self._folder, ignore_errors=True)
 
     def __enter__(self):
@@ -220,8 +223,8 @@ class WorkerPool:
 
 @contextmanager
 def started_pool(workers, warm_up):
-    """A :class:`WorkerPool` of ``workers`` processes, started now, as a context; None (the
-    caller runs its items in its own process) for one worker."""
+    """A :class:`WorkerPool` of ``workers`` processes (its forkserver started now), as a
+    context; None (the caller runs its items in its own process) for one worker."""
     if workers <= 1:
         yield None
         return
@@ -233,9 +236,8 @@ def _started():
     """The item each worker is started by (it returns once the worker is warm)."""
 
 
-def _wait_and_warm_up(ready, setup_path, warm_up, folder):
+def _warm_up_once(setup_path, warm_up, folder):
     tempfile.tempdir = tempfile.mkdtemp(prefix="worker_", dir=folder)
-    ready.wait()
     with open(setup_path, "rb") as file:
         warm_up(*pickle.load(file))
 

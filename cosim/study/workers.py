@@ -2,8 +2,8 @@
 process pool and Dask plumbing that feed it.
 
 The local worker processes are :mod:`cosim.study.pool`'s :class:`WorkerPool`,
-started (:func:`local_workers`) before the sweep builds its systems and warm
-before the first run: each loads every built .ssp and instantiates its FMUs
+whose forkserver starts (:func:`local_workers`) before the sweep builds its
+systems; the workers are warm before the first run: each loads every built .ssp and instantiates its FMUs
 once, in the pool's warm-up, and reuses the instances from run to run
 (fmi2Reset), which gives the same rows as fresh instances; a failed run is a
 row with status ``failed`` and its message, and the sweep goes on.
@@ -117,9 +117,9 @@ class Runner:
 
 # -- running a sweep's tasks -------------------------------------------------------------------------
 def local_workers(workers, runs):
-    """The sweep's :class:`WorkerPool` of ``workers`` processes (at most one per run), started
-    now, so that the workers start while the sweep builds; None if the runs go in this
-    process (one worker, or no run)."""
+    """The sweep's :class:`WorkerPool` of ``workers`` processes (at most one per run), begun
+    now, so that what the workers import is imported while the sweep builds; None if the
+    runs go in this process (one worker, or no run)."""
     return started_pool(min(workers or os.cpu_count() or 1, runs), _start_runner)
 
 

@@ -532,7 +532,7 @@ def resource_modules(path):
                     names.add(parts[1][:-3])
             elif parts[1].isidentifier():  # resources/python-runtime/ (the carried CPython) is no module
                 names.add(parts[1])
-    return names - {"pythonfmu"}
+    return names - {"pythonfmu", "__pycache__"}  # __pycache__: the compiled sources (cosim/fmu/build.py)
 
 
 def test_bundled_module_names_unique_across_fmus(built_fmus):
@@ -675,3 +675,20 @@ def test_builds_are_reproducible(built_fmus, unzipped, instances, tmp_path, monk
         data = Path(first[block]).read_bytes()
         assert data == Path(second[block]).read_bytes(), f"{block}: two builds differ"
         assert data == Path(built_fmus[block]).read_bytes(), f"{block}: differs from the session build"
+
+
+def test_every_python_source_in_the_resources_comes_compiled_and_checked_against_it(built_fmus):
+    """resources/**/__pycache__/*.pyc beside each source (cosim/fmu/build.py compiled_sources):
+    this Python's magic number, hash-based and checked (PEP 552 flags 0b11), of the source's hash."""
+    import importlib.util
+    for block, path in built_fmus.items():
+        with zipfile.ZipFile(path) as archive:
+            names = set(archive.namelist())
+            sources = [n for n in names if n.startswith("resources/") and n.endswith(".py")
+                       and not n.startswith("resources/python-runtime/")]
+            assert sources, block
+            for source in sources:
+                compiled = archive.read(importlib.util.cache_from_source(source))
+                assert compiled[:4] == importlib.util.MAGIC_NUMBER, source
+                assert int.from_bytes(compiled[4:8], "little") == 0b11, source
+                assert compiled[8:16] == importlib.util.source_hash(archive.read(source)), source

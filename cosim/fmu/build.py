@@ -22,7 +22,9 @@ same sources give the same bytes.
 """
 import importlib.metadata
 import importlib.util
+import pickle
 import shutil
+import subprocess
 import sys
 import tempfile
 import zipfile
@@ -32,6 +34,7 @@ from ..catalog import DEFAULT_VARIANTS, VARIANTS, fmi_version
 from ..files import replace_file
 from .archive import write_archive
 from .portable import PYTHON_CHOICES, compile_loader, make_portable
+from .runtime import RUNTIME_FOLDER
 from .sources import SOURCE_ROOT, bundled_files
 
 ENTRY_TEMPLATE = '''"""FMU entry point written by `uuv-cosim build`; the model is in package {package}."""
@@ -97,7 +100,38 @@ def _finish(path, recipe, loader, fmi, python):
         entries = {name: data for name, data in entries.items() if not name.startswith("sources/")}
     else:  # the module whose take_made_instance() gives the loader the slave it calls directly
         entries[FAST_PATH_ENTRY] = f"{recipe.package_for(fmi)}.common.fmi2_export\n".encode()
+    entries.update(compiled_sources(entries))
     write_archive(path, make_portable(entries, recipe.identifier, loader, fmi, python))
+
+
+# compiles {name: source bytes} from stdin into {pyc name: bytes} on stdout, as pickles
+COMPILER_SCRIPT = """
+import importlib._bootstrap_external as external, importlib.util, pickle, sys
+sources = pickle.load(sys.stdin.buffer)
+compiled = {importlib.util.cache_from_source(name): bytes(external._code_to_hash_pyc(
+    compile(sources[name], name, "exec", dont_inherit=True), importlib.util.source_hash(sources[name]), True))
+    for name in sorted(sources)}
+pickle.dump(compiled, sys.stdout.buffer)
+"""
+
+
+def compiled_sources(entries):
+    """{``resources/.../__pycache__/<name>.<tag>.pyc``: bytes} of every Python source the FMU
+    imports from its resources (the blocks, pythonfmu's Python side, the entry script), so
+    that a host running this Python version imports them without compiling them (a tenth
+    of a second for the six FMUs, in every process and worker); another version ignores
+    them and compiles as before. Each is checked against its source's hash when imported
+    (PEP 552: an edited source is compiled afresh). Compiled by a fresh interpreter with a
+    fixed hash seed: the same sources give the same bytes (no time stamps, sets in a fixed
+    order, references as a fresh process makes them)."""
+    sources = {name: data for name, data in entries.items()
+               if name.startswith("resources/") and name.endswith(".py")
+               and not name.startswith(f"resources/{RUNTIME_FOLDER}/")}
+    if not sources:
+        return {}
+    done = subprocess.run([sys.executable, "-S", "-c", COMPILER_SCRIPT], input=pickle.dumps(sources),
+                          capture_output=True, env={"PYTHONHASHSEED": "0"}, check=True)
+    return pickle.loads(done.stdout)
 
 
 def check_python(python):

@@ -10,8 +10,10 @@ None where there is nothing to move, and ``snapshot()``, and whose
 ``step_function(name)`` steps it, with a ``start_time``: the master's
 :class:`cosim.master.execution.Execution` and the in-process run of
 :mod:`cosim.reports.pure_loop` alike, so that both exchange values the same way.
-:meth:`setup` binds those functions once, in the order they run: a step calls
-them one after another, with nothing looked up by name.
+:meth:`setup` binds those functions once, in the order they run (the algorithm's
+:meth:`sequence`): a step calls them one after another, with nothing looked up by
+name; an execution that has ``compiled_step(sequence)`` (the master's, with its step
+kernel: :mod:`cosim.master.kernel`) makes the same calls from C instead.
 
 Stepping is at communication points t = t0 + n h (an integer step counter, never t += h).
 """
@@ -48,11 +50,11 @@ class _Algorithm:
         self._transfer = {name: exchange.transfer_function(name) for name in self.order}
         self._read = {name: exchange.read_function(name) for name in self.order}
         self._step = {name: execution.step_function(name) for name in self.order}
-        functions = {"transfer": self._transfer, "step": self._step, "read": self._read}
-        self._plan = [functions[kind][name] for kind, name in self.sequence() if functions[kind][name] is not None]
+        functions, sequence = {"transfer": self._transfer, "step": self._step, "read": self._read}, self.sequence()
+        self._plan = [functions[kind][name] for kind, name in sequence if functions[kind][name] is not None]
         self.__dict__.pop("step", None)
         compiled = getattr(execution, "compiled_step", None)
-        compiled = compiled(self.sequence()) if compiled is not None else None
+        compiled = compiled(sequence) if compiled is not None else None
         if compiled is not None:  # the step kernel makes the plan's calls (cosim.master.kernel)
             self.step = lambda execution, t, h: compiled(t, h)
 

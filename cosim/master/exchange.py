@@ -220,10 +220,10 @@ class Exchange:
         functions would have; return if the call logged only what is no failure."""
         kind, name = call
         if status != kernel.NOT_FINITE:
-            slave = self._slaves[name]
-            what = {"transfer": "setReal", "read": "getReal"}.get(kind) or f"doStep at t = {t:g} s"
-            c_name = slave.FUNCTION_NAMES[{"transfer": "setReal", "read": "getReal"}.get(kind, "doStep")]
-            slave.check(len(slave.log) - (slave.log_count.value - log_before), what, status=status, function=c_name)
+            slave, function = self._slaves[name], {"transfer": "setReal", "read": "getReal"}.get(kind, "doStep")
+            what = f"doStep at t = {t:g} s" if kind == "step" else function
+            slave.check(len(slave.log) - (slave.log_count.value - log_before), what, status=status,
+                        function=slave.FUNCTION_NAMES[function])
             if kind != "read":
                 return
         error = self._not_finite(name, t)

@@ -1,15 +1,18 @@
 """Benchmark: the 60 s closed-loop dive at a 10 ms communication step, run
 
   (a) by our master (cosim, Gauss-Seidel, on fmpy),
+  (k) the same with its step kernel off (UUV_COSIM_STEP_KERNEL=0: every FMI call
+      from Python, cosim.master.kernel),
   (b) by libcosim (libcosimpy) on the same .ssp,
   (c) as the same pure models called in one Python loop, no FMI,
   (p) as the FMUs' own block slaves called by the master's algorithm in this
       process, no FMI (cosim.reports.pure_loop): a - p is what the FMI calls cost,
 
 all in this process, and printed as wall times, real-time factors and the
-ratios a/b, a/c and a/p. Usage: python benchmarks/closed_loop_dive.py [--repeat N]
+ratios a/b, a/k, a/c and a/p. Usage: python benchmarks/closed_loop_dive.py [--repeat N]
 """
 import argparse
+import os
 import tempfile
 import time
 from pathlib import Path
@@ -18,6 +21,7 @@ import numpy as np
 from libcosim_dive import RESURFACE_TIME, STEP, STOP_TIME, run_libcosim  # b, and the dive's times
 
 import cosim
+from cosim.master import kernel
 from cosim.master.manipulators import Change
 from cosim.reports import pure_loop
 from fmus.controller.model import Controller
@@ -30,6 +34,15 @@ from fmus.vehicle.model import Vehicle
 def run_master(ssp):
     result = cosim.run("dive", ssp=ssp, stop_time=STOP_TIME, step_size=STEP)
     return float(result.results["vehicle.depth"][-1])
+
+
+def run_master_calls_from_python(ssp):
+    """a with the step kernel off: every FMI call of a step made from Python."""
+    os.environ[kernel.SWITCH] = "0"
+    try:
+        return run_master(ssp)
+    finally:
+        del os.environ[kernel.SWITCH]
 
 
 def run_pure_models():
@@ -64,8 +77,9 @@ def run_block_slaves():
 
 
 def cases(ssp):
-    """[(label, function, arguments)] of a, b, c and p on the built ``ssp``."""
+    """[(label, function, arguments)] of a, k, b, c and p on the built ``ssp``."""
     return [("a: our master (fmpy, Gauss-Seidel)", run_master, (ssp,)),
+            ("k: a, the step kernel off", run_master_calls_from_python, (ssp,)),
             ("b: libcosim (libcosimpy)", run_libcosim, (ssp,)),
             ("c: pure models, one Python loop", run_pure_models, ()),
             ("p: block slaves, no FMI (pure_loop)", run_block_slaves, ())]
@@ -93,6 +107,7 @@ def main():
             print(f"{label:40s} {seconds:7.2f} s wall, real-time factor {STOP_TIME / seconds:6.1f}, "
                   f"final depth {depth:.4f} m")
     print(f"a/b = {times['a'] / times['b']:.2f}   (target <= 0.4)")
+    print(f"a/k = {times['a'] / times['k']:.2f}   (the step kernel's part)")
     print(f"a/c = {times['a'] / times['c']:.2f}   (target <= 1.6)")
     print(f"a/p = {times['a'] / times['p']:.2f}   (the FMI calls' share: 1 - p/a = {1 - times['p'] / times['a']:.0%})")
 

@@ -154,11 +154,12 @@ def loop_rows(children, repeat, ssp):
             started = time.perf_counter()
             function(*arguments)
             times[label[0]].append(time.perf_counter() - started)
-    a, b, c, p = (statistics.median(times[key]) for key in "abcp")
+    a, k, b, c, p = (statistics.median(times[key]) for key in "akbcp")
     stop = closed_loop_dive.STOP_TIME
     return [_ratio_row("`benchmarks/closed_loop_dive.py`: our master / libcosim in one process (a/b)", a, b,
                        "<= 0.4"),
             ("real-time factor of that 60 s dive through the FMUs (a)", f"{stop / a:.1f}x", "", ">= 60x"),
+            _ratio_row("a / a with the step kernel off, every FMI call from Python (a/k)", a, k, ""),
             _ratio_row("a / the same models in one Python loop (a/c)", a, c, "<= 1.6"),
             _ratio_row("a / the FMUs' block slaves without FMI, same master rules (a/p)", a, p, "")]
 

@@ -15,6 +15,7 @@ from cosim.master.manipulators import Change
 from cosim.runner.runner import new_execution
 from cosim.scenario.definition import Scenario
 from cosim.scenario.definition import load as load_scenario
+from cosim.system.cache import cached_build
 from cosim.system.ssd import load_system
 
 pytestmark = pytest.mark.skipif(kernel.step_function() is None, reason="no C compiler: no step kernel")
@@ -27,17 +28,22 @@ def both_ways(monkeypatch, run):
     return with_kernel, run()
 
 
-def test_the_default_system_steps_in_the_kernel_unless_it_is_off(built_ssp, monkeypatch):
-    scenario = load_scenario("dive")
+def compiled(ssp):
+    """Whether a run of ``ssp`` steps in the kernel."""
+    execution = new_execution(load_system(ssp), load_scenario("dive"))
+    execution.instantiate()
+    try:
+        return "step" in vars(execution.algorithm)  # the kernel's step in place of the planned calls
+    finally:
+        execution.terminate()
 
-    def compiled():
-        execution = new_execution(load_system(built_ssp), scenario)
-        execution.instantiate()
-        try:
-            return "step" in vars(execution.algorithm)  # the kernel's step in place of the planned calls
-        finally:
-            execution.terminate()
-    assert both_ways(monkeypatch, compiled) == (True, False)
+
+def test_the_default_system_steps_in_the_kernel_unless_it_is_off(built_ssp, monkeypatch):
+    assert both_ways(monkeypatch, lambda: compiled(built_ssp)) == (True, False)
+
+
+def test_an_fmi3_system_steps_in_the_kernel(tmp_path):
+    assert compiled(cached_build(tmp_path, fmi=3).ssp)
 
 
 @pytest.mark.parametrize("algorithm", ["gauss-seidel", "jacobi"])
@@ -46,6 +52,12 @@ def test_the_kernel_gives_the_run_of_the_python_calls_to_the_bit(built_ssp, monk
         "dive", ssp=built_ssp, stop_time=8.0, algorithm=algorithm).results)
     assert with_kernel.dtype == without.dtype and len(with_kernel) == 801
     assert with_kernel.tobytes() == without.tobytes()
+
+
+@pytest.mark.parametrize("fmi", [3, {"vehicle": 3, "fins": 3}])
+def test_fmi3_and_mixed_systems_step_in_the_kernel_to_the_same_bits(monkeypatch, fmi):
+    with_kernel, without = both_ways(monkeypatch, lambda: cosim.run("dive", stop_time=4.0, fmi=fmi).results)
+    assert len(with_kernel) == 401 and with_kernel.tobytes() == without.tobytes()
 
 
 def test_an_fmu_error_found_in_the_kernel_reads_as_without_it(built_ssp, monkeypatch):
@@ -80,6 +92,8 @@ def test_a_subclass_that_steps_its_own_way_keeps_its_calls(built_ssp):
 TRANSFER = ctypes.CFUNCTYPE(ctypes.c_int, ctypes.c_void_p, ctypes.POINTER(ctypes.c_uint), ctypes.c_size_t,
                             ctypes.POINTER(ctypes.c_double))
 STEP = ctypes.CFUNCTYPE(ctypes.c_int, ctypes.c_void_p, ctypes.c_double, ctypes.c_double, ctypes.c_int)
+STEP3 = ctypes.CFUNCTYPE(ctypes.c_int, ctypes.c_void_p, ctypes.c_double, ctypes.c_double, ctypes.c_bool,
+                         *[ctypes.POINTER(ctypes.c_bool)] * 3, ctypes.POINTER(ctypes.c_double))
 
 
 class Fake:
@@ -158,3 +172,23 @@ def test_the_kernel_stops_at_an_output_that_is_not_finite(bad):
     fake.output = [1.0, bad]
     assert fake.run() == (2, kernel.NOT_FINITE, 0)
     assert np.isnan(slots[3]) if math.isnan(bad) else slots[3] == bad
+
+
+@pytest.mark.parametrize("status, expected", [(0, kernel.TERMINATED), (1, kernel.TERMINATED), (3, 3)])
+def test_the_kernel_stops_at_an_fmi3_step_that_asks_to_terminate(status, expected):
+    """fmi3DoStep's terminateSimulation (with an OK or warning status) comes back as TERMINATED,
+    with its lastSuccessfulTime; an error status stays the error."""
+    seen = []
+
+    def step3(instance, t, h, no_set_prior, event_handling_needed, terminate, early_return, last_time):
+        seen.append((t, h, no_set_prior))
+        terminate[0], last_time[0] = True, 0.255
+        return status
+    function, log_count = STEP3(step3), ctypes.c_long(0)
+    calls = (kernel.Call * 1)(kernel.Call(kernel.DO_STEP + kernel.FMI3, ctypes.cast(function, ctypes.c_void_p).value,
+                                          None, None, 0, None, None, ctypes.pointer(log_count)))
+    got, before = ctypes.c_int(99), ctypes.c_long(-1)
+    assert kernel.step_function()(calls, 0, 1, None, 0.25, 0.01, ctypes.byref(got), ctypes.byref(before)) == 0
+    assert (got.value, before.value, seen) == (expected, 0, [(0.25, 0.01, True)])
+    assert calls[0].last_time == 0.255
+

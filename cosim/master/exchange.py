@@ -166,18 +166,20 @@ class Exchange:
             return None
         plan, calls, buffers = [], [], []
         for kind, name in sequence:
-            x, log_count = self._bindings[name], pointer(self._slaves[name].log_count)
+            slave, x = self._slaves[name], self._bindings[name]
             instance, address = functions[name]
+            version, log_count = kernel.FMI3 if slave.FMI_VERSION == 3 else 0, pointer(slave.log_count)
             if kind == "transfer" and x.n_in:
                 sources = (c_size_t * x.n_in)(*x.sources)
                 buffers.append(sources)
-                call = kernel.Call(kernel.SET_INPUTS, address["setReal"], instance, addressof(x.in_vrs), x.n_in,
-                                   addressof(x.in_values), addressof(sources), log_count)
+                call = kernel.Call(kernel.SET_INPUTS + version, address["setReal"], instance, addressof(x.in_vrs),
+                                   x.n_in, addressof(x.in_values), addressof(sources), log_count)
             elif kind == "step":
-                call = kernel.Call(kernel.DO_STEP, address["doStep"], instance, None, 0, None, None, log_count)
+                call = kernel.Call(kernel.DO_STEP + version, address["doStep"], instance, None, 0, None, None,
+                                   log_count)
             elif kind == "read" and x.n_out:
-                call = kernel.Call(kernel.GET_OUTPUTS, address["getReal"], instance, addressof(x.out_vrs), x.n_out,
-                                   addressof(x.out_values), None, log_count)
+                call = kernel.Call(kernel.GET_OUTPUTS + version, address["getReal"], instance, addressof(x.out_vrs),
+                                   x.n_out, addressof(x.out_values), None, log_count)
             else:
                 continue
             plan.append((kind, name))
@@ -196,7 +198,7 @@ class Exchange:
                 if stopped == n:
                     break
                 try:
-                    judge(plan[stopped], t, status.value, log_before.value)
+                    judge(plan[stopped], t, status.value, log_before.value, array[stopped].last_time)
                 except BaseException:
                     for x, current in on_failure[stopped]:
                         x.current = current
@@ -215,15 +217,17 @@ class Exchange:
             current[failing] = False
         return [(self._bindings[name], value) for name, value in current.items()]
 
-    def _judge(self, call, t, status, log_before):
+    def _judge(self, call, t, status, log_before, last_time):
         """Raise RunError for a call the step kernel stopped at, as the exchange's own
         functions would have; return if the call logged only what is no failure."""
         kind, name = call
         if status != kernel.NOT_FINITE:
             slave, function = self._slaves[name], {"transfer": "setReal", "read": "getReal"}.get(kind, "doStep")
+            seen = len(slave.log) - (slave.log_count.value - log_before)
+            if status == kernel.TERMINATED:
+                status = slave.terminated(last_time)
             what = f"doStep at t = {t:g} s" if kind == "step" else function
-            slave.check(len(slave.log) - (slave.log_count.value - log_before), what, status=status,
-                        function=slave.FUNCTION_NAMES[function])
+            slave.check(seen, what, status=status, function=slave.FUNCTION_NAMES[function])
             if kind != "read":
                 return
         error = self._not_finite(name, t)

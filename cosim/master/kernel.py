@@ -30,16 +30,18 @@ SOURCE = Path(__file__).with_name("step_kernel.c")
 SWITCH = "UUV_COSIM_STEP_KERNEL"  # "0": the master makes every FMI call from Python
 COMPILE_FLAGS = ["-shared", "-fPIC", "-O2"]
 
-# step_kernel.c's call kinds, and its status for an output that is not finite
-SET_INPUTS, DO_STEP, GET_OUTPUTS = 0, 1, 2
-NOT_FINITE = -2
+# step_kernel.c's call kinds (FMI 2.0's; FMI 3.0's are FMI3 more), and its statuses for an
+# output that is not finite and for an fmi3DoStep that asked to end the simulation
+SET_INPUTS, DO_STEP, GET_OUTPUTS, FMI3 = 0, 1, 2, 3
+NOT_FINITE, TERMINATED = -2, -3
 
 
 class Call(ctypes.Structure):
     """step_kernel.c's Call."""
     _fields_ = [("kind", ctypes.c_int), ("function", ctypes.c_void_p), ("instance", ctypes.c_void_p),
                 ("vrs", ctypes.c_void_p), ("n", ctypes.c_size_t), ("values", ctypes.c_void_p),
-                ("sources", ctypes.c_void_p), ("log_count", ctypes.POINTER(ctypes.c_long))]
+                ("sources", ctypes.c_void_p), ("log_count", ctypes.POINTER(ctypes.c_long)),
+                ("last_time", ctypes.c_double)]
 
 
 def enabled():

@@ -81,9 +81,12 @@ class Slave:
     def _transfer_arguments(self, vrs, values):
         return self._instance, vrs, c_size_t(len(vrs)), values
 
+    FMI_VERSION = 2
+
     def kernel_functions(self):
         """(instance, {kind: the address of its FMI function}) for the step kernel
-        (:mod:`cosim.master.kernel`), or None where its calls stay in Python."""
+        (:mod:`cosim.master.kernel`), which calls them as FMI :attr:`FMI_VERSION`'s; None
+        where its calls stay in Python."""
         addresses = {kind: cast(function, c_void_p).value for kind, function in self._functions.items()}
         return self._instance.value, addresses
 
@@ -198,7 +201,7 @@ class Slave3(Slave):
 
     def instantiate(self):
         from fmpy.fmi2 import fmi2Warning
-        from fmpy.fmi3 import fmi3Boolean, fmi3Error, fmi3Float64
+        from fmpy.fmi3 import fmi3Boolean, fmi3Float64
         def log_message(instance_environment, status, category, message):
             self.log.append((status, message.decode(errors="replace") if message else ""))
             self.log_count.value += 1
@@ -214,19 +217,23 @@ class Slave3(Slave):
         def do_step(t, h):
             status = step(instance, c_double(t), c_double(h), no_set_prior, *references, last_time_reference)
             if flags[1].value and status <= fmi2Warning:  # the FMU ends the simulation: stop as on an error
-                self.log.append((fmi3Error, f"asked to terminate the simulation (terminateSimulation) at "
-                                            f"t = {last_time.value:g} s"))
-                return fmi3Error
+                return self.terminated(last_time.value)
             return status
 
         self._step = do_step
+
+    def terminated(self, last_time):
+        """After an fmi3DoStep that asked to terminate the simulation (terminateSimulation): the
+        status to judge it by, fmi3Error, with the reason in the log."""
+        from fmpy.fmi3 import fmi3Error
+        self.log.append((fmi3Error, f"asked to terminate the simulation (terminateSimulation) at t = {last_time:g} s"))
+        return fmi3Error
 
     def _transfer_arguments(self, vrs, values):
         n = c_size_t(len(vrs))
         return self._instance, vrs, n, values, n
 
-    def kernel_functions(self):
-        return None  # fmi3DoStep's flags (terminateSimulation) are judged in Python
+    FMI_VERSION = 3
 
     def initialization_calls(self, start_time):
         return [(lambda: self.fmu.enterInitializationMode(startTime=start_time), "enterInitializationMode")]

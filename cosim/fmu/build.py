@@ -22,6 +22,7 @@ same sources give the same bytes.
 """
 import importlib.metadata
 import importlib.util
+import os
 import pickle
 import shutil
 import subprocess
@@ -108,9 +109,9 @@ def _finish(path, recipe, loader, fmi, python):
 COMPILER_SCRIPT = """
 import importlib._bootstrap_external as external, importlib.util, pickle, sys
 sources = pickle.load(sys.stdin.buffer)
-compiled = {importlib.util.cache_from_source(name): bytes(external._code_to_hash_pyc(
-    compile(sources[name], name, "exec", dont_inherit=True), importlib.util.source_hash(sources[name]), True))
-    for name in sorted(sources)}
+compiled = {importlib.util.cache_from_source(name, optimization=""): bytes(external._code_to_hash_pyc(
+    compile(sources[name], name, "exec", dont_inherit=True, optimize=0), importlib.util.source_hash(sources[name]),
+    True)) for name in sorted(sources)}
 pickle.dump(compiled, sys.stdout.buffer)
 """
 
@@ -123,15 +124,15 @@ def compiled_sources(entries):
     them and compiles as before. Each is checked against its source's hash when imported
     (PEP 552: an edited source is compiled afresh). Compiled by a fresh interpreter with a
     fixed hash seed: the same sources give the same bytes (no time stamps, sets in a fixed
-    order, references as a fresh process makes them)."""
+    order, references as a fresh process makes them); none if that interpreter fails."""
     sources = {name: data for name, data in entries.items()
                if name.startswith("resources/") and name.endswith(".py")
                and not name.startswith(f"resources/{RUNTIME_FOLDER}/")}
     if not sources:
         return {}
     done = subprocess.run([sys.executable, "-S", "-c", COMPILER_SCRIPT], input=pickle.dumps(sources),
-                          capture_output=True, env={"PYTHONHASHSEED": "0"}, check=True)
-    return pickle.loads(done.stdout)
+                          capture_output=True, env=dict(os.environ, PYTHONHASHSEED="0"))
+    return pickle.loads(done.stdout) if done.returncode == 0 else {}
 
 
 def check_python(python):

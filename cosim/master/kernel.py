@@ -10,7 +10,8 @@ calls it makes itself. The results are the same to the bit.
 
 The kernel is compiled with the system's C compiler (``$CC``, else ``cc``) on first use
 into the user's cache folder (:func:`cosim.system.cache.cache_folder`, ``kernel/``),
-named by the SHA-256 of its source and the compiler, written aside and renamed; where
+named by the SHA-256 of its source, the compiler and the machine's kind, written aside
+and renamed; where
 there is no compiler, the compile fails, or ``UUV_COSIM_STEP_KERNEL=0``, the master
 makes the calls from Python.
 """
@@ -58,7 +59,8 @@ def step_function():
         source = SOURCE.read_bytes()
     except OSError:  # an installation without it
         return None
-    key = hashlib.sha256(source + compiler.encode()).hexdigest()[:16]
+    # a cache folder may be shared by machines of other kinds (a home on a network)
+    key = hashlib.sha256(source + f"{compiler}\0{sys.platform}\0{os.uname().machine}".encode()).hexdigest()[:16]
     library = _cached(key, source, compiler) or _compiled_aside(source, compiler)
     if library is None:
         return None

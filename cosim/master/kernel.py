@@ -11,9 +11,8 @@ calls it makes itself. The results are the same to the bit.
 The kernel is compiled with the system's C compiler (``$CC``, else ``cc``) on first use
 into the user's cache folder (:func:`cosim.system.cache.cache_folder`, ``kernel/``),
 named by the SHA-256 of its source, the compiler and the machine's kind, written aside
-and renamed; where
-there is no compiler, the compile fails, or ``UUV_COSIM_STEP_KERNEL=0``, the master
-makes the calls from Python.
+and renamed; where there is no compiler, the compile fails, or ``UUV_COSIM_STEP_KERNEL=0``,
+the master makes the calls from Python.
 """
 import ctypes
 import functools

@@ -366,3 +366,20 @@ def test_an_output_folder_that_cannot_be_created_is_refused(nothing_runs, tmp_pa
     assert status == 2 and err.startswith("error: --out /proc/x: ") and err.count("\n") == 1
     with pytest.raises((SweepError, cosim.OutputError), match="^out_dir /proc/x: "):
         sweeps.sweep(load_spec(spec), workers=1, out_dir="/proc/x")
+
+
+@pytest.mark.parametrize("n, d, seed", [(1, 1, 0), (4, 3, 3), (7, 2, 12345), (200, 5, 1)])
+def test_the_latin_hypercube_draws_are_scipys(n, d, seed):
+    from scipy.stats import qmc
+
+    from cosim.study.expansion import latin_hypercube
+    assert latin_hypercube(n, d, seed).tobytes() == qmc.LatinHypercube(d=d, seed=seed).random(n).tobytes()
+
+
+def test_a_normal_draw_is_scipys_normal_quantile():
+    from scipy.stats import norm
+    spec = load_spec({"scenario": SHORT_DIVE, "metrics": ["depth at 1.5-2 s"],
+                      "random": {"n": 2, "seed": 1, "vehicle.Zww": {"normal": [-46.0, 2.0]}}})
+    draw = spec.random["vehicle.Zww"]
+    for u in (1e-15, 0.001, 0.25, 0.5, 0.7, 0.999999, 1.0):
+        assert draw.transform(u) == float(-46.0 + 2.0 * norm.ppf(min(max(u, 1e-12), 1 - 1e-12)))

@@ -40,9 +40,22 @@ def _random_draws(spec):
         return [()]
     names = list(spec.random)
     if spec.sampling == "lhs":
-        from scipy.stats import qmc
-        unit = qmc.LatinHypercube(d=len(names), seed=spec.random_seed).random(spec.n_random)
+        unit = latin_hypercube(spec.n_random, len(names), spec.random_seed)
     else:
         unit = np.random.default_rng(spec.random_seed).random((spec.n_random, len(names)))
     return [tuple((target, spec.random[name].transform(float(u)), spec.random[name].relative)
                   for name, u in zip(names, row) for target in spec.random[name].targets) for row in unit]
+
+
+def latin_hypercube(n, d, seed):
+    """n points of a Latin hypercube in [0, 1)^d: scipy.stats.qmc.LatinHypercube(d=d,
+    seed=seed).random(n) (scrambled, strength 1) written out, the same draws to the bit
+    (tests/test_sweep.py), without the 1.4 s that importing scipy.stats costs a sweep."""
+    import numpy as np
+    rng = np.random.default_rng(seed)
+    offsets = rng.uniform(size=(n, d))
+    strata = np.tile(np.arange(1, n + 1), (d, 1))
+    for column in strata:
+        rng.shuffle(column)
+    return (strata.T - offsets) / n
+

@@ -15,7 +15,7 @@ A sweep spec (TOML) names a scenario and the runs::
     [random]                           # n draws, reproducible from seed
     n = 200
     seed = 1
-    sampling = "lhs"                   # "lhs" (Latin hypercube, scipy.stats.qmc) or "random"
+    sampling = "lhs"                   # "lhs" (Latin hypercube, as scipy.stats.qmc's) or "random"
     "vehicle.m" = { uniform = [0.9, 1.1], relative = true }   # relative: a factor on the run's value
     "sensors.gyro_bias" = { normal = [0.0, 0.01] }
     "controller.K_r" = { choice = [0.0, 1.0] }
@@ -70,9 +70,9 @@ class Draw:
             low, high = self.arguments
             return low + u * (high - low)
         if self.kind == "normal":
-            from scipy.stats import norm
+            from scipy.special import ndtri  # what scipy.stats.norm.ppf computes, without scipy.stats' import
             mean, sd = self.arguments
-            return float(mean + sd * norm.ppf(min(max(u, 1e-12), 1 - 1e-12)))
+            return float(mean + sd * ndtri(min(max(u, 1e-12), 1 - 1e-12)))
         if self.kind == "integers":
             low, high = self.arguments
             return int(min(low + math.floor(u * (high - low + 1)), high))

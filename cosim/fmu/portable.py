@@ -125,11 +125,16 @@ def fmi3_headers():
     return Path(pythonfmu3.__file__).parent / "pythonfmu-export" / "src" / "fmi"
 
 
+def c_compiler():
+    """The path of the system's C compiler (``$CC``, else ``cc``), or None."""
+    return shutil.which(os.environ.get("CC", "cc"))
+
+
 def compile_loader(fmi=2):
     """The loader's shared library for FMI version ``fmi`` as bytes, compiled with the
     system's C compiler (``$CC``, else ``cc``); None, with a :class:`PortabilityWarning`,
     when there is no compiler or it fails."""
-    compiler = shutil.which(os.environ.get("CC", "cc"))
+    compiler = c_compiler()
     if sys.platform != "linux":
         return None
     if compiler is None:

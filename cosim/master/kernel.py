@@ -18,12 +18,12 @@ import ctypes
 import functools
 import hashlib
 import os
-import shutil
 import subprocess
 import sys
 import tempfile
 from pathlib import Path
 
+from ..fmu.portable import c_compiler
 from ..system.cache import cache_folder
 
 SOURCE = Path(__file__).with_name("step_kernel.c")
@@ -51,7 +51,7 @@ def enabled():
 @functools.lru_cache(maxsize=1)
 def step_function():
     """The kernel's ``cosim_step`` (ctypes), or None where it cannot be had."""
-    compiler = shutil.which(os.environ.get("CC", "cc"))
+    compiler = c_compiler()
     if compiler is None or sys.platform == "win32":
         return None
     try:

@@ -41,7 +41,7 @@ from ..catalog import PARAMETER_SETS, parse_fmi, parse_use
 from ..errors import BuildCacheWarning
 from ..files import files_in_place
 from ..fmu import sources
-from ..fmu.portable import shared_libpython
+from ..fmu.portable import c_compiler, shared_libpython
 from ..version import installed_version
 from . import packaging, ssd, ssv
 from .ssd import SSD_TEMPLATE, SSP_NAME
@@ -157,7 +157,7 @@ def build_inputs(choices, versions, bundled=True):
         "python": {"version": sys.version, "executable": sys.executable,
                    "libpython": _file_stamp(shared_libpython())},
         "packages": {name: installed_version(name) for name in BUILD_PACKAGES},
-        "compiler": _file_stamp(shutil.which(os.environ.get("CC", "cc"))),
+        "compiler": _file_stamp(c_compiler()),
     }
 
 

@@ -59,8 +59,7 @@ class Slave:
             fmi2True,
         )
         def logger(component_environment, instance_name, status, category, message):
-            self.log.append((status, message.decode(errors="replace") if message else ""))
-            self.log_count.value += 1
+            self._logged(status, message)
 
         callbacks = fmi2CallbackFunctions()
         callbacks.logger = fmi2CallbackLoggerTYPE(logger)
@@ -71,6 +70,11 @@ class Slave:
         self._bind_functions()
         true, step, instance = c_int(fmi2True), self._functions["doStep"], self._instance
         self._step = lambda t, h: step(instance, c_double(t), c_double(h), true)
+
+    def _logged(self, status, message):
+        """What the FMU's logger callback received (``message``: bytes or None), into the log."""
+        self.log.append((status, message.decode(errors="replace") if message else ""))
+        self.log_count.value += 1
 
     def _bind_functions(self):
         """The library's exchange functions without fmpy's argtypes, to be called with ctypes
@@ -203,8 +207,7 @@ class Slave3(Slave):
         from fmpy.fmi2 import fmi2Warning
         from fmpy.fmi3 import fmi3Boolean, fmi3Float64
         def log_message(instance_environment, status, category, message):
-            self.log.append((status, message.decode(errors="replace") if message else ""))
-            self.log_count.value += 1
+            self._logged(status, message)
 
         self.fmu.instantiate(loggingOn=True, logMessage=log_message)  # fmpy keeps the callback alive
         self._bind_functions()

@@ -209,7 +209,7 @@ def interrupt_once_running(monkeypatch, after_steps=400):
 
     def counting(self, execution):
         original(self, execution)
-        step = self.step  # the step kernel's, where the run has it
+        step = self.step  # with the step kernel's calls, where the run has it
 
         def counted_step(execution, t, h):
             calls.append(t)

@@ -33,7 +33,7 @@ def compiled(ssp):
     execution = new_execution(load_system(ssp), load_scenario("dive"))
     execution.instantiate()
     try:
-        return "step" in vars(execution.algorithm)  # the kernel's step in place of the planned calls
+        return execution.algorithm.compiled is not None  # the kernel's step in place of the planned calls
     finally:
         execution.terminate()
 
@@ -83,7 +83,7 @@ def test_a_subclass_that_steps_its_own_way_keeps_its_calls(built_ssp):
     execution = Counting(load_system(built_ssp))
     execution.instantiate()
     try:
-        assert "step" not in vars(execution.algorithm)
+        assert execution.algorithm.compiled is None
     finally:
         execution.terminate()
 

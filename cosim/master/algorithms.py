@@ -42,6 +42,7 @@ class _Algorithm:
     the initial values."""
     name = None
     order = None
+    compiled = None
 
     def setup(self, execution):
         """Bind each component's transfer, step and read functions in the order of :meth:`sequence`
@@ -52,11 +53,9 @@ class _Algorithm:
         self._step = {name: execution.step_function(name) for name in self.order}
         functions, sequence = {"transfer": self._transfer, "step": self._step, "read": self._read}, self.sequence()
         self._plan = [functions[kind][name] for kind, name in sequence if functions[kind][name] is not None]
-        self.__dict__.pop("step", None)
-        compiled = getattr(execution, "compiled_step", None)
-        compiled = compiled(sequence) if compiled is not None else None
-        if compiled is not None:  # the step kernel makes the plan's calls (cosim.master.kernel)
-            self.step = lambda execution, t, h: compiled(t, h)
+        compile_step = getattr(execution, "compiled_step", None)
+        # the step kernel's function of (t, h) that makes the plan's calls (cosim.master.kernel), or None
+        self.compiled = compile_step(sequence) if compile_step is not None else None
 
     def _each(self, functions):
         return [functions[name] for name in self.order]
@@ -82,6 +81,9 @@ class _Algorithm:
 
     def step(self, execution, t, h):
         """One communication step from ``t`` by ``h``: the planned functions in turn."""
+        if self.compiled is not None:
+            self.compiled(t, h)
+            return
         for function in self._plan:
             function(t, h)
 

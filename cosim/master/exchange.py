@@ -23,6 +23,10 @@ from typing import Dict, List, Tuple
 from ..errors import RunError
 from . import kernel
 
+# an algorithm's kind of call -> (the step kernel's kind of it, the FMI function it makes)
+KERNEL_CALLS = {"transfer": (kernel.SET_INPUTS, "setReal"), "step": (kernel.DO_STEP, "doStep"),
+                "read": (kernel.GET_OUTPUTS, "getReal")}
+
 # what a parameter's value can change by: only the master's own setter (FMI: parameters are
 # the environment's to set), so a recorder may keep the value it read until the next set
 PARAMETER_CAUSALITIES = ("parameter", "calculatedParameter")
@@ -167,23 +171,21 @@ class Exchange:
         plan, calls, buffers = [], [], []
         for kind, name in sequence:
             slave, x = self._slaves[name], self._bindings[name]
-            instance, address = functions[name]
-            version, log_count = kernel.FMI3 if slave.FMI_VERSION == 3 else 0, pointer(slave.log_count)
             if kind == "transfer" and x.n_in:
                 sources = (c_size_t * x.n_in)(*x.sources)
                 buffers.append(sources)
-                call = kernel.Call(kernel.SET_INPUTS + version, address["setReal"], instance, addressof(x.in_vrs),
-                                   x.n_in, addressof(x.in_values), addressof(sources), log_count)
+                arguments = (addressof(x.in_vrs), x.n_in, addressof(x.in_values), addressof(sources))
             elif kind == "step":
-                call = kernel.Call(kernel.DO_STEP + version, address["doStep"], instance, None, 0, None, None,
-                                   log_count)
+                arguments = (None, 0, None, None)
             elif kind == "read" and x.n_out:
-                call = kernel.Call(kernel.GET_OUTPUTS + version, address["getReal"], instance, addressof(x.out_vrs),
-                                   x.n_out, addressof(x.out_values), None, log_count)
+                arguments = (addressof(x.out_vrs), x.n_out, addressof(x.out_values), None)
             else:
                 continue
+            (instance, address), (call_kind, function) = functions[name], KERNEL_CALLS[kind]
+            version = kernel.FMI3 if slave.FMI_VERSION == 3 else 0
             plan.append((kind, name))
-            calls.append(call)
+            calls.append(kernel.Call(call_kind + version, address[function], instance, *arguments,
+                                     pointer(slave.log_count)))
         array, n, slots = (kernel.Call * len(calls))(*calls), len(calls), addressof(self.slots)
         status, log_before = c_int(), c_long()
         status_reference, log_before_reference = byref(status), byref(log_before)
@@ -222,7 +224,7 @@ class Exchange:
         functions would have; return if the call logged only what is no failure."""
         kind, name = call
         if status != kernel.NOT_FINITE:
-            slave, function = self._slaves[name], {"transfer": "setReal", "read": "getReal"}.get(kind, "doStep")
+            slave, function = self._slaves[name], KERNEL_CALLS[kind][1]
             seen = len(slave.log) - (slave.log_count.value - log_before)
             if status == kernel.TERMINATED:
                 status = slave.terminated(last_time)

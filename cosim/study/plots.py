@@ -68,38 +68,36 @@ def plot_sweep(result, out_dir):
     spec = _with_metric_units(result.spec)
     rows = [row for row in result.rows if row.get("status") == "ok"]
     metrics = [c for c in result.columns if c not in NOT_METRICS and c not in spec.variables]
-    files = {}
+    plotted = {}  # metric -> its PNG
     for metric in metrics:
         if not np.isfinite(_numeric(rows, metric)).any():
             if rows:
                 warnings.warn(f"sweep: {metric} is NaN in all {len(rows)} finished runs "
                               f"({_why_all_nan(rows, metric)}): no plot of it", ScenarioWarning, stacklevel=2)
         elif len(spec.grid) in (1, 2) or spec.random:
-            files[f"plot {metric}"] = out_dir / f"sweep_{_slug(metric)}.png"
-    if not files:
-        return files
-    paths = list(files.values())
-    handed = hand_over(write_pngs, paths[0], paths[1:], spec, rows, list(files))
-    try:
-        if handed is None or not handed.done():
-            write_pngs(paths[0], paths[1:], spec, rows, list(files))
-    finally:
-        if handed is not None:
-            handed.cancel()
-    return files
+            plotted[metric] = out_dir / f"sweep_{_slug(metric)}.png"
+    if plotted:
+        first = next(iter(plotted.values()))  # the file the figure process is judged by
+        handed = hand_over(write_pngs, first, spec, rows, plotted)
+        try:
+            if handed is None or not handed.done():
+                write_pngs(first, spec, rows, plotted)
+        finally:
+            if handed is not None:
+                handed.cancel()
+    return {f"plot {metric}": path for metric, path in plotted.items()}
 
 
-def write_pngs(first, others, spec, rows, plots):
-    """The PNG of each plot ("plot <metric>") to its path (``first``, then ``others``):
-    one metric of ``rows`` drawn as the spec's grid or random draws call for."""
+def write_pngs(first, spec, rows, plotted):
+    """The PNG of each metric of ``rows`` to its path in ``plotted`` ({metric: path}, whose
+    first is ``first``), drawn as the spec's grid or random draws call for."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    for path, plot in zip([first, *others], plots):
-        metric = plot.removeprefix("plot ")
+    grid = list(spec.grid)
+    for metric, path in plotted.items():
         y = _numeric(rows, metric)
-        grid = list(spec.grid)
         if len(grid) == 2:
             figure = _heat_map(plt, rows, grid, metric, y, spec)
         elif len(grid) == 1:

@@ -38,11 +38,15 @@ def run_master(ssp):
 
 def run_master_calls_from_python(ssp):
     """a with the step kernel off: every FMI call of a step made from Python."""
+    before = os.environ.get(kernel.SWITCH)
     os.environ[kernel.SWITCH] = "0"
     try:
         return run_master(ssp)
     finally:
-        del os.environ[kernel.SWITCH]
+        if before is None:
+            del os.environ[kernel.SWITCH]
+        else:
+            os.environ[kernel.SWITCH] = before
 
 
 def run_pure_models():

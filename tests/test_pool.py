@@ -73,7 +73,7 @@ def test_closing_a_pool_while_its_workers_warm_up_ends_them(tmp_path):
     started = _workers_of(pool, 2)
     folder = Path(pool._folder)
     pool.close()
-    gone, alive = psutil.wait_procs(started, timeout=30)
+    gone, alive = psutil.wait_procs(started, timeout=10)
     assert not alive and not folder.exists()
 
 

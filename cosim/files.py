@@ -1,9 +1,11 @@
 """Writing files so that a failure never leaves a torn file under a result's name:
 each file is written beside its destination under a hidden name and renamed into
 place once complete (a rename within one folder is atomic on POSIX), and a
-destination that is a symbolic link is refused, never written through.
+destination that is a symbolic link is refused, never written through. And where
+the user's cache lives (:func:`cache_folder`), and a file's digest.
 """
 import contextlib
+import hashlib
 import os
 import shutil
 import tempfile
@@ -12,6 +14,25 @@ from pathlib import Path
 from .errors import OutputError
 
 PARTIAL = ".partial"  # part of the hidden name a file has while it is written
+CACHE_VARIABLE = "UUV_COSIM_CACHE"
+ABANDONED_AFTER_S = 3600  # a hidden folder of the cache this old is a killed process's, not one being written
+
+
+def cache_folder():
+    """The folder of the user's cache (the build cache, the unpacked archives, the step
+    kernel): ``$UUV_COSIM_CACHE``, ``$XDG_CACHE_HOME/uuv-cosim`` or ``~/.cache/uuv-cosim``
+    (the XDG base directory rule: a relative XDG path is ignored)."""
+    explicit = os.environ.get(CACHE_VARIABLE)
+    if explicit:
+        return Path(explicit).expanduser()
+    xdg = os.environ.get("XDG_CACHE_HOME", "")
+    return (Path(xdg) if os.path.isabs(xdg) else Path.home() / ".cache") / "uuv-cosim"
+
+
+def file_digest(path):
+    """The SHA-256 of the file at ``path``, in hexadecimal."""
+    with open(path, "rb") as file:
+        return hashlib.file_digest(file, "sha256").hexdigest()
 
 
 def refuse_link(path):

@@ -2,6 +2,7 @@
 given twice in an .ssv or the SSD, a .ssp that unpacks to far more than it holds
 (a zip bomb), and file names whose bytes are not UTF-8."""
 import copy
+import hashlib
 import os
 import subprocess
 import sys
@@ -13,6 +14,7 @@ from lxml import etree
 
 import cosim
 from cosim.errors import ScenarioError, SystemDescriptionError
+from cosim.files import cache_folder
 from cosim.system import ssd
 from cosim.system.ssd import NS, load_system
 
@@ -87,7 +89,11 @@ def test_a_zip_bomb_is_refused_before_anything_is_extracted(tmp_path):
         load_system(bomb, extract_dir=tmp_path / "out")
     assert "entry 'resources/zeros.bin' unpacks to 64 MiB from" in str(refused.value)
     assert "not extracted" in str(refused.value)
-    assert list((tmp_path / "out").iterdir()) == []
+    assert not (tmp_path / "out").exists()
+    with pytest.raises(SystemDescriptionError, match="not extracted"):
+        load_system(bomb)  # into the cache folder's unpacked archives: no entry made either
+    digest = hashlib.sha256(bomb.read_bytes()).hexdigest()
+    assert not list((cache_folder() / "unpacked" / "systems").glob(digest[:8] + "*"))
 
 
 def test_an_archive_unpacking_past_the_cap_is_refused(ssp, tmp_path, monkeypatch):

@@ -14,12 +14,12 @@ system), split as libcosim splits one:
 
 Time advances on an integer step counter (t = t0 + n h), never by t += h.
 """
-import shutil
 from typing import Dict
 
 from ..errors import Interrupted, RunError
 from ..fmu.runtime import needed_in_a_python_host
-from ..system.ssd import System
+from ..system.ssd import System, fmu_digest
+from ..system.unpacked import unpacked_fmu
 from .algorithms import GaussSeidel
 from .exchange import Exchange
 from .ordering import check_algebraic_loops
@@ -51,13 +51,12 @@ class Execution:
 
     # setup
     def instantiate(self):
-        from fmpy import extract
         for name, component in self.system.components.items():
             fmu = str(component.fmu_path)
             if fmu not in self._extracted:
                 # this process has its interpreter: the Python an FMU carries stays in the archive
-                self._extracted[fmu] = extract(fmu, include=needed_in_a_python_host)
-            slave = make_slave(component, self._extracted[fmu])
+                self._extracted[fmu] = unpacked_fmu(fmu, fmu_digest(component), include=needed_in_a_python_host)
+            slave = make_slave(component, str(self._extracted[fmu].folder))
             slave.instantiate()
             self.slaves[name] = slave
             self.exchange.bind(slave)
@@ -150,9 +149,8 @@ class Execution:
                 slave.fmu.freeInstance()
             except Exception:
                 pass
-        # the unpacked FMUs (fmpy extracts each into a new folder in $TMPDIR): gone with the run
-        for folder in self._extracted.values():
-            shutil.rmtree(folder, ignore_errors=True)
+        for unpacked in self._extracted.values():
+            unpacked.close()
         self._extracted.clear()
 
 

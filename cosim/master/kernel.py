@@ -9,7 +9,7 @@ warning, a log entry, an output that is not finite), which judges it as it judge
 calls it makes itself. The results are the same to the bit.
 
 The kernel is compiled with the system's C compiler (``$CC``, else ``cc``) on first use
-into the user's cache folder (:func:`cosim.system.cache.cache_folder`, ``kernel/``),
+into the user's cache folder (:func:`cosim.files.cache_folder`, ``kernel/``),
 named by the SHA-256 of its source, the compiler and the machine's kind, written aside
 and renamed; where there is no compiler, the compile fails, or ``UUV_COSIM_STEP_KERNEL=0``,
 the master makes the calls from Python.
@@ -23,8 +23,8 @@ import sys
 import tempfile
 from pathlib import Path
 
+from ..files import cache_folder
 from ..fmu.portable import c_compiler
-from ..system.cache import cache_folder
 
 SOURCE = Path(__file__).with_name("step_kernel.c")
 SWITCH = "UUV_COSIM_STEP_KERNEL"  # "0": the master makes every FMI call from Python

@@ -11,9 +11,7 @@ over the inputs the paper leaves open; it does not enter the check.
 """
 import math
 import os
-import tempfile
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Optional
 
 from ..catalog import use_table
@@ -154,7 +152,7 @@ def _warm_up(ssp):
     """A report worker's start: the built system loaded once, its FMUs instantiated once
     for each algorithm the report's scenarios use (instances reset between runs, which
     gives the rows of fresh ones: tests/test_sweep.py)."""
-    _warm["system"] = load_system(ssp, extract_dir=Path(tempfile.mkdtemp(prefix="uuv_cosim_paper_ssp_")))
+    _warm["system"] = load_system(ssp)
     for name in scenario_names():
         _execution(load(name))
 

@@ -2,7 +2,6 @@
 off a loaded system (the variants its FMUs are, their checksums, the units recorded)."""
 from __future__ import annotations  # the field types stay text: numpy is imported where it is used
 
-import hashlib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Dict, Optional
@@ -12,6 +11,7 @@ if TYPE_CHECKING:
 
 from ..catalog import DEFAULT_VARIANTS, VARIANTS
 from ..scenario.definition import Scenario
+from ..system.ssd import fmu_digest
 
 
 @dataclass
@@ -103,8 +103,7 @@ def fmu_checksums(system):
     """{component: {file, sha256, fmi_version}}, hashed once per loaded system."""
     cached = getattr(system, "_fmu_checksums", None)
     if cached is None:
-        cached = {name: {"file": Path(c.fmu_path).name,
-                         "sha256": hashlib.sha256(Path(c.fmu_path).read_bytes()).hexdigest(),
+        cached = {name: {"file": Path(c.fmu_path).name, "sha256": fmu_digest(c),
                          "fmi_version": c.model_description.fmiVersion}
                   for name, c in system.components.items()}
         system._fmu_checksums = cached

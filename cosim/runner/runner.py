@@ -190,7 +190,7 @@ def _run_on_a_fresh_system(scenario, ssp, choices, versions, plot_panels, progre
     with tempfile.TemporaryDirectory(prefix="uuv_cosim_run_") as tmp:
         tmp = Path(tmp)
         built = None if ssp is not None else cached_build(tmp / "build", choices, versions, rebuild=rebuild)
-        system = load_system(ssp if ssp is not None else built.ssp, extract_dir=tmp / "ssp")
+        system = load_system(ssp) if ssp is not None else load_system(built.ssp, digest=built.ssp_sha256)
         if plot_panels:
             check_plot_panels(system, scenario, plot_panels)
         execution = new_execution(system, scenario)

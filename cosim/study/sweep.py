@@ -82,8 +82,8 @@ def sweep(spec, workers=None, client=None, out_dir=None, resume=False, overwrite
             tempfile.TemporaryDirectory(prefix="uuv_cosim_sweep_") as tmp, \
             local_workers(workers if client is None else 1, len(expand(spec)) - len(done_rows)) as pool:
         builds = _build_systems(spec, Path(tmp), rebuild)
-        spec = check_values(spec, scenario, [load_system(build.ssp, extract_dir=Path(tmp) / f"check_{i}")
-                                             for i, build in enumerate(builds.values())])
+        spec = check_values(spec, scenario, [load_system(build.ssp, digest=build.ssp_sha256)
+                                             for build in builds.values()])
         for message in late_changes(scenario):  # as a run warns of them, once the spec is known to be good
             python_warnings.warn(message, ScenarioWarning, stacklevel=2)
         return _run_all(spec, scenario, builds, pool, client, out_dir, done_rows, progress, names[0], Path(tmp))
@@ -119,8 +119,8 @@ def _build_systems(spec, folder, rebuild=False):
 
 def _run_all(spec, scenario, builds, pool, client, out_dir, done_rows, progress, out_name, scratch):
     """The runs of a checked spec not among done_rows, on the ``builds`` of
-    :func:`_build_systems`, their rows written to out_dir as they finish; local workers
-    unpack into ``scratch`` (the sweep's temporary folder)."""
+    :func:`_build_systems`, their rows written to out_dir as they finish; ``scratch``: the
+    sweep's temporary folder, for the local workers' own files."""
     ssps = {key: build.ssp for key, build in builds.items()}
     runs = expand(spec)
     metric_names = [m["name"] for m in scenario.metrics if spec.metrics is None or m["name"] in spec.metrics]

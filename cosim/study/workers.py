@@ -31,8 +31,8 @@ QUIET_LOGS = ("distributed.client", "distributed.batched")
 
 
 class Runner:
-    """Runs of one sweep in one process: each .ssp is loaded (extracted, FMUs
-    instantiated) once, and its instances are reset between runs."""
+    """Runs of one sweep in one process: each .ssp is loaded (its FMUs instantiated)
+    once, and its instances are reset between runs."""
 
     def __init__(self, scenario, spec, scratch=None):
         self.scenario = scenario
@@ -46,7 +46,7 @@ class Runner:
         """The loaded system of a .ssp (a path, or its bytes from a Dask scheduler)."""
         if digest not in self.systems:
             path = Path(ssp) if isinstance(ssp, (str, Path)) else self._write(digest, ssp)
-            self.systems[digest] = load_system(path, extract_dir=self.folder / digest)
+            self.systems[digest] = load_system(path)
         return self.systems[digest]
 
     def warm(self, systems):
@@ -126,8 +126,8 @@ def local_workers(workers, runs):
 def run_tasks(tasks, scenario, spec, workers=None, client=None, ssps=None, scratch=None, pool=None):
     """Rows as the runs finish, from this process (no ``pool``), the ``pool`` of
     :func:`local_workers` or a Dask cluster (``client``; ``ssps`` {use key: .ssp path}
-    are sent to it as bytes); local workers unpack into a folder in ``scratch`` (None:
-    the system's temporary folder)."""
+    are sent to it as bytes); local workers keep their files in a folder in ``scratch``
+    (None: the system's temporary folder)."""
     if not tasks:
         return
     if client is not None:

@@ -39,20 +39,18 @@ from typing import Optional
 from .. import catalog
 from ..catalog import PARAMETER_SETS, parse_fmi, parse_use
 from ..errors import BuildCacheWarning
-from ..files import files_in_place
+from ..files import ABANDONED_AFTER_S, CACHE_VARIABLE, cache_folder, files_in_place
 from ..fmu import sources
 from ..fmu.portable import c_compiler, shared_libpython
 from ..version import installed_version
 from . import packaging, ssd, ssv
 from .ssd import SSD_TEMPLATE, SSP_NAME
 
-CACHE_VARIABLE = "UUV_COSIM_CACHE"
 ENTRY_RECORD = "entry.json"
 KEY_LENGTH = 32           # hexadecimal digits of the SHA-256 an entry is named by
 FORMAT = 1                # the layout of an entry; a new layout gives every key anew
 KEPT_ENTRIES = 8          # about 40 MB each (FMUs carrying CPython): the default and a few variant choices
 KEPT_KEYS = 256           # memo files of 33 bytes
-ABANDONED_AFTER_S = 3600  # a hidden folder this old is a killed run's, not one being written
 BUILDER_CODE_SUFFIXES = (".py", ".c", ".h")
 # the packages whose code goes into an FMU or the .ssp (pythonfmu's Python side, the SSD's writer)
 BUILD_PACKAGES = ("pythonfmu", "pythonfmu3", "lxml")
@@ -60,26 +58,18 @@ BUILD_PACKAGES = ("pythonfmu", "pythonfmu3", "lxml")
 
 @dataclass(frozen=True)
 class Build:
-    """A built system: its .ssp, the cache key, whether the cache gave it, and the entry."""
+    """A built system: its .ssp, the cache key, whether the cache gave it, the entry, and
+    the .ssp's SHA-256 (None: built without the cache)."""
     ssp: Path
     key: str
     from_cache: bool
     entry: Optional[Path] = None
+    ssp_sha256: Optional[str] = None
 
     def provenance(self):
         """What a manifest records of the build."""
         return {"from_cache": self.from_cache, "key": self.key,
                 "cache_entry": str(self.entry) if self.entry else None}
-
-
-def cache_folder():
-    """The folder of the cache: ``$UUV_COSIM_CACHE``, ``$XDG_CACHE_HOME/uuv-cosim`` or
-    ``~/.cache/uuv-cosim`` (the XDG base directory rule: a relative XDG path is ignored)."""
-    explicit = os.environ.get(CACHE_VARIABLE)
-    if explicit:
-        return Path(explicit).expanduser()
-    xdg = os.environ.get("XDG_CACHE_HOME", "")
-    return (Path(xdg) if os.path.isabs(xdg) else Path.home() / ".cache") / "uuv-cosim"
 
 
 def cached_build(out_dir, use=None, fmi=None, rebuild=False, fmus=False):
@@ -104,8 +94,9 @@ def cached_build(out_dir, use=None, fmi=None, rebuild=False, fmus=False):
                           f"({error.strerror or error}); built without the cache", BuildCacheWarning, stacklevel=2)
             ssp = packaging.build(out_dir, use=use, fmi=fmi)
             return Build(ssp, key, False)
-    _write_out(out_dir, {name: found[name] for name in wanted})
-    return Build(out_dir / SSP_NAME, key, from_cache, entry)
+    files, digests = found
+    _write_out(out_dir, {name: files[name] for name in wanted})
+    return Build(out_dir / SSP_NAME, key, from_cache, entry, digests[SSP_NAME])
 
 
 def _wanted(choices, fmus):
@@ -199,8 +190,9 @@ def _file_stamp(path):
 
 # -- reading an entry -------------------------------------------------------------------
 def _read_entry(entry, names):
-    """{name: bytes} of ``names`` in ``entry``, each checked against the entry's record;
-    None when there is no entry, or it was damaged (then set aside, with a warning)."""
+    """({name: bytes} of ``names`` in ``entry``, each checked against the entry's record;
+    {name: SHA-256} of the record), or None when there is no entry, or it was damaged
+    (then set aside, with a warning)."""
     try:
         folder = os.open(entry, os.O_RDONLY | os.O_DIRECTORY)
     except OSError:  # none yet (or no readable folder): built afresh
@@ -216,7 +208,7 @@ def _read_entry(entry, names):
         if problem is None:
             with contextlib.suppress(OSError):
                 os.utime(ENTRY_RECORD, dir_fd=folder)  # recently used: kept by the pruning
-            return files
+            return files, record["files"]
         if _is_same_folder(entry, folder):  # not one removed or replaced by another run meanwhile
             warnings.warn(f"build cache entry {entry} is damaged ({problem}); building it again",
                           BuildCacheWarning, stacklevel=3)
@@ -253,8 +245,8 @@ def _set_aside(entry):
 # -- storing an entry -------------------------------------------------------------------
 def _store(builds, key, inputs, use, fmi, replace):
     """Build into a hidden folder of ``builds``, record it, rename it to ``builds/key``;
-    returns {name: bytes} of what was built (this run's own build, whichever run's entry
-    stands). ``replace``: an existing entry is set aside first."""
+    returns ({name: bytes} of what was built (this run's own build, whichever run's entry
+    stands), {name: SHA-256}). ``replace``: an existing entry is set aside first."""
     builds.mkdir(parents=True, exist_ok=True)
     aside = Path(tempfile.mkdtemp(dir=builds, prefix=f".{key}.", suffix=".partial"))
     try:
@@ -273,7 +265,7 @@ def _store(builds, key, inputs, use, fmi, replace):
             # another run stored the same key first: the same build, so its entry stands
         _prune(builds)
         _prune_memo(builds.parent / "keys")
-        return files
+        return files, record["files"]
     finally:
         shutil.rmtree(aside, ignore_errors=True)
 

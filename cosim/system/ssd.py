@@ -8,10 +8,9 @@ Each component's FMU is checked against its connectors by :mod:`cosim.system.int
 the parameter sets are :mod:`cosim.system.ssv`, the .ssp is written by
 :mod:`cosim.system.packaging`.
 """
+import contextlib
 import functools
 import importlib.util
-import shutil
-import tempfile
 import weakref
 import zipfile
 from dataclasses import dataclass, field
@@ -21,6 +20,7 @@ from typing import Dict, List, Optional
 import ssp as ssp_data
 
 from ..errors import SystemDescriptionError
+from ..files import file_digest
 from .interface import component_fmu_problems
 
 SSD_TEMPLATE = Path(ssp_data.__file__).resolve().parent / "SystemStructure.ssd"
@@ -53,6 +53,7 @@ class Component:
     binding_sources: List[str]
     fmu_path: Optional[Path] = None
     model_description: object = None
+    fmu_sha256: Optional[str] = None  # of the FMU file, once known (fmu_digest)
 
     @functools.cached_property
     def variables(self):
@@ -82,6 +83,7 @@ class System:
     stop_time: Optional[float] = None
     root: Path = field(default=None)  # folder the sources are relative to
     archive: Optional[Path] = None    # the .ssp it was extracted from, if any
+    unpacked: object = None           # the cosim.system.unpacked.Unpacked it was read from, if any
 
 
 def _validate_schema(tree, path, schema):
@@ -211,28 +213,24 @@ def _refuse_bomb(path, archive):
                                           f"times, more than {MAX_COMPRESSION_RATIO}): not extracted"])
 
 
-def load_system(path, extract_dir=None):
+def load_system(path, extract_dir=None, digest=None):
     """Read an SSD, or a .ssp archive, and check it completely.
 
-    A .ssp is extracted into ``extract_dir`` (created; None: a temporary folder
-    removed when the System is garbage-collected), never next to the archive:
-    nothing of the user's is touched. Raises SystemDescriptionError with every problem
-    found; returns the :class:`System`.
+    A .ssp is extracted into ``extract_dir`` (created), or with None taken from the
+    archives unpacked once in the user's cache folder (:mod:`cosim.system.unpacked`,
+    unpacked there first; ``digest``: the SHA-256 of the archive's bytes if the caller
+    has it), never next to the archive: nothing of the user's is touched. Raises
+    SystemDescriptionError with every problem found; returns the :class:`System`.
     """
     path = Path(path)
     if not path.exists():
         raise SystemDescriptionError([f"{path}: no such file"])
     if path.is_dir():
         raise SystemDescriptionError([f"{path}: is a folder; give a .ssp archive or an .ssd file"])
-    folder = None
+    folder = unpacked = None
     if path.suffix.lower() == ".ssp" or zipfile.is_zipfile(path):
         if not zipfile.is_zipfile(path):
             raise SystemDescriptionError([f"{path}: not a .ssp archive (not a zip file)"])
-        if extract_dir is None:
-            folder = Path(tempfile.mkdtemp(prefix="uuv_cosim_ssp_"))
-        else:
-            folder = Path(extract_dir)
-            folder.mkdir(parents=True, exist_ok=True)
         try:
             with zipfile.ZipFile(path) as archive:
                 names = archive.namelist()
@@ -243,7 +241,14 @@ def load_system(path, extract_dir=None):
                 if "SystemStructure.ssd" not in names:
                     raise SystemDescriptionError([f"{path}: no SystemStructure.ssd in the archive (entries: "
                                         + ", ".join(names[:8]) + ("..." if len(names) > 8 else "") + ")"])
-                archive.extractall(folder)
+                if extract_dir is None:
+                    from .unpacked import unpacked_system
+                    unpacked = unpacked_system(archive, path, digest)
+                    folder = unpacked.folder
+                else:
+                    folder = Path(extract_dir)
+                    folder.mkdir(parents=True, exist_ok=True)
+                    archive.extractall(folder)
         except (OSError, zipfile.BadZipFile, RuntimeError) as error:
             raise SystemDescriptionError([f"{path}: not a readable .ssp archive: {error}"]) from None
         ssd = folder / "SystemStructure.ssd"
@@ -251,17 +256,31 @@ def load_system(path, extract_dir=None):
         ssd = path
     try:
         system = parse_ssd(ssd)
-    except SystemDescriptionError as error:  # name the archive, not the temporary folder
+    except SystemDescriptionError as error:  # name the archive, not the folder it is unpacked in
         if folder is None:
             raise
         raise SystemDescriptionError([p.replace(f"{folder}/", f"{path}:") for p in error.problems]) from None
     system.archive = path if folder is not None else None
+    if unpacked is not None:
+        system.unpacked = unpacked  # held (and its entry kept) as long as the system is
+        weakref.finalize(system, unpacked.close)
     problems = check_system(system)
     if problems:
         raise SystemDescriptionError(problems)
-    if folder is not None and extract_dir is None:
-        weakref.finalize(system, shutil.rmtree, str(folder), True)
+    if unpacked is not None:
+        root = unpacked.folder.resolve()
+        for component in system.components.values():
+            with contextlib.suppress(ValueError):
+                component.fmu_sha256 = unpacked.fmu_digests.get(component.fmu_path.relative_to(root).as_posix())
     return system
+
+
+def fmu_digest(component):
+    """The SHA-256 of the ``component``'s FMU file: as its unpacked .ssp recorded it, or
+    hashed once."""
+    if component.fmu_sha256 is None:
+        component.fmu_sha256 = file_digest(component.fmu_path)
+    return component.fmu_sha256
 
 
 def describe_source(system, file):

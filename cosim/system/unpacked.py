@@ -1,0 +1,180 @@
+"""Archives unpacked once and kept in the user's cache folder (``unpacked/``), named by
+the SHA-256 of what they unpack: a .ssp whole (``systems/``), and an FMU as a process
+with its own interpreter loads it (``fmus/``: all but the Python it carries,
+:func:`cosim.fmu.runtime.needed_in_a_python_host`).
+
+Every run, sweep worker and report worker loads a system. Unpacked afresh, our .ssp
+(24 MB: six FMUs that carry CPython) and the Python side of its FMUs took about a sixth
+of a second each time, and removing them again a twentieth. Named by their content, the
+folders serve every archive of the same bytes, wherever it lies and whatever its name,
+and no other.
+
+An archive is unpacked into a hidden folder beside its entry and renamed into place
+whole (atomic on POSIX), so a folder under an entry's name is complete; when two
+processes unpack the same archive at once the first rename stands and the other removes
+its own folder. The entry's record (:data:`RECORD`, written last) holds the SHA-256 of
+each FMU of a .ssp, so a run's manifest names its FMUs without hashing them again.
+
+An entry in use is never removed: its user holds a shared lock (``flock``) on the record
+as long as it holds the :class:`Unpacked` (a system as long as it is loaded, an
+execution's FMUs until it terminates: an FMU reads its resources again at every reset).
+Storing an entry prunes the others to the :data:`KEPT_ENTRIES` of its kind used last,
+each taken with an exclusive lock first, which an entry in use refuses. Where the cache
+folder cannot be written, the archive is unpacked into a temporary folder that
+:meth:`Unpacked.close` removes.
+"""
+import contextlib
+import errno
+import fcntl
+import hashlib
+import json
+import os
+import shutil
+import tempfile
+import time
+import zipfile
+from pathlib import Path
+
+from ..files import ABANDONED_AFTER_S, cache_folder, file_digest
+
+RECORD = "unpacked.json"
+KEPT_ENTRIES = {"systems": 4, "fmus": 32}  # about 24 MB a system, 1 MB an FMU
+KEY_LENGTH = 32
+
+
+class Unpacked:
+    """An unpacked archive: its ``folder``, the SHA-256 of each FMU in it (``fmu_digests``:
+    {path in the archive: digest}), and the lock that keeps it while it is used."""
+
+    def __init__(self, folder, fmu_digests, lock=None):
+        self.folder, self.fmu_digests, self._lock = Path(folder), fmu_digests, lock
+
+    @property
+    def temporary(self):
+        return self._lock is None
+
+    def close(self):
+        """Let the entry go (a temporary folder: removed)."""
+        if self._lock is None:
+            shutil.rmtree(self.folder, ignore_errors=True)
+        else:
+            self._lock.close()
+
+
+def unpacked_system(archive, path, digest=None):
+    """The .ssp ``archive`` (an open ZipFile of the file ``path``, already checked)
+    unpacked whole; ``digest``: the file's SHA-256 if the caller has it."""
+    def unpack(folder):
+        archive.extractall(folder)
+        return {name: file_digest(folder / name) for name in archive.namelist() if name.lower().endswith(".fmu")}
+    return _unpacked("systems", digest or file_digest(path), unpack)
+
+
+def unpacked_fmu(path, digest=None, include=None):
+    """The FMU at ``path`` unpacked by fmpy's ``extract``, with the members ``include`` (a
+    test of a member's name) keeps; ``digest``: the file's SHA-256 if the caller has it."""
+    from fmpy import extract
+    with zipfile.ZipFile(path) as archive:
+        names = [name for name in archive.namelist() if include is None or include(name)]
+    # the names kept are part of the key: another rule of what to keep is another entry
+    key = hashlib.sha256("\n".join([digest or file_digest(path), *names]).encode()).hexdigest()
+
+    def unpack(folder):
+        extract(path, unzipdir=folder, include=include)
+        return {}
+    return _unpacked("fmus", key, unpack)
+
+
+def _unpacked(kind, key, unpack):
+    """The entry ``key`` of ``kind``, unpacked by ``unpack(folder)`` (which returns the FMU
+    digests to record) if there is none yet, and locked for use."""
+    entries = cache_folder() / "unpacked" / kind
+    entry = entries / key[:KEY_LENGTH]
+    for _ in range(3):  # an entry pruned between finding it and locking it is unpacked again
+        found = _locked(entry)
+        if found is not None:
+            return found
+        try:
+            _store(entries, entry, unpack)
+        except OSError:
+            break
+    return _unpacked_aside(unpack)
+
+
+def _locked(entry):
+    """The entry at ``entry`` with a shared lock on its record; None if there is none (or
+    it was removed while it was locked)."""
+    try:
+        lock = open(entry / RECORD, "rb")
+    except OSError:
+        return None
+    try:
+        fcntl.flock(lock, fcntl.LOCK_SH)
+        record = json.loads(lock.read())
+        if os.fstat(lock.fileno()).st_ino != os.stat(entry / RECORD).st_ino:
+            raise FileNotFoundError(entry)  # set aside while we waited for the lock
+        os.utime(entry / RECORD)  # used now: kept by the pruning
+        return Unpacked(entry, record["fmus"], lock)
+    except (OSError, ValueError, KeyError, TypeError):
+        lock.close()
+        return None
+
+
+def _store(entries, entry, unpack):
+    """Unpack into a hidden folder of ``entries`` and rename it to ``entry``; prune."""
+    entries.mkdir(parents=True, exist_ok=True)
+    aside = Path(tempfile.mkdtemp(dir=entries, prefix=f".{entry.name}.", suffix=".partial"))
+    try:
+        digests = unpack(aside)
+        (aside / RECORD).write_text(json.dumps({"fmus": digests}, indent=1, sort_keys=True) + "\n",
+                                    encoding="utf-8")
+        try:
+            os.rename(aside, entry)
+        except OSError as error:
+            if error.errno not in (errno.EEXIST, errno.ENOTEMPTY):
+                raise
+            # another process unpacked the same archive first: the same files, so its entry stands
+        _prune(entries, KEPT_ENTRIES[entries.name])
+    finally:
+        shutil.rmtree(aside, ignore_errors=True)
+
+
+def _unpacked_aside(unpack):
+    """The archive unpacked into a temporary folder (the cache folder cannot be written)."""
+    folder = Path(tempfile.mkdtemp(prefix="uuv_cosim_unpacked_"))
+    try:
+        return Unpacked(folder, unpack(folder))
+    except BaseException:
+        shutil.rmtree(folder, ignore_errors=True)
+        raise
+
+
+def _prune(entries, kept):
+    """Keep the ``kept`` entries used last, and every entry in use; remove the hidden
+    folders of processes killed while unpacking (older than ABANDONED_AFTER_S)."""
+    used, now = [], time.time()
+    for path in entries.iterdir():
+        with contextlib.suppress(OSError):
+            if not path.name.startswith("."):
+                used.append(((path / RECORD).stat().st_mtime, path))
+            elif now - path.stat().st_mtime > ABANDONED_AFTER_S:
+                shutil.rmtree(path, ignore_errors=True)
+    for _, path in sorted(used, reverse=True)[kept:]:
+        _remove_unused(path)
+
+
+def _remove_unused(entry):
+    """Remove ``entry`` unless someone holds it (its record locked): renamed to a hidden
+    name under the exclusive lock first, so a user never finds it half removed."""
+    try:
+        lock = open(entry / RECORD, "rb")
+    except OSError:
+        return
+    with lock:
+        try:
+            fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            gone = Path(tempfile.mkdtemp(dir=entry.parent, prefix=f".{entry.name}.", suffix=".removed"))
+            os.replace(entry, gone)
+        except OSError:  # in use (or already gone)
+            return
+    shutil.rmtree(gone, ignore_errors=True)

@@ -1,0 +1,138 @@
+"""Archives unpacked once (cosim/system/unpacked.py): a .ssp and its FMUs are unpacked into
+the cache folder once per content and shared by every copy of the same bytes and every
+execution; an entry in use is never pruned, one no longer used is; two processes unpacking
+at once leave one whole entry; where the cache folder cannot be written the archive goes
+into a temporary folder, removed after use. Each test has a cache folder of its own."""
+import gc
+import hashlib
+import os
+import shutil
+import time
+import zipfile
+
+import pytest
+
+from cosim.files import CACHE_VARIABLE
+from cosim.fmu.runtime import RUNTIME_FOLDER
+from cosim.master.execution import Execution
+from cosim.runner.results import fmu_checksums
+from cosim.system import unpacked
+from cosim.system.ssd import describe_source, load_system
+
+
+@pytest.fixture
+def cache(tmp_path, monkeypatch):
+    folder = tmp_path / "cache"
+    monkeypatch.setenv(CACHE_VARIABLE, str(folder))
+    return folder
+
+
+def _entries(cache, kind):
+    folder = cache / "unpacked" / kind
+    return sorted(path.name for path in folder.iterdir()) if folder.exists() else []
+
+
+def _other_ssp(built_ssp, path, note):
+    """A copy of the built .ssp with one more file in it: other bytes, the same system."""
+    shutil.copy(built_ssp, path)
+    with zipfile.ZipFile(path, "a") as archive:
+        archive.writestr("documentation/note.txt", note)
+    return path
+
+
+def test_a_ssp_is_unpacked_once_for_every_copy_of_its_bytes(built_ssp, cache, tmp_path):
+    first, second = tmp_path / "a.ssp", tmp_path / "elsewhere" / "b.ssp"
+    second.parent.mkdir()
+    shutil.copy(built_ssp, first)
+    shutil.copy(built_ssp, second)
+    system = load_system(first)
+    digest = hashlib.sha256(first.read_bytes()).hexdigest()
+    assert system.root == cache / "unpacked" / "systems" / digest[:unpacked.KEY_LENGTH]
+    ssd = os.stat(system.root / "SystemStructure.ssd")
+    again = load_system(second)
+    assert again.root == system.root and _entries(cache, "systems") == [system.root.name]
+    assert os.stat(again.root / "SystemStructure.ssd").st_ino == ssd.st_ino  # not unpacked again
+    # messages name the archive the user gave, not the cache
+    assert describe_source(again, again.path) == f"{second}:SystemStructure.ssd"
+    # the digests the entry recorded are the FMUs' own
+    with zipfile.ZipFile(first) as archive:
+        for name, component in system.components.items():
+            inside = component.fmu_path.relative_to(system.root.resolve()).as_posix()
+            assert fmu_checksums(again)[name]["sha256"] == hashlib.sha256(archive.read(inside)).hexdigest()
+
+
+def test_the_fmus_are_unpacked_once_for_every_execution_without_the_python_they_carry(built_ssp, cache):
+    system = load_system(built_ssp)
+    executions = [Execution(system), Execution(system)]
+    for execution in executions:
+        execution.instantiate()
+    folders = [{name: unpacked.folder for name, unpacked in e._extracted.items()} for e in executions]
+    assert folders[0] == folders[1] and len(_entries(cache, "fmus")) == len(system.components)
+    for folder in folders[0].values():
+        assert (folder / "modelDescription.xml").is_file()
+        assert not (folder / "resources" / RUNTIME_FOLDER).exists()
+    for execution in executions:
+        execution.terminate()
+    assert all(folder.is_dir() for folder in folders[0].values())  # kept for the next run
+
+
+def test_an_entry_in_use_is_never_pruned_and_one_no_longer_used_is(built_ssp, cache, tmp_path, monkeypatch):
+    monkeypatch.setitem(unpacked.KEPT_ENTRIES, "systems", 1)
+    held = load_system(_other_ssp(built_ssp, tmp_path / "held.ssp", "held"))
+    time.sleep(0.01)  # the entries' use times differ
+    dropped = load_system(_other_ssp(built_ssp, tmp_path / "dropped.ssp", "dropped"))
+    assert held.root.is_dir()  # beyond the one kept, but in use
+    assert (held.root / "SystemStructure.ssd").is_file()
+    held_root, dropped_root = held.root, dropped.root
+    del held, dropped
+    gc.collect()
+    time.sleep(0.01)
+    newest = load_system(_other_ssp(built_ssp, tmp_path / "newest.ssp", "newest"))
+    assert not held_root.exists() and not dropped_root.exists()
+    assert _entries(cache, "systems") == [newest.root.name]
+
+
+def test_two_unpacking_the_same_archive_at_once_leave_one_whole_entry(cache):
+    entries = cache / "unpacked" / "systems"
+    entry = entries / ("0" * unpacked.KEY_LENGTH)
+
+    def unpack(folder):
+        (folder / "SystemStructure.ssd").write_text("whole")
+        return {}
+    unpacked._store(entries, entry, unpack)
+    unpacked._store(entries, entry, unpack)  # the second rename finds the first's entry: it stands
+    assert _entries(cache, "systems") == [entry.name]
+    assert (entry / "SystemStructure.ssd").read_text() == "whole"
+    assert unpacked._locked(entry).folder == entry
+
+
+def test_a_killed_unpacking_is_removed_after_an_hour_and_never_taken(cache):
+    entries = cache / "unpacked" / "fmus"
+    entries.mkdir(parents=True)
+    old, recent = entries / ".abc.old.partial", entries / ".abc.new.partial"
+    old.mkdir()
+    recent.mkdir()
+    an_hour_ago = time.time() - unpacked.ABANDONED_AFTER_S - 10
+    os.utime(old, (an_hour_ago, an_hour_ago))
+    assert unpacked._locked(entries / "abc") is None  # a partial folder is no entry
+    unpacked._store(entries, entries / "abc", lambda folder: {})
+    assert not old.exists() and recent.exists()
+
+
+def test_an_unwritable_cache_folder_unpacks_into_a_temporary_folder_removed_after_use(built_ssp, tmp_path,
+                                                                                    monkeypatch):
+    blocker = tmp_path / "not_a_folder"
+    blocker.write_text("")
+    monkeypatch.setenv(CACHE_VARIABLE, str(blocker))
+    system = load_system(built_ssp)
+    root = system.root
+    assert root.is_dir() and not root.is_relative_to(blocker)
+    execution = Execution(system)
+    execution.instantiate()
+    fmu_folders = [u.folder for u in execution._extracted.values()]
+    assert all(folder.is_dir() for folder in fmu_folders)
+    execution.terminate()
+    assert not any(folder.exists() for folder in fmu_folders)
+    del system, execution
+    gc.collect()
+    assert not root.exists()

@@ -8,14 +8,13 @@
     *.png            the plots (:mod:`cosim.study.plots`)
 """
 import csv
-import hashlib
 import json
-import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Dict, List, Optional
 
 from ..errors import SweepError
+from ..files import file_digest
 from ..runner.outputs import now
 from ..version import package_version
 from .files import RowAppender, csv_text, write_text
@@ -165,21 +164,20 @@ def write_trace(out_dir, run_id, trace):
     write_text(folder / f"run_{run_id:04d}.csv", csv_text(names, zip(*(trace[n].tolist() for n in names))))
 
 
-def ssp_digest(path):
-    """The first 16 hex digits of a .ssp's SHA-256: which built system a task runs."""
-    return hashlib.sha256(Path(path).read_bytes()).hexdigest()[:16]
+def ssp_digest(build):
+    """The first 16 hex digits of a built .ssp's SHA-256: which built system a task runs."""
+    return (build.ssp_sha256 or file_digest(build.ssp))[:16]
 
 
-def _fmu_checksums(ssp):
-    with zipfile.ZipFile(ssp) as archive:
-        return {name: hashlib.sha256(archive.read(name)).hexdigest()
-                for name in sorted(archive.namelist()) if name.endswith(".fmu")}
+def _fmu_checksums(system):
+    """{an FMU's path in the loaded .ssp: its SHA-256}, as unpacking it recorded them."""
+    return dict(sorted(system.unpacked.fmu_digests.items()))
 
 
-def write_manifest(out_dir, spec, builds, digests, total, units):
+def write_manifest(out_dir, spec, builds, systems, digests, total, units):
     """manifest.json: the spec, the runs' count, the columns' units and the systems
-    ({use key: :class:`cosim.system.cache.Build`}: their digests, and whether the build
-    cache gave them) of a sweep."""
+    ({use key: :class:`cosim.system.cache.Build`}, and each loaded in ``systems``: their
+    digests and their FMUs', and whether the build cache gave them) of a sweep."""
     manifest = {
         "spec_file": str(spec.path) if spec.path else None,
         "spec": spec.text,
@@ -188,7 +186,7 @@ def write_manifest(out_dir, spec, builds, digests, total, units):
         "units": units,   # sweep.csv column -> unit: swept values in the variables' declared units
         "package_version": package_version(),
         "started": now(),
-        "systems": [{"use": dict(key), "ssp_sha256_16": digests[key], "fmus": _fmu_checksums(build.ssp),
+        "systems": [{"use": dict(key), "ssp_sha256_16": digests[key], "fmus": _fmu_checksums(systems[key]),
                      "build": build.provenance()} for key, build in builds.items()],
     }
     write_text(out_dir / MANIFEST_NAME, json.dumps(manifest, indent=2) + "\n")

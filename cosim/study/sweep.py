@@ -82,11 +82,12 @@ def sweep(spec, workers=None, client=None, out_dir=None, resume=False, overwrite
             tempfile.TemporaryDirectory(prefix="uuv_cosim_sweep_") as tmp, \
             local_workers(workers if client is None else 1, len(expand(spec)) - len(done_rows)) as pool:
         builds = _build_systems(spec, Path(tmp), rebuild)
-        spec = check_values(spec, scenario, [load_system(build.ssp, digest=build.ssp_sha256)
-                                             for build in builds.values()])
+        systems = {key: load_system(build.ssp, digest=build.ssp_sha256) for key, build in builds.items()}
+        spec = check_values(spec, scenario, list(systems.values()))
         for message in late_changes(scenario):  # as a run warns of them, once the spec is known to be good
             python_warnings.warn(message, ScenarioWarning, stacklevel=2)
-        return _run_all(spec, scenario, builds, pool, client, out_dir, done_rows, progress, names[0], Path(tmp))
+        return _run_all(spec, scenario, builds, systems, pool, client, out_dir, done_rows, progress, names[0],
+                        Path(tmp))
 
 
 def _scenario(spec):
@@ -117,20 +118,20 @@ def _build_systems(spec, folder, rebuild=False):
     return builds
 
 
-def _run_all(spec, scenario, builds, pool, client, out_dir, done_rows, progress, out_name, scratch):
+def _run_all(spec, scenario, builds, systems, pool, client, out_dir, done_rows, progress, out_name, scratch):
     """The runs of a checked spec not among done_rows, on the ``builds`` of
-    :func:`_build_systems`, their rows written to out_dir as they finish; ``scratch``: the
-    sweep's temporary folder, for the local workers' own files."""
+    :func:`_build_systems` (``systems``: each loaded), their rows written to out_dir as they
+    finish; ``scratch``: the sweep's temporary folder, for the local workers' own files."""
     ssps = {key: build.ssp for key, build in builds.items()}
     runs = expand(spec)
     metric_names = [m["name"] for m in scenario.metrics if spec.metrics is None or m["name"] in spec.metrics]
     result = SweepResult(spec, sweep_columns(spec, metric_names), list(done_rows), len(runs), out_dir)
-    digests = {key: ssp_digest(path) for key, path in ssps.items()}
+    digests = {key: ssp_digest(build) for key, build in builds.items()}
     writer = None
     if out_dir is not None:
         units = dict(spec.units, **{m["name"]: m.get("unit", "") for m in scenario.metrics
                                     if m["name"] in metric_names})
-        writer = _start_output(out_dir, out_name, result, builds, digests, units)
+        writer = _start_output(out_dir, out_name, result, builds, systems, digests, units)
     done_ids = {int(row["run_id"]) for row in done_rows}
     tasks = [{"run": run, "digest": digests[run.use], "ssp": str(ssps[run.use]), "sweep": spec.text}
              for run in runs if run.run_id not in done_ids]
@@ -164,14 +165,14 @@ def _finish_stopped(result, writer):
         return result
 
 
-def _start_output(out_dir, out_name, result, builds, digests, units):
+def _start_output(out_dir, out_name, result, builds, systems, digests, units):
     """The output folder with its manifest.json, and the writer of its sweep.csv
     (appended to when resuming)."""
     try:
         out_dir.mkdir(parents=True, exist_ok=True)
     except OSError as error:
         raise SweepError(f"{out_name} {out_dir}: cannot create the folder ({error.strerror or error})") from None
-    write_manifest(out_dir, result.spec, builds, digests, result.total, units)
+    write_manifest(out_dir, result.spec, builds, systems, digests, result.total, units)
     return RowWriter(out_dir / CSV_NAME, result.columns, append=bool(result.rows))
 
 

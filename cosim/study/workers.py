@@ -153,7 +153,7 @@ _worker = threading.local()  # one Runner per worker thread (Dask workers may ru
 def _start_runner(scenario, spec, scratch, systems):
     """A worker's warm-up: its Runner, every system loaded and instantiated."""
     _worker.runner = Runner(scenario, spec, scratch)
-    # everything this worker process unpacks (fmpy's FMU folders too) goes into its folder in the
+    # every temporary file of this worker process (a run's rows) goes into its folder in the
     # sweep's temporary folder, which the sweep removes even when it had to kill the worker
     tempfile.tempdir = str(_worker.runner.folder)
     _worker.runner.warm(systems)

@@ -22,6 +22,7 @@ import ssp as ssp_data
 from ..errors import SystemDescriptionError
 from ..files import file_digest
 from .interface import component_fmu_problems
+from .unpacked import unpacked_system
 
 SSD_TEMPLATE = Path(ssp_data.__file__).resolve().parent / "SystemStructure.ssd"
 NS = {"ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
@@ -242,7 +243,6 @@ def load_system(path, extract_dir=None, digest=None):
                     raise SystemDescriptionError([f"{path}: no SystemStructure.ssd in the archive (entries: "
                                         + ", ".join(names[:8]) + ("..." if len(names) > 8 else "") + ")"])
                 if extract_dir is None:
-                    from .unpacked import unpacked_system
                     unpacked = unpacked_system(archive, path, digest)
                     folder = unpacked.folder
                 else:

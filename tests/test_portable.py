@@ -183,6 +183,42 @@ def test_the_loaders_direct_calls_give_what_pythonfmus_give(built, tmp_path):
     assert printed["1"][2] == printed["0"][2] == 1.0
 
 
+MANY_LISTS_RUN = """
+import gc, sys
+from cosim.runner.runner import new_execution
+from cosim.scenario.definition import load
+from cosim.system.ssd import load_system
+execution = new_execution(load_system(sys.argv[1]), load("dive"))
+execution.instantiate()
+vehicle = execution.slaves["vehicle"]
+parameters = [v for v in vehicle.model_description.modelVariables if v.causality == "parameter" and v.type == "Real"]
+for variable in parameters:  # a list of its own each, as a master sets its start values
+    vehicle.set_value(variable.name, float(variable.start))
+execution.initialize()
+execution.run(0.05, 0.01)
+slave = next(o for o in gc.get_objects() if type(o).__name__ == "UuvVehicle")
+through_set_real = []
+library_set_real = slave.set_real
+slave.set_real = lambda vrs, values: through_set_real.append(vrs) or library_set_real(vrs, values)
+execution.start_time = execution.time
+execution.run(execution.time + 0.05, 0.01)
+print(len(parameters), len(through_set_real))
+"""
+
+
+def test_the_loader_moves_a_steps_lists_whole_after_many_other_lists(built):
+    """A host that sets each of the vehicle's parameters in a list of its own before it steps
+    (as our master does: more lists than the loader keeps movers for) still has every
+    list of its steps moved whole by the slave's mover, never through set_real: the list
+    used longest ago gives its place up (loader_fast.h)."""
+    ssp, _ = built
+    done = subprocess.run([sys.executable, "-c", MANY_LISTS_RUN, str(ssp)], capture_output=True, text=True,
+                          timeout=300, env={**os.environ, "UUV_COSIM_FAST_PATH": "1"})
+    assert done.returncode == 0, done.stderr
+    parameters, through_set_real = map(int, done.stdout.split())
+    assert parameters > 16 and through_set_real == 0
+
+
 @pytest.mark.parametrize("preload", [False, True], ids=["clean", "LD_PRELOAD"])
 def test_dive_in_the_libcosim_c_host_equals_our_jacobi_run(built, hosts, ours, tmp_path, preload):
     """Also with LD_PRELOAD=<libpython>, which libcosim's C API once refused (a garbage home)."""

@@ -35,9 +35,11 @@ typedef struct {
     size_t n;
     fmi2ValueReference *vr;     /* the list (a copy) */
     PyObj function;             /* owned; NULL: the slave has none (through get_real / set_real) */
+    unsigned long used;         /* when it was last asked for (the instance's count of calls) */
 } mover;
 
-enum { MOVERS_KEPT = 16 };      /* lists per instance and direction; more go through get_real / set_real */
+/* lists per instance and direction; beyond, the one used longest ago gives its place up */
+enum { MOVERS_KEPT = 16 };
 
 /* What the host holds: pythonfmu's instance and, when the direct path is on, the slave. */
 typedef struct {
@@ -45,6 +47,7 @@ typedef struct {
     PyObj slave, log_queue;     /* owned references; slave NULL: everything through pythonfmu */
     mover readers[MOVERS_KEPT], writers[MOVERS_KEPT];
     int n_readers, n_writers;
+    unsigned long calls;        /* the movers' clock */
     fmi2Real last_successful_time;
     int fatal;                  /* a Python exception ended the instance */
     fmi2CallbackLogger logger;
@@ -213,16 +216,23 @@ static PyObj references(const fmi2ValueReference vr[], size_t n) {
 }
 
 /* The slave's mover for vr[0..n-1] (slave.real_reader(refs) or real_writer(refs), by
- * ``make``), asked for once per list and kept; NULL when there is none for the list (no
- * room, or the slave made none: the call then goes through get_real / set_real, whose
- * exception, if any, names the fault). */
+ * ``make``), asked for once per list and kept; NULL when there is none for the list (the
+ * slave made none: the call then goes through get_real / set_real, whose exception, if
+ * any, names the fault). With every place taken, the list used longest ago gives its place
+ * up: a host sets each parameter once, in a list of its own, before it steps with the
+ * same few lists every step (the vehicle has 45 parameters). */
 static PyObj mover_for(instance *x, mover *kept, int *count, PyObj make, const fmi2ValueReference vr[], size_t n) {
     PyObj refs, made;
     fmi2ValueReference *copy;
+    int place = 0;
+    x->calls++;
     for (int i = 0; i < *count; i++)
-        if (kept[i].n == n && (!n || !memcmp(kept[i].vr, vr, n * sizeof *vr))) return kept[i].function;
-    if (*count >= MOVERS_KEPT || !(refs = references(vr, n))) {
-        if (fast.error_occurred()) fast.clear_error();
+        if (kept[i].n == n && (!n || !memcmp(kept[i].vr, vr, n * sizeof *vr))) {
+            kept[i].used = x->calls;
+            return kept[i].function;
+        }
+    if (!(refs = references(vr, n))) {
+        fast.clear_error();
         return NULL;
     }
     made = call(x->slave, make, refs, NULL);
@@ -234,8 +244,15 @@ static PyObj mover_for(instance *x, mover *kept, int *count, PyObj make, const f
         return NULL;
     }
     if (n) memcpy(copy, vr, n * sizeof *vr); /* vr may be NULL when n is 0 */
-    kept[*count].n = n, kept[*count].vr = copy, kept[*count].function = made;
-    (*count)++;
+    if (*count < MOVERS_KEPT) {
+        place = (*count)++;
+    } else {
+        for (int i = 1; i < MOVERS_KEPT; i++)
+            if (kept[i].used < kept[place].used) place = i;
+        if (kept[place].function) fast.decref(kept[place].function);
+        free(kept[place].vr);
+    }
+    kept[place].n = n, kept[place].vr = copy, kept[place].function = made, kept[place].used = x->calls;
     return made;
 }
 

@@ -692,3 +692,12 @@ def test_every_python_source_in_the_resources_comes_compiled_and_checked_against
                 assert compiled[:4] == importlib.util.MAGIC_NUMBER, source
                 assert int.from_bytes(compiled[4:8], "little") == 0b11, source
                 assert compiled[8:16] == importlib.util.source_hash(archive.read(source)), source
+
+
+def test_the_compiled_sources_stay_beside_their_sources_under_a_pycache_prefix(tmp_path, monkeypatch):
+    """PYTHONPYCACHEPREFIX moves a process's own bytecode elsewhere: an FMU built under it still
+    carries each pyc in its resources' __pycache__, never under an absolute path."""
+    from cosim.fmu.build import compiled_sources
+    monkeypatch.setenv("PYTHONPYCACHEPREFIX", str(tmp_path / "bytecode"))
+    compiled = compiled_sources({"resources/model.py": b"x = 1\n"})
+    assert list(compiled) == [f"resources/__pycache__/model.{sys.implementation.cache_tag}.pyc"]

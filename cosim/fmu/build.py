@@ -108,6 +108,7 @@ def _finish(path, recipe, loader, fmi, python):
 # compiles {name: source bytes} from stdin into {pyc name: bytes} on stdout, as pickles
 COMPILER_SCRIPT = """
 import importlib._bootstrap_external as external, importlib.util, pickle, sys
+sys.pycache_prefix = None  # the caller's PYTHONPYCACHEPREFIX would name the pycs outside the FMU
 sources = pickle.load(sys.stdin.buffer)
 compiled = {importlib.util.cache_from_source(name, optimization=""): bytes(external._code_to_hash_pyc(
     compile(sources[name], name, "exec", dont_inherit=True, optimize=0), importlib.util.source_hash(sources[name]),

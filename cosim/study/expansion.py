@@ -35,9 +35,9 @@ def expand(spec):
 
 def _random_draws(spec):
     """One tuple ((target, value, relative), ...) per draw; [()] without [random]."""
-    import numpy as np
     if not spec.random:
         return [()]
+    import numpy as np  # only for draws: a grid's sweep process may never need numpy
     names = list(spec.random)
     if spec.sampling == "lhs":
         unit = latin_hypercube(spec.n_random, len(names), spec.random_seed)

@@ -73,14 +73,14 @@ def sweep(spec, workers=None, client=None, out_dir=None, resume=False, overwrite
     spec = _with_scenario_variants(spec, scenario)
     if workers is not None:
         readers.whole_number(names[1], workers, 1, SweepError)
-    done_rows = []
+    done_rows, total = [], len(expand(spec))
     if out_dir is not None:
         out_dir = Path(out_dir)
         check_output_folder(out_dir, names[0])
-        done_rows = previous_rows(out_dir, spec, len(expand(spec)), resume, overwrite)
+        done_rows = previous_rows(out_dir, spec, total, resume, overwrite)
     with dask_connection(client, names[2]) as client, \
             tempfile.TemporaryDirectory(prefix="uuv_cosim_sweep_") as tmp, \
-            local_workers(workers if client is None else 1, len(expand(spec)) - len(done_rows)) as pool:
+            local_workers(workers if client is None else 1, total - len(done_rows)) as pool:
         builds = _build_systems(spec, Path(tmp), rebuild)
         systems = {key: load_system(build.ssp, digest=build.ssp_sha256) for key, build in builds.items()}
         spec = check_values(spec, scenario, list(systems.values()))

@@ -9,12 +9,16 @@ import hashlib
 import os
 import shutil
 import tempfile
+import time
 from pathlib import Path
 
 from .errors import OutputError
 
 PARTIAL = ".partial"  # part of the hidden name a file has while it is written
 CACHE_VARIABLE = "UUV_COSIM_CACHE"
+SETTLED_NS = 2 * 10**9  # a file modified longer ago than this is trusted by its stat (file_digest)
+DIGESTS_KEPT = 256
+_digests = {}  # (device, inode, size, modification time) -> SHA-256 of a file hashed by this process
 ABANDONED_AFTER_S = 3600  # a hidden folder of the cache this old is a killed process's, not one being written
 
 
@@ -30,9 +34,23 @@ def cache_folder():
 
 
 def file_digest(path):
-    """The SHA-256 of the file at ``path``, in hexadecimal."""
+    """The SHA-256 of the file at ``path``, in hexadecimal. A file this process hashed before
+    is not read again while it is the same file unchanged: the same device, inode, size and
+    modification time, a time at least :data:`SETTLED_NS` before it was hashed (as git's
+    index trusts a file's stat: a file written again within the clock's tick may keep its
+    time, so a file that new is hashed every time)."""
     with open(path, "rb") as file:
-        return hashlib.file_digest(file, "sha256").hexdigest()
+        status = os.fstat(file.fileno())
+        key = (status.st_dev, status.st_ino, status.st_size, status.st_mtime_ns)
+        if key in _digests:
+            return _digests[key]
+        digest = hashlib.file_digest(file, "sha256").hexdigest()
+    if time.time_ns() - status.st_mtime_ns > SETTLED_NS:
+        if len(_digests) >= DIGESTS_KEPT:
+            _digests.clear()
+        _digests[key] = digest
+    return digest
+
 
 
 def refuse_link(path):

@@ -136,3 +136,21 @@ def test_an_unwritable_cache_folder_unpacks_into_a_temporary_folder_removed_afte
     del system, execution
     gc.collect()
     assert not root.exists()
+
+
+def test_a_file_is_hashed_again_unless_it_is_the_same_settled_file(tmp_path, monkeypatch):
+    from cosim import files
+    reads = []
+    real_digest = hashlib.file_digest
+    monkeypatch.setattr(files.hashlib, "file_digest", lambda *a: reads.append(1) or real_digest(*a))
+    path = tmp_path / "system.ssp"
+    path.write_bytes(b"first")
+    first = files.file_digest(path)
+    assert files.file_digest(path) == first and len(reads) == 2  # just written: its time may not change
+    settled = time.time() - 10
+    os.utime(path, (settled, settled))
+    files.file_digest(path)
+    assert files.file_digest(path) == first and len(reads) == 3  # settled and unchanged: not read again
+    path.write_bytes(b"other")  # the same size, written anew: another time
+    os.utime(path, (settled + 1, settled + 1))
+    assert files.file_digest(path) == hashlib.sha256(b"other").hexdigest() and len(reads) == 4

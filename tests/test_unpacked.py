@@ -12,6 +12,7 @@ import zipfile
 
 import pytest
 
+from cosim.errors import BuildCacheWarning
 from cosim.files import CACHE_VARIABLE
 from cosim.fmu.runtime import RUNTIME_FOLDER
 from cosim.master.execution import Execution
@@ -154,3 +155,25 @@ def test_a_file_is_hashed_again_unless_it_is_the_same_settled_file(tmp_path, mon
     path.write_bytes(b"other")  # the same size, written anew: another time
     os.utime(path, (settled + 1, settled + 1))
     assert files.file_digest(path) == hashlib.sha256(b"other").hexdigest() and len(reads) == 4
+
+
+def test_a_damaged_entry_is_warned_of_and_unpacked_again(built_ssp, cache):
+    system = load_system(built_ssp)
+    execution = Execution(system)
+    execution.instantiate()
+    vehicle = execution._extracted[str(system.components["vehicle"].fmu_path)].folder
+    execution.terminate()
+    root = system.root
+    del system, execution
+    gc.collect()
+    (root / "SystemStructure.ssd").unlink()  # a file of the .ssp's entry gone
+    model = vehicle / "modelDescription.xml"
+    model.write_bytes(model.read_bytes()[:100])  # one of an FMU's entry cut short
+    with pytest.warns(BuildCacheWarning, match=r"unpacked archive .* is damaged \(.*SystemStructure.ssd is missing"):
+        system = load_system(built_ssp)
+    assert (root / "SystemStructure.ssd").is_file()
+    execution = Execution(system)
+    with pytest.warns(BuildCacheWarning, match="modelDescription.xml is not the size it was unpacked with"):
+        execution.instantiate()
+    execution.terminate()
+    assert model.stat().st_size > 100

@@ -12,8 +12,10 @@ and no other.
 An archive is unpacked into a hidden folder beside its entry and renamed into place
 whole (atomic on POSIX), so a folder under an entry's name is complete; when two
 processes unpack the same archive at once the first rename stands and the other removes
-its own folder. The entry's record (:data:`RECORD`, written last) holds the SHA-256 of
-each FMU of a .ssp, so a run's manifest names its FMUs without hashing them again.
+its own folder. The entry's record (:data:`RECORD`, written last) holds the size of every
+file unpacked, checked (a stat each) whenever the entry is taken: a damaged entry (a file
+removed or cut short) is warned of, removed unless in use, and unpacked again. It also holds
+the SHA-256 of each FMU of a .ssp, so a run's manifest names its FMUs without hashing them again.
 
 An entry in use is never removed: its user holds a shared lock (``flock``) on the record
 as long as it holds the :class:`Unpacked` (a system as long as it is loaded, an
@@ -32,9 +34,11 @@ import os
 import shutil
 import tempfile
 import time
+import warnings
 import zipfile
 from pathlib import Path
 
+from ..errors import BuildCacheWarning
 from ..files import ABANDONED_AFTER_S, cache_folder, file_digest
 
 RECORD = "unpacked.json"
@@ -102,22 +106,46 @@ def _unpacked(kind, key, unpack):
 
 
 def _locked(entry):
-    """The entry at ``entry`` with a shared lock on its record; None if there is none (or
-    it was removed while it was locked)."""
+    """The entry at ``entry`` with a shared lock on its record; None if there is none, it was
+    removed while it was locked, or it is damaged (then removed unless in use, with a warning)."""
     try:
         lock = open(entry / RECORD, "rb")
     except OSError:
         return None
     try:
         fcntl.flock(lock, fcntl.LOCK_SH)
-        record = json.loads(lock.read())
         if os.fstat(lock.fileno()).st_ino != os.stat(entry / RECORD).st_ino:
             raise FileNotFoundError(entry)  # set aside while we waited for the lock
-        os.utime(entry / RECORD)  # used now: kept by the pruning
-        return Unpacked(entry, record["fmus"], lock)
-    except (OSError, ValueError, KeyError, TypeError):
+    except OSError:
         lock.close()
         return None
+    record, problem = _checked_record(entry, lock)
+    if problem is None:
+        with contextlib.suppress(OSError):
+            os.utime(entry / RECORD)  # used now: kept by the pruning
+        return Unpacked(entry, record["fmus"], lock)
+    lock.close()
+    warnings.warn(f"unpacked archive {entry} is damaged ({problem}); unpacking it again",
+                  BuildCacheWarning, stacklevel=5)
+    _remove_unused(entry)
+    return None
+
+
+def _checked_record(entry, lock):
+    """(the entry's record, None), or (None, what is wrong with the entry): a file it
+    unpacked missing or not of the size it was unpacked with (a stat each, not a hash)."""
+    try:
+        record = json.loads(lock.read())
+        if not isinstance(record.get("fmus"), dict):
+            raise ValueError("no FMU digests")
+        for name, size in record["files"].items():
+            if os.stat(entry / name).st_size != size:
+                return None, f"{name} is not the size it was unpacked with"
+        return record, None
+    except FileNotFoundError as error:
+        return None, f"{error.filename} is missing"
+    except (OSError, ValueError, KeyError, TypeError, AttributeError) as error:
+        return None, f"its record {RECORD} does not read ({error})"
 
 
 def _store(entries, entry, unpack):
@@ -125,9 +153,9 @@ def _store(entries, entry, unpack):
     entries.mkdir(parents=True, exist_ok=True)
     aside = Path(tempfile.mkdtemp(dir=entries, prefix=f".{entry.name}.", suffix=".partial"))
     try:
-        digests = unpack(aside)
-        (aside / RECORD).write_text(json.dumps({"fmus": digests}, indent=1, sort_keys=True) + "\n",
-                                    encoding="utf-8")
+        record = {"fmus": unpack(aside), "files": {path.relative_to(aside).as_posix(): path.stat().st_size
+                                                   for path in aside.rglob("*") if path.is_file()}}
+        (aside / RECORD).write_text(json.dumps(record, indent=1, sort_keys=True) + "\n", encoding="utf-8")
         try:
             os.rename(aside, entry)
         except OSError as error:

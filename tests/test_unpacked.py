@@ -67,7 +67,7 @@ def test_the_fmus_are_unpacked_once_for_every_execution_without_the_python_they_
     executions = [Execution(system), Execution(system)]
     for execution in executions:
         execution.instantiate()
-    folders = [{name: unpacked.folder for name, unpacked in e._extracted.items()} for e in executions]
+    folders = [{name: unpacked.folder for name, unpacked in e._unpacked.items()} for e in executions]
     assert folders[0] == folders[1] and len(_entries(cache, "fmus")) == len(system.components)
     for folder in folders[0].values():
         assert (folder / "modelDescription.xml").is_file()
@@ -130,7 +130,7 @@ def test_an_unwritable_cache_folder_unpacks_into_a_temporary_folder_removed_afte
     assert root.is_dir() and not root.is_relative_to(blocker)
     execution = Execution(system)
     execution.instantiate()
-    fmu_folders = [u.folder for u in execution._extracted.values()]
+    fmu_folders = [u.folder for u in execution._unpacked.values()]
     assert all(folder.is_dir() for folder in fmu_folders)
     execution.terminate()
     assert not any(folder.exists() for folder in fmu_folders)
@@ -161,7 +161,7 @@ def test_a_damaged_entry_is_warned_of_and_unpacked_again(built_ssp, cache):
     system = load_system(built_ssp)
     execution = Execution(system)
     execution.instantiate()
-    vehicle = execution._extracted[str(system.components["vehicle"].fmu_path)].folder
+    vehicle = execution._unpacked[str(system.components["vehicle"].fmu_path)].folder
     execution.terminate()
     root = system.root
     del system, execution

@@ -38,7 +38,7 @@ class Execution:
         self.observers = []
         self.manipulators = []
         self.time = start_time
-        self._extracted = {}
+        self._unpacked = {}
         self.stop_requested = False
 
     def request_stop(self):
@@ -53,10 +53,10 @@ class Execution:
     def instantiate(self):
         for name, component in self.system.components.items():
             fmu = str(component.fmu_path)
-            if fmu not in self._extracted:
+            if fmu not in self._unpacked:
                 # this process has its interpreter: the Python an FMU carries stays in the archive
-                self._extracted[fmu] = unpacked_fmu(fmu, fmu_digest(component), include=needed_in_a_python_host)
-            slave = make_slave(component, str(self._extracted[fmu].folder))
+                self._unpacked[fmu] = unpacked_fmu(fmu, fmu_digest(component), include=needed_in_a_python_host)
+            slave = make_slave(component, str(self._unpacked[fmu].folder))
             slave.instantiate()
             self.slaves[name] = slave
             self.exchange.bind(slave)
@@ -149,9 +149,9 @@ class Execution:
                 slave.fmu.freeInstance()
             except Exception:
                 pass
-        for unpacked in self._extracted.values():
+        for unpacked in self._unpacked.values():
             unpacked.close()
-        self._extracted.clear()
+        self._unpacked.clear()
 
 
 _OWN_STEP_FUNCTION = Execution.step_function.__code__

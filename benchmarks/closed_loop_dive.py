@@ -27,6 +27,7 @@ from cosim.reports import pure_loop
 from fmus.controller.model import Controller
 from fmus.environment.model import Current
 from fmus.fins.model import FIN_NAMES, QuasiSteadyFins
+from fmus.guidance.model import SetPoints
 from fmus.sensors.model import Sensors
 from fmus.vehicle.model import Vehicle
 
@@ -50,9 +51,11 @@ def run_master_calls_from_python(ssp):
 
 
 def run_pure_models():
-    """The same closed loop, in the Gauss-Seidel order, on the block models themselves."""
+    """The same closed loop, in the Gauss-Seidel order, on the block models themselves: all six
+    of the .ssp's (the set-point guidance's commands go to the controller, which keeps its own
+    set points while they say guided = 0)."""
     vehicle, fins, sensors, controller = Vehicle(), QuasiSteadyFins(), Sensors(), Controller()
-    water = Current()  # the environment block: still water, as in the .ssp
+    water, guidance = Current(), SetPoints()  # the environment block: still water, as in the .ssp
     steps = int(round(STOP_TIME / STEP))
     tau = np.zeros(6)
     for n in range(steps):
@@ -63,9 +66,11 @@ def run_pure_models():
         current = water.velocity()
         truth = vehicle.outputs(tau, current)
         measured = sensors.sample(t, truth)
+        guided = guidance.sample(t, truth["x"], truth["y"])
         commands = controller.sample(t, dict(depth=measured["depth_m"], roll=measured["roll"],
                                              pitch=measured["pitch"], heading=measured["heading"],
-                                             p=measured["gyro_p"], q=measured["gyro_q"], r=measured["gyro_r"]))
+                                             p=measured["gyro_p"], q=measured["gyro_q"], r=measured["gyro_r"],
+                                             **guided))
         forces = fins.outputs([commands[f"Phi_bias_{f}"] for f in FIN_NAMES],
                               [commands[f"kappa_{f}"] for f in FIN_NAMES], truth["u_r"])
         tau = np.array([forces[k] for k in ("X", "Y", "Z", "K", "M", "N")])

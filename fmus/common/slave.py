@@ -45,6 +45,21 @@ GENERATION_DATE = "1970-01-01T00:00:00Z"  # fixed: the same sources give the sam
 MOVERS_KEPT = 64  # lists of value references whose get or set function an instance keeps
 
 
+class Parameters(dict):
+    """A block's parameter values, counting the writes to them (``writes``): a tunable
+    parameter set between steps is found at the next without comparing every value at
+    every step (:meth:`BlockSlave.changed_tunables`)."""
+    writes = 0
+
+    def __setitem__(self, name, value):
+        self.writes += 1
+        super().__setitem__(name, value)
+
+    def update(self, *args, **kwargs):
+        self.writes += 1
+        super().update(*args, **kwargs)
+
+
 @dataclass(frozen=True)
 class Port:
     """An input or output of a block: name, SI unit, description, start value and,
@@ -74,7 +89,7 @@ class BlockSlave:
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)  # the exporter library's slave
-        self.parameters = {name: spec.default for name, spec in self.specs.items()}
+        self.parameters = Parameters((name, spec.default) for name, spec in self.specs.items())
         self.input_values = {port.name: port.start for port in self.inputs}
         self.output_values = {port.name: port.start for port in self.outputs}
         self.model = None
@@ -275,6 +290,17 @@ class BlockSlave:
 
     def enter_initialization_mode(self):
         self.initializing = True
+
+    _writes_seen = -1
+
+    def changed_tunables(self, names):
+        """{name: value} of the parameters ``names`` (tunable ones) whose value the model does
+        not have: set since the model was made or last retuned, to act from this step on;
+        looked for only when a parameter was written since the last look."""
+        if self.parameters.writes == self._writes_seen:
+            return {}
+        self._writes_seen = self.parameters.writes
+        return {n: self.parameters[n] for n in names if self.parameters[n] != self.model.params[n]}
 
     def _update_outputs(self):
         """Outputs from the current inputs: in initialization mode from a model of the

@@ -39,7 +39,7 @@ class ControllerSlave(BlockSlave):
         return self.model.outputs()
 
     def advance(self, t, h):
-        changed = {n: self.parameters[n] for n in TUNABLE if self.parameters[n] != self.model.params[n]}
+        changed = self.changed_tunables(TUNABLE)
         if changed:
             self.model.retune(changed)
         self.model.sample(t, self.input_values)

@@ -20,7 +20,7 @@ class EnvironmentSlave(BlockSlave):
 
     def _retune(self):
         # a tunable mean set between steps acts at once: the outputs follow it
-        changed = {n: self.parameters[n] for n in TUNABLE if self.parameters[n] != self.model.params[n]}
+        changed = self.changed_tunables(TUNABLE)
         if changed:
             self.model.retune(changed)
 

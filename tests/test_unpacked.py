@@ -177,3 +177,9 @@ def test_a_damaged_entry_is_warned_of_and_unpacked_again(built_ssp, cache):
         execution.instantiate()
     execution.terminate()
     assert model.stat().st_size > 100
+    del system, execution
+    gc.collect()
+    (root / unpacked.RECORD).unlink()  # no record: nobody can hold the entry, and it is not whole
+    with pytest.warns(BuildCacheWarning, match="its record unpacked.json is missing"):
+        system = load_system(built_ssp)
+    assert (root / unpacked.RECORD).is_file() and system.root == root

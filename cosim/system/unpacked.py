@@ -111,6 +111,9 @@ def _locked(entry):
     try:
         lock = open(entry / RECORD, "rb")
     except OSError:
+        if entry.is_dir():  # a folder without its record: nobody can hold it (the lock is on the record)
+            _damaged(entry, f"its record {RECORD} is missing")
+            _set_aside(entry)
         return None
     try:
         fcntl.flock(lock, fcntl.LOCK_SH)
@@ -125,10 +128,14 @@ def _locked(entry):
             os.utime(entry / RECORD)  # used now: kept by the pruning
         return Unpacked(entry, record["fmus"], lock)
     lock.close()
-    warnings.warn(f"unpacked archive {entry} is damaged ({problem}); unpacking it again",
-                  BuildCacheWarning, stacklevel=5)
+    _damaged(entry, problem)
     _remove_unused(entry)
     return None
+
+
+def _damaged(entry, problem):
+    warnings.warn(f"unpacked archive {entry} is damaged ({problem}); unpacking it again",
+                  BuildCacheWarning, stacklevel=6)
 
 
 def _checked_record(entry, lock):
@@ -201,8 +208,16 @@ def _remove_unused(entry):
     with lock:
         try:
             fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
-            gone = Path(tempfile.mkdtemp(dir=entry.parent, prefix=f".{entry.name}.", suffix=".removed"))
-            os.replace(entry, gone)
-        except OSError:  # in use (or already gone)
+        except OSError:  # in use
             return
+        _set_aside(entry)
+
+
+def _set_aside(entry):
+    """Rename ``entry`` to a hidden name, then remove it (already gone: nothing to do)."""
+    try:
+        gone = Path(tempfile.mkdtemp(dir=entry.parent, prefix=f".{entry.name}.", suffix=".removed"))
+        os.replace(entry, gone)
+    except OSError:
+        return
     shutil.rmtree(gone, ignore_errors=True)

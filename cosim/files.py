@@ -33,6 +33,17 @@ def cache_folder():
     return (Path(xdg) if os.path.isabs(xdg) else Path.home() / ".cache") / "uuv-cosim"
 
 
+def set_aside(folder):
+    """Remove ``folder`` (of the cache) by renaming it to a hidden name first: a reader never
+    sees it half removed. Already gone, or not to be renamed: nothing is done."""
+    try:
+        gone = Path(tempfile.mkdtemp(dir=folder.parent, prefix=f".{folder.name}.", suffix=".removed"))
+        os.replace(folder, gone)
+    except OSError:
+        return
+    shutil.rmtree(gone, ignore_errors=True)
+
+
 def file_digest(path):
     """The SHA-256 of the file at ``path``, in hexadecimal. A file this process hashed before
     is not read again while it is the same file unchanged: the same device, inode, size and

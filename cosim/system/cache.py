@@ -39,7 +39,7 @@ from typing import Optional
 from .. import catalog
 from ..catalog import PARAMETER_SETS, parse_fmi, parse_use
 from ..errors import BuildCacheWarning
-from ..files import ABANDONED_AFTER_S, CACHE_VARIABLE, cache_folder, files_in_place
+from ..files import ABANDONED_AFTER_S, CACHE_VARIABLE, cache_folder, files_in_place, set_aside
 from ..fmu import sources
 from ..fmu.portable import c_compiler, shared_libpython
 from ..version import installed_version
@@ -212,7 +212,7 @@ def _read_entry(entry, names):
         if _is_same_folder(entry, folder):  # not one removed or replaced by another run meanwhile
             warnings.warn(f"build cache entry {entry} is damaged ({problem}); building it again",
                           BuildCacheWarning, stacklevel=3)
-            _set_aside(entry)
+            set_aside(entry)
         return None
     finally:
         os.close(folder)
@@ -232,16 +232,6 @@ def _is_same_folder(path, folder):
     return (here.st_dev, here.st_ino) == (opened.st_dev, opened.st_ino)
 
 
-def _set_aside(entry):
-    """Remove ``entry`` by renaming it to a hidden name first: a reader never sees it half removed."""
-    try:
-        gone = Path(tempfile.mkdtemp(dir=entry.parent, prefix=f".{entry.name}.", suffix=".removed"))
-        os.replace(entry, gone)
-    except OSError:
-        return
-    shutil.rmtree(gone, ignore_errors=True)
-
-
 # -- storing an entry -------------------------------------------------------------------
 def _store(builds, key, inputs, use, fmi, replace):
     """Build into a hidden folder of ``builds``, record it, rename it to ``builds/key``;
@@ -256,7 +246,7 @@ def _store(builds, key, inputs, use, fmi, replace):
         record = {"key": key, "files": {name: _sha256(data) for name, data in files.items()}, "inputs": inputs}
         (aside / ENTRY_RECORD).write_text(json.dumps(record, indent=1, sort_keys=True) + "\n", encoding="utf-8")
         if replace:
-            _set_aside(builds / key)
+            set_aside(builds / key)
         try:
             os.rename(aside, builds / key)
         except OSError as error:
@@ -285,7 +275,7 @@ def _prune(builds):
     for path in abandoned:
         shutil.rmtree(path, ignore_errors=True)
     for _, path in sorted(entries, reverse=True)[KEPT_ENTRIES:]:
-        _set_aside(path)
+        set_aside(path)
 
 
 def _prune_memo(memo):

@@ -39,7 +39,7 @@ import zipfile
 from pathlib import Path
 
 from ..errors import BuildCacheWarning
-from ..files import ABANDONED_AFTER_S, cache_folder, file_digest
+from ..files import ABANDONED_AFTER_S, cache_folder, file_digest, set_aside
 
 RECORD = "unpacked.json"
 KEPT_ENTRIES = {"systems": 4, "fmus": 32}  # about 24 MB a system, 1 MB an FMU
@@ -113,7 +113,7 @@ def _locked(entry):
     except OSError:
         if entry.is_dir():  # a folder without its record: nobody can hold it (the lock is on the record)
             _damaged(entry, f"its record {RECORD} is missing")
-            _set_aside(entry)
+            set_aside(entry)
         return None
     try:
         fcntl.flock(lock, fcntl.LOCK_SH)
@@ -210,14 +210,4 @@ def _remove_unused(entry):
             fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except OSError:  # in use
             return
-        _set_aside(entry)
-
-
-def _set_aside(entry):
-    """Rename ``entry`` to a hidden name, then remove it (already gone: nothing to do)."""
-    try:
-        gone = Path(tempfile.mkdtemp(dir=entry.parent, prefix=f".{entry.name}.", suffix=".removed"))
-        os.replace(entry, gone)
-    except OSError:
-        return
-    shutil.rmtree(gone, ignore_errors=True)
+        set_aside(entry)

@@ -7,6 +7,8 @@ import gc
 import hashlib
 import os
 import shutil
+import subprocess
+import sys
 import time
 import zipfile
 
@@ -183,3 +185,23 @@ def test_a_damaged_entry_is_warned_of_and_unpacked_again(built_ssp, cache):
     with pytest.warns(BuildCacheWarning, match="its record unpacked.json is missing"):
         system = load_system(built_ssp)
     assert (root / unpacked.RECORD).is_file() and system.root == root
+
+
+CONCURRENT_RUN = """
+import sys
+import cosim
+result = cosim.run("dive", ssp=sys.argv[1], stop_time=1.0, write_files=False)
+print(float(result.results["vehicle.depth"][-1]))
+"""
+
+
+def test_two_processes_unpacking_the_same_archive_at_once_both_run(built_ssp, cache, tmp_path):
+    ssp = tmp_path / "fresh.ssp"
+    shutil.copy(built_ssp, ssp)
+    env = {**os.environ, CACHE_VARIABLE: str(cache)}
+    runs = [subprocess.Popen([sys.executable, "-c", CONCURRENT_RUN, str(ssp)], env=env, text=True,
+                             stdout=subprocess.PIPE, stderr=subprocess.PIPE) for _ in range(2)]
+    outputs = [run.communicate(timeout=300) for run in runs]
+    assert [run.returncode for run in runs] == [0, 0], [err for _, err in outputs]
+    assert outputs[0][0] == outputs[1][0]
+    assert len(_entries(cache, "systems")) == 1 and len(_entries(cache, "fmus")) == 6  # no hidden folder left

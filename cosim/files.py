@@ -44,6 +44,21 @@ def set_aside(folder):
     shutil.rmtree(gone, ignore_errors=True)
 
 
+def prune_entries(folder, record, kept, remove=set_aside):
+    """Of the entries of a cache ``folder`` (each a folder whose file ``record`` is touched when
+    it is used), keep the ``kept`` used last and hand the others to ``remove``; remove the
+    hidden folders of processes killed while writing one (older than :data:`ABANDONED_AFTER_S`)."""
+    entries, now = [], time.time()
+    for path in folder.iterdir():
+        with contextlib.suppress(OSError):
+            if not path.name.startswith("."):
+                entries.append(((path / record).stat().st_mtime, path))
+            elif now - path.stat().st_mtime > ABANDONED_AFTER_S:
+                shutil.rmtree(path, ignore_errors=True)
+    for _, path in sorted(entries, reverse=True)[kept:]:
+        remove(path)
+
+
 def file_digest(path):
     """The SHA-256 of the file at ``path``, in hexadecimal. A file this process hashed before
     is not read again while it is the same file unchanged: the same device, inode, size and

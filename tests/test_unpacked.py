@@ -15,7 +15,7 @@ import zipfile
 import pytest
 
 from cosim.errors import BuildCacheWarning
-from cosim.files import CACHE_VARIABLE
+from cosim.files import ABANDONED_AFTER_S, CACHE_VARIABLE
 from cosim.fmu.runtime import RUNTIME_FOLDER
 from cosim.master.execution import Execution
 from cosim.runner.results import fmu_checksums
@@ -115,7 +115,7 @@ def test_a_killed_unpacking_is_removed_after_an_hour_and_never_taken(cache):
     old, recent = entries / ".abc.old.partial", entries / ".abc.new.partial"
     old.mkdir()
     recent.mkdir()
-    an_hour_ago = time.time() - unpacked.ABANDONED_AFTER_S - 10
+    an_hour_ago = time.time() - ABANDONED_AFTER_S - 10
     os.utime(old, (an_hour_ago, an_hour_ago))
     assert unpacked._locked(entries / "abc") is None  # a partial folder is no entry
     unpacked._store(entries, entries / "abc", lambda folder: {})

@@ -30,7 +30,6 @@ import os
 import shutil
 import sys
 import tempfile
-import time
 import warnings
 from dataclasses import dataclass
 from pathlib import Path
@@ -39,7 +38,7 @@ from typing import Optional
 from .. import catalog
 from ..catalog import PARAMETER_SETS, parse_fmi, parse_use
 from ..errors import BuildCacheWarning
-from ..files import ABANDONED_AFTER_S, CACHE_VARIABLE, cache_folder, files_in_place, set_aside
+from ..files import CACHE_VARIABLE, cache_folder, files_in_place, prune_entries, set_aside
 from ..fmu import sources
 from ..fmu.portable import c_compiler, shared_libpython
 from ..version import installed_version
@@ -253,29 +252,11 @@ def _store(builds, key, inputs, use, fmi, replace):
             if error.errno not in (errno.EEXIST, errno.ENOTEMPTY):
                 raise
             # another run stored the same key first: the same build, so its entry stands
-        _prune(builds)
+        prune_entries(builds, ENTRY_RECORD, KEPT_ENTRIES)
         _prune_memo(builds.parent / "keys")
         return files, record["files"]
     finally:
         shutil.rmtree(aside, ignore_errors=True)
-
-
-def _prune(builds):
-    """Keep the :data:`KEPT_ENTRIES` most recently used entries; remove the hidden folders
-    of runs killed while building (those older than :data:`ABANDONED_AFTER_S`)."""
-    entries, abandoned = [], []
-    now = time.time()
-    for path in builds.iterdir():
-        with contextlib.suppress(OSError):
-            if path.name.startswith("."):
-                if now - path.stat().st_mtime > ABANDONED_AFTER_S:
-                    abandoned.append(path)
-            else:
-                entries.append(((path / ENTRY_RECORD).stat().st_mtime, path))
-    for path in abandoned:
-        shutil.rmtree(path, ignore_errors=True)
-    for _, path in sorted(entries, reverse=True)[KEPT_ENTRIES:]:
-        set_aside(path)
 
 
 def _prune_memo(memo):

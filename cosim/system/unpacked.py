@@ -33,13 +33,12 @@ import json
 import os
 import shutil
 import tempfile
-import time
 import warnings
 import zipfile
 from pathlib import Path
 
 from ..errors import BuildCacheWarning
-from ..files import ABANDONED_AFTER_S, cache_folder, file_digest, set_aside
+from ..files import cache_folder, file_digest, prune_entries, set_aside
 
 RECORD = "unpacked.json"
 KEPT_ENTRIES = {"systems": 4, "fmus": 32}  # about 24 MB a system, 1 MB an FMU
@@ -52,10 +51,6 @@ class Unpacked:
 
     def __init__(self, folder, fmu_digests, lock=None):
         self.folder, self.fmu_digests, self._lock = Path(folder), fmu_digests, lock
-
-    @property
-    def temporary(self):
-        return self._lock is None
 
     def close(self):
         """Let the entry go (a temporary folder: removed)."""
@@ -169,7 +164,7 @@ def _store(entries, entry, unpack):
             if error.errno not in (errno.EEXIST, errno.ENOTEMPTY):
                 raise
             # another process unpacked the same archive first: the same files, so its entry stands
-        _prune(entries, KEPT_ENTRIES[entries.name])
+        prune_entries(entries, RECORD, KEPT_ENTRIES[entries.name], _remove_unused)
     finally:
         shutil.rmtree(aside, ignore_errors=True)
 
@@ -182,20 +177,6 @@ def _unpacked_aside(unpack):
     except BaseException:
         shutil.rmtree(folder, ignore_errors=True)
         raise
-
-
-def _prune(entries, kept):
-    """Keep the ``kept`` entries used last, and every entry in use; remove the hidden
-    folders of processes killed while unpacking (older than ABANDONED_AFTER_S)."""
-    used, now = [], time.time()
-    for path in entries.iterdir():
-        with contextlib.suppress(OSError):
-            if not path.name.startswith("."):
-                used.append(((path / RECORD).stat().st_mtime, path))
-            elif now - path.stat().st_mtime > ABANDONED_AFTER_S:
-                shutil.rmtree(path, ignore_errors=True)
-    for _, path in sorted(used, reverse=True)[kept:]:
-        _remove_unused(path)
 
 
 def _remove_unused(entry):

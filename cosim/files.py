@@ -16,9 +16,7 @@ from .errors import OutputError
 
 PARTIAL = ".partial"  # part of the hidden name a file has while it is written
 CACHE_VARIABLE = "UUV_COSIM_CACHE"
-SETTLED_NS = 2 * 10**9  # a file modified longer ago than this is trusted by its stat (file_digest)
-DIGESTS_KEPT = 256
-_digests = {}  # (device, inode, size, modification time) -> SHA-256 of a file hashed by this process
+SETTLED_NS = 2 * 10**9  # a file modified longer ago than this is trusted by its stat (FileMemo)
 ABANDONED_AFTER_S = 3600  # a hidden folder of the cache this old is a killed process's, not one being written
 
 
@@ -59,24 +57,36 @@ def prune_entries(folder, record, kept, remove=set_aside):
         remove(path)
 
 
-def file_digest(path):
-    """The SHA-256 of the file at ``path``, in hexadecimal. A file this process hashed before
-    is not read again while it is the same file unchanged: the same device, inode, size and
-    modification time, a time at least :data:`SETTLED_NS` before it was hashed (as git's
-    index trusts a file's stat: a file written again within the clock's tick may keep its
-    time, so a file that new is hashed every time)."""
-    with open(path, "rb") as file:
-        status = os.fstat(file.fileno())
-        key = (status.st_dev, status.st_ino, status.st_size, status.st_mtime_ns)
-        if key in _digests:
-            return _digests[key]
-        digest = hashlib.file_digest(file, "sha256").hexdigest()
-    if time.time_ns() - status.st_mtime_ns > SETTLED_NS:
-        if len(_digests) >= DIGESTS_KEPT:
-            _digests.clear()
-        _digests[key] = digest
-    return digest
+class FileMemo:
+    """What this process computed from a file's bytes, kept while it is the same file
+    unchanged: the same device, inode, size and modification time, a time at least
+    :data:`SETTLED_NS` before it was computed (as git's index trusts a file's stat: a file
+    written again within the clock's tick may keep its time, so a file that new is read
+    every time). At most ``kept`` files; values are shared, so they must not be changed."""
 
+    def __init__(self, compute, kept):
+        self.compute, self.kept, self._values = compute, kept, {}
+
+    def __call__(self, path):
+        status = os.stat(path)
+        key = (status.st_dev, status.st_ino, status.st_size, status.st_mtime_ns)
+        if key in self._values:
+            return self._values[key]
+        value = self.compute(path)
+        if time.time_ns() - status.st_mtime_ns > SETTLED_NS:
+            if len(self._values) >= self.kept:
+                self._values.clear()
+            self._values[key] = value
+        return value
+
+
+def _sha256(path):
+    with open(path, "rb") as file:
+        return hashlib.file_digest(file, "sha256").hexdigest()
+
+
+# The SHA-256 of the file at ``path``, in hexadecimal (a file hashed before and unchanged: not read again).
+file_digest = FileMemo(_sha256, kept=256)
 
 
 def refuse_link(path):

@@ -11,31 +11,47 @@ from ..errors import VariantError
 
 # FMI 3.0 variable types under the SSP 1.0 connector type they carry (FMI 2.0 uses these names)
 SSP_TYPES = {"Float64": "Real", "Int32": "Integer"}
+DESCRIPTIONS_KEPT = 64
+_descriptions = {}  # SHA-256 of an FMU -> its model description, as read_description returned it
 
 
-def read_description(fmu):
+def read_description(fmu, digest=None):
     """fmpy's model description of an FMU, FMI 2.0 or 3.0, with FMI 3.0's Float64 and
     Int32 variables typed Real and Integer: the SSP 1.0 connector types that the SSD, the
     parameter sets and the master compare with (``fmiVersion`` still tells them apart).
-    Other FMI 3.0 types keep their names, so connectors of those types never match."""
+    Other FMI 3.0 types keep their names, so connectors of those types never match.
+
+    ``digest``: the FMU's SHA-256, if known; the description of the same bytes is then read
+    once per process (a scripted loop of runs loads its system again for each) and shared,
+    so it is read-only."""
+    if digest in _descriptions:
+        return _descriptions[digest]
     from fmpy import read_model_description
     md = read_model_description(str(fmu), validate=False)
     if md.fmiVersion.startswith("3."):
         for variable in md.modelVariables:
             variable.type = SSP_TYPES.get(variable.type, variable.type)
+    if digest is not None:
+        if len(_descriptions) >= DESCRIPTIONS_KEPT:
+            _descriptions.clear()
+        _descriptions[digest] = md
     return md
 
 
-def component_fmu_problems(component, root, where):
+def component_fmu_problems(component, root, where, fmu_digests=None):
     """Open the FMU of an SSD ``component`` (its source relative to ``root``) and check it
-    against the component's connectors; records its path and model description on the
-    component. The problems found, each prefixed by ``where``."""
-    fmu = (Path(root) / component.source).resolve()
+    against the component's connectors; records its path, its SHA-256 if ``fmu_digests``
+    ({path under ``root``: digest}) has it, and its model description on the component.
+    The problems found, each prefixed by ``where``."""
+    root = Path(root).resolve()
+    fmu = (root / component.source).resolve()
     if not fmu.is_file():
         return [f"{where}: FMU {component.source} not found ({fmu})"]
     component.fmu_path = fmu
+    if fmu.is_relative_to(root):
+        component.fmu_sha256 = (fmu_digests or {}).get(fmu.relative_to(root).as_posix(), component.fmu_sha256)
     try:
-        md = read_description(fmu)
+        md = read_description(fmu, component.fmu_sha256)
     except Exception as error:  # fmpy raises bare exceptions for broken archives
         return [f"{where}: cannot read {component.source}: {error}"]
     component.model_description = md

@@ -8,7 +8,6 @@ Each component's FMU is checked against its connectors by :mod:`cosim.system.int
 the parameter sets are :mod:`cosim.system.ssv`, the .ssp is written by
 :mod:`cosim.system.packaging`.
 """
-import contextlib
 import functools
 import importlib.util
 import weakref
@@ -156,12 +155,15 @@ def parse_ssd(path):
     return System(system_node.get("name"), path, components, connections, step_size, stop_time, path.parent)
 
 
-def check_system(system):
-    """Open every component's FMU and check connectors and connections; list of problems."""
+def check_system(system, fmu_digests=None):
+    """Open every component's FMU and check connectors and connections; list of problems.
+    ``fmu_digests``: {FMU path under the system's root: its SHA-256} where known (an
+    unpacked .ssp's record), recorded on the components (:func:`fmu_digest`)."""
     where = describe_source(system, system.path)
     problems = []
     for component in system.components.values():
-        problems += component_fmu_problems(component, system.root, f"{where}: component {component.name}")
+        problems += component_fmu_problems(component, system.root, f"{where}: component {component.name}",
+                                           fmu_digests or {})
     return problems + _connection_problems(system, where)
 
 
@@ -264,14 +266,9 @@ def load_system(path, extract_dir=None, digest=None):
     if unpacked is not None:
         system.unpacked = unpacked  # held (and its entry kept) as long as the system is
         weakref.finalize(system, unpacked.close)
-    problems = check_system(system)
+    problems = check_system(system, unpacked.fmu_digests if unpacked is not None else None)
     if problems:
         raise SystemDescriptionError(problems)
-    if unpacked is not None:
-        root = unpacked.folder.resolve()
-        for component in system.components.values():
-            with contextlib.suppress(ValueError):
-                component.fmu_sha256 = unpacked.fmu_digests.get(component.fmu_path.relative_to(root).as_posix())
     return system
 
 

@@ -8,6 +8,7 @@ beside it (:func:`ssv_file_name` is that naming rule).
 from pathlib import Path
 
 from ..errors import SystemDescriptionError
+from ..files import FileMemo
 from .ssd import NS, parse_valid, refuse_duplicate_names
 
 
@@ -44,8 +45,18 @@ def write_ssv(path, name, values, specs):
 def read_ssv(path, units=None):
     """{name: value} of a parameter set file (values typed: float, int, bool or str);
     ``units``, a dict, receives {name: unit} of the Real values that declare one.
-    A parameter named twice is refused, naming both lines."""
+    A parameter named twice is refused, naming both lines. An unchanged file is read
+    once per process (every run reads its system's parameter sets)."""
+    values, declared = _read_ssv(path)
+    if units is not None:
+        units.update(declared)
+    return dict(values)
+
+
+def _parsed_ssv(path):
+    """({name: value}, {name: unit}) of a parameter set file."""
     from lxml import etree
+    units = {}
     tree = parse_valid(Path(path), "SystemStructureParameterValues.xsd", "parameter set")
     nodes = tree.getroot().findall("ssv:Parameters/ssv:Parameter", NS)
     refuse_duplicate_names(path, nodes, "parameter")
@@ -56,9 +67,12 @@ def read_ssv(path, units=None):
         text = typed.get("value")
         values[node.get("name")] = {"Real": float, "Integer": int, "String": str,
                                     "Boolean": lambda s: s in ("true", "1")}[kind](text)
-        if units is not None and kind == "Real" and typed.get("unit"):
+        if kind == "Real" and typed.get("unit"):
             units[node.get("name")] = typed.get("unit")
-    return values
+    return values, units
+
+
+_read_ssv = FileMemo(_parsed_ssv, kept=64)
 
 
 def bound_parameter_file(system, component_name, parameter_set):

@@ -43,6 +43,8 @@ from ..files import cache_folder, file_digest, prune_entries, set_aside
 RECORD = "unpacked.json"
 KEPT_ENTRIES = {"systems": 4, "fmus": 32}  # about 24 MB a system, 1 MB an FMU
 KEY_LENGTH = 32
+NAMES_KEPT = 64
+_kept_names = {}  # (SHA-256 of an FMU, include) -> the names of its members that include keeps
 
 
 class Unpacked:
@@ -73,10 +75,16 @@ def unpacked_fmu(path, digest=None, include=None):
     """The FMU at ``path`` unpacked by fmpy's ``extract``, with the members ``include`` (a
     test of a member's name) keeps; ``digest``: the file's SHA-256 if the caller has it."""
     from fmpy import extract
-    with zipfile.ZipFile(path) as archive:
-        names = [name for name in archive.namelist() if include is None or include(name)]
+    digest = digest or file_digest(path)
+    names = _kept_names.get((digest, include))
+    if names is None:  # the same bytes keep the same names: listed once per process
+        with zipfile.ZipFile(path) as archive:
+            names = [name for name in archive.namelist() if include is None or include(name)]
+        if len(_kept_names) >= NAMES_KEPT:
+            _kept_names.clear()
+        _kept_names[digest, include] = names
     # the names kept are part of the key: another rule of what to keep is another entry
-    key = hashlib.sha256("\n".join([digest or file_digest(path), *names]).encode()).hexdigest()
+    key = hashlib.sha256("\n".join([digest, *names]).encode()).hexdigest()
 
     def unpack(folder):
         extract(path, unzipdir=folder, include=include)

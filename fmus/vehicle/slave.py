@@ -45,12 +45,16 @@ class VehicleSlave(BlockSlave):
     def make_model(self, values):
         return Vehicle(**values)
 
+    _step_forces = None  # the step's (tau, current), for the outputs after it: the inputs are the same
+
     def _forces(self):
         u = self.input_values
         return [u[fin] + u[ext] for fin, ext in FORCE_INPUTS], [u[name] for name in CURRENT_NAMES]
 
     def evaluate(self, initializing):
-        return self.model.outputs(*self._forces())
+        forces, self._step_forces = self._step_forces or self._forces(), None
+        return self.model.outputs(*forces)
 
     def advance(self, t, h):
-        self.model.step(h, *self._forces(), t=t)
+        self._step_forces = forces = self._forces()
+        self.model.step(h, *forces, t=t)

@@ -94,24 +94,31 @@ def cases(ssp):
             ("p: block slaves, no FMI (pure_loop)", run_block_slaves, ())]
 
 
-def timed(function, *args, repeat=1):
-    best, value = float("inf"), None
+def timed_rounds(cases, repeat):
+    """{case letter: (the fastest of its ``repeat`` runs, its result)}: the cases run in turn,
+    round after round, so a change in the machine's speed reaches every case alike."""
+    best = {}
     for _ in range(repeat):
-        start = time.perf_counter()
-        value = function(*args)
-        best = min(best, time.perf_counter() - start)
-    return best, value
+        for label, function, arguments in cases:
+            start = time.perf_counter()
+            value = function(*arguments)
+            seconds = time.perf_counter() - start
+            if label[0] not in best or seconds < best[label[0]][0]:
+                best[label[0]] = (seconds, value)
+    return best
 
 
 def main():
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--repeat", type=int, default=3, help="runs per case; the fastest counts (default 3)")
+    parser.add_argument("--repeat", type=int, default=3,
+                        help="rounds of every case, in turn; each case's fastest counts (default 3)")
     args = parser.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
         ssp = cosim.build(Path(tmp))
+        measured = timed_rounds(cases(ssp), args.repeat)
         times = {}
-        for label, function, fargs in cases(ssp):
-            seconds, depth = timed(function, *fargs, repeat=args.repeat)
+        for label, _, _ in cases(ssp):
+            seconds, depth = measured[label[0]]
             times[label[0]] = seconds
             print(f"{label:40s} {seconds:7.2f} s wall, real-time factor {STOP_TIME / seconds:6.1f}, "
                   f"final depth {depth:.4f} m")

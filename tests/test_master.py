@@ -8,6 +8,7 @@ every output depends on every input), so the toys write them explicitly in ``to_
 """
 import csv
 import shutil
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -245,3 +246,14 @@ def test_run_after_a_failed_run_still_works(built):
     # the failed instance is abandoned, not freed (pythonfmu would crash); a new run is clean
     results = short_run(built, 0.2)
     assert len(results) == 21 and np.all(np.isfinite(results["vehicle.depth"]))
+
+
+def test_runs_one_after_another_leave_sys_path_as_long(built):
+    # pythonfmu puts an FMU's resources folder first on sys.path at every instantiation; the
+    # block slaves keep one entry, or a scripted loop of runs would search an ever longer path
+    short_run(built, 0.01)
+    before = list(sys.path)
+    for _ in range(3):
+        short_run(built, 0.01)
+    assert sys.path == before
+    assert len(sys.path) == len(set(sys.path))

@@ -159,6 +159,36 @@ def test_a_file_is_hashed_again_unless_it_is_the_same_settled_file(tmp_path, mon
     assert files.file_digest(path) == hashlib.sha256(b"other").hexdigest() and len(reads) == 4
 
 
+def test_a_second_load_reads_no_model_description_nor_parameter_set_again(built_ssp, cache, monkeypatch):
+    # a scripted loop of runs loads its system for each: what the first load read is kept,
+    # by the FMU's digest (model descriptions) and the file's identity (parameter sets)
+    import fmpy
+
+    from cosim.system import ssv
+    first = load_system(built_ssp)
+    ssv_path = ssv.bound_parameter_file(first, "vehicle", "gen2")
+    time.sleep(files_settled_s())  # the unpacked files are new: trusted by their stat only once settled
+    ssv.read_ssv(ssv_path)
+    reads = []
+    real_read, real_parse = fmpy.read_model_description, ssv.parse_valid
+    monkeypatch.setattr(fmpy, "read_model_description", lambda *a, **k: reads.append(a) or real_read(*a, **k))
+    monkeypatch.setattr(ssv, "parse_valid", lambda *a, **k: reads.append(a) or real_parse(*a, **k))
+    again = load_system(built_ssp)
+    values = ssv.read_ssv(ssv_path)
+    name = next(iter(values))
+    values[name] = "changed"  # the caller's copy: the next read gives the file's values
+    assert ssv.read_ssv(ssv_path)[name] != "changed"
+    assert reads == []
+    for component in again.components.values():  # the digests from the unpacked entry's record
+        assert component.fmu_sha256 == first.components[component.name].fmu_sha256
+        assert component.fmu_sha256 == hashlib.sha256(component.fmu_path.read_bytes()).hexdigest()
+
+
+def files_settled_s():
+    from cosim.files import SETTLED_NS
+    return SETTLED_NS / 1e9 + 0.1
+
+
 def test_a_damaged_entry_is_warned_of_and_unpacked_again(built_ssp, cache):
     system = load_system(built_ssp)
     execution = Execution(system)

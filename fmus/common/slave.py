@@ -32,6 +32,7 @@ failure at error, so a host can still terminate and free the instance safely.
 import hashlib
 import math
 import operator
+import sys
 import uuid
 import weakref
 from dataclasses import dataclass, field
@@ -89,6 +90,7 @@ class BlockSlave:
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)  # the exporter library's slave
+        _one_path_entry(kwargs.get("resources"))
         self.parameters = Parameters((name, spec.default) for name, spec in self.specs.items())
         self.input_values = {port.name: port.start for port in self.inputs}
         self.output_values = {port.name: port.start for port in self.outputs}
@@ -358,6 +360,14 @@ class BlockSlave:
                 when = "at initialization" if time is None else f"at t = {time:g} s"
                 return self.fail(f"{self.instance_name}: {kind} {name} = {value!r} is not finite {when}")
         return True  # the sum overflowed: every value is finite
+
+
+def _one_path_entry(folder):
+    """Leave one entry of the FMU's resources folder on sys.path: pythonfmu and pythonfmu3 put
+    it first at every instantiation, so a process that instantiates FMUs run after run (a
+    scripted loop) would search an ever longer path at each import."""
+    while folder and sys.path.count(folder) > 1:
+        sys.path.remove(folder)  # the first, just put there: the import it was for is done
 
 
 # The exporters' getters and setters, made from their library's own (unbound) ones: the

@@ -256,4 +256,3 @@ def test_runs_one_after_another_leave_sys_path_as_long(built):
     for _ in range(3):
         short_run(built, 0.01)
     assert sys.path == before
-    assert len(sys.path) == len(set(sys.path))

@@ -165,8 +165,9 @@ def write_trace(out_dir, run_id, trace):
 
 
 def ssp_digest(build):
-    """The first 16 hex digits of a built .ssp's SHA-256: which built system a task runs."""
-    return (build.ssp_sha256 or file_digest(build.ssp))[:16]
+    """A built .ssp's SHA-256: which built system a task runs (a worker loads it by it,
+    without hashing the file again)."""
+    return build.ssp_sha256 or file_digest(build.ssp)
 
 
 def _fmu_checksums(system):
@@ -186,7 +187,7 @@ def write_manifest(out_dir, spec, builds, systems, digests, total, units):
         "units": units,   # sweep.csv column -> unit: swept values in the variables' declared units
         "package_version": package_version(),
         "started": now(),
-        "systems": [{"use": dict(key), "ssp_sha256_16": digests[key], "fmus": _fmu_checksums(systems[key]),
+        "systems": [{"use": dict(key), "ssp_sha256_16": digests[key][:16], "fmus": _fmu_checksums(systems[key]),
                      "build": build.provenance()} for key, build in builds.items()],
     }
     write_text(out_dir / MANIFEST_NAME, json.dumps(manifest, indent=2) + "\n")

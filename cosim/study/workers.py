@@ -43,10 +43,11 @@ class Runner:
         self.folder = Path(tempfile.mkdtemp(prefix="uuv_cosim_sweep_worker_", dir=scratch))
 
     def system(self, digest, ssp):
-        """The loaded system of a .ssp (a path, or its bytes from a Dask scheduler)."""
+        """The loaded system of a .ssp (a path, or its bytes from a Dask scheduler) whose
+        SHA-256 is ``digest``."""
         if digest not in self.systems:
             path = Path(ssp) if isinstance(ssp, (str, Path)) else self._write(digest, ssp)
-            self.systems[digest] = load_system(path)
+            self.systems[digest] = load_system(path, digest=digest)
         return self.systems[digest]
 
     def warm(self, systems):

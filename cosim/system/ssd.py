@@ -163,7 +163,7 @@ def check_system(system, fmu_digests=None):
     problems = []
     for component in system.components.values():
         problems += component_fmu_problems(component, system.root, f"{where}: component {component.name}",
-                                           fmu_digests or {})
+                                           fmu_digests)
     return problems + _connection_problems(system, where)
 
 

@@ -39,7 +39,7 @@ from .results import (
 )
 from .spec import load_spec
 from .validation import check_values
-from .workers import ClusterLost, dask_connection, local_workers, run_tasks, warm_workers
+from .workers import ClusterLost, dask_connection, local_workers, run_tasks
 
 
 def sweep(spec, workers=None, client=None, out_dir=None, resume=False, overwrite=False, progress=False,
@@ -82,8 +82,6 @@ def sweep(spec, workers=None, client=None, out_dir=None, resume=False, overwrite
             tempfile.TemporaryDirectory(prefix="uuv_cosim_sweep_") as tmp, \
             local_workers(workers if client is None else 1, total - len(done_rows)) as pool:
         builds = _build_systems(spec, Path(tmp), rebuild)
-        if pool is not None:
-            warm_workers(pool, scenario, Path(tmp), {ssp_digest(build): str(build.ssp) for build in builds.values()})
         systems = {key: load_system(build.ssp, digest=build.ssp_sha256) for key, build in builds.items()}
         spec = check_values(spec, scenario, list(systems.values()))
         for message in late_changes(scenario):  # as a run warns of them, once the spec is known to be good
@@ -135,10 +133,10 @@ def _run_all(spec, scenario, builds, systems, pool, client, out_dir, done_rows, 
                                     if m["name"] in metric_names})
         writer = _start_output(out_dir, out_name, result, builds, systems, digests, units)
     done_ids = {int(row["run_id"]) for row in done_rows}
-    tasks = [{"run": run, "digest": digests[run.use], "ssp": str(ssps[run.use]), "spec": spec}
+    tasks = [{"run": run, "digest": digests[run.use], "ssp": str(ssps[run.use]), "sweep": spec.text}
              for run in runs if run.run_id not in done_ids]
     try:
-        with closing(run_tasks(tasks, scenario, client=client, ssps=ssps, scratch=scratch, pool=pool)) as rows:
+        with closing(run_tasks(tasks, scenario, spec, client=client, ssps=ssps, scratch=scratch, pool=pool)) as rows:
             _collect(rows, result, writer, progress)
     except KeyboardInterrupt as stop:
         raise SweepInterrupted(_finish_stopped(result, writer), getattr(stop, "signum", signal.SIGINT)) from None

@@ -3,9 +3,8 @@ process pool and Dask plumbing that feed it.
 
 The local worker processes are :mod:`cosim.study.pool`'s :class:`WorkerPool`,
 whose forkserver starts (:func:`local_workers`) before the sweep builds its
-systems; the workers fork once the systems are built (:func:`warm_workers`) and are
-warm before the first run: each loads every built .ssp and instantiates its FMUs once,
-while the sweep checks its spec, and reuses the instances from run to run
+systems; the workers are warm before the first run: each loads every built .ssp and instantiates its FMUs
+once, in the pool's warm-up, and reuses the instances from run to run
 (fmi2Reset), which gives the same rows as fresh instances; a failed run is a
 row with status ``failed`` and its message, and the sweep goes on.
 """
@@ -33,11 +32,11 @@ QUIET_LOGS = ("distributed.client", "distributed.batched")
 
 class Runner:
     """Runs of one sweep in one process: each .ssp is loaded (its FMUs instantiated)
-    once, and its instances are reset between runs. Each task carries the checked spec
-    (``task["spec"]``): a local worker warms up before the spec is checked."""
+    once, and its instances are reset between runs."""
 
-    def __init__(self, scenario, scratch=None):
+    def __init__(self, scenario, spec, scratch=None):
         self.scenario = scenario
+        self.spec = spec
         self.systems = {}       # digest -> System
         self.executions = {}    # digest -> Execution (dropped after a failure: instantiated afresh)
         # in the sweep's own temporary folder when local: removed with it, also after a killed worker
@@ -69,12 +68,12 @@ class Runner:
 
     def run(self, task, ssp):
         """One run: a row of the sweep table (and its traces, if asked)."""
-        run, digest, spec = task["run"], task["digest"], task["spec"]
+        run, digest = task["run"], task["digest"]
         started = time.perf_counter()
         row = {"run_id": run.run_id}
         try:
             system = self.system(digest, ssp)
-            scenario = run_scenario(system, self.scenario, spec, run, row)
+            scenario = run_scenario(system, self.scenario, self.spec, run, row)
             execution = self.executions.get(digest)
             if execution is None:
                 execution = self.executions[digest] = new_execution(system, scenario)
@@ -83,26 +82,27 @@ class Runner:
                 self._discard(digest)
                 if isinstance(failure, Interrupted):  # the signal that stopped the run stops the sweep
                     raise KeyboardInterrupt if failure.signum == signal.SIGINT else Terminated(failure.signum)
-            self._fill_row(row, spec, result, failure)
+            self._fill_row(row, result, failure)
         except (ScenarioError, SystemDescriptionError, VariantError, RunError) as error:
             self._discard(digest)
             row.update(status="failed", error=str(error))
         row["wall_time_s"] = time.perf_counter() - started
         return row
 
-    def _fill_row(self, row, spec, result, failure):
+    def _fill_row(self, row, result, failure):
         """The run's status, the spec's metrics and its traces into ``row``."""
         if failure is None:
             row.update(status="ok", error="")
         else:
             row.update(status="failed", error=str(failure))
-        picked = [m["name"] for m in self.scenario.metrics if spec.metrics is None or m["name"] in spec.metrics]
+        picked = [m["name"] for m in self.scenario.metrics
+                  if self.spec.metrics is None or m["name"] in self.spec.metrics]
         for name in picked:
             row[name] = result.metrics.get(name, float("nan"))
         row["notes"] = "; ".join(f"{name}: {result.metric_notes[name]}" for name in picked
                                  if name in result.metric_notes)
-        if spec.traces:
-            row["_trace"] = {name: result.results[name] for name in ["time"] + spec.traces
+        if self.spec.traces:
+            row["_trace"] = {name: result.results[name] for name in ["time"] + self.spec.traces
                              if name in result.results.dtype.names}
 
     def _discard(self, digest):
@@ -120,37 +120,29 @@ class Runner:
 def local_workers(workers, runs):
     """The sweep's :class:`WorkerPool` of ``workers`` processes (at most one per run), begun
     now, so that what the workers import is imported while the sweep builds; None if the
-    runs go in this process (one worker, or no run). The sweep makes it ready
-    (:func:`warm_workers`) once its systems are built."""
+    runs go in this process (one worker, or no run)."""
     return started_pool(min(workers or os.cpu_count() or 1, runs), _start_runner)
 
 
-def warm_workers(pool, scenario, scratch, systems):
-    """Fork the ``pool``'s workers, each of which loads the ``systems`` ({SHA-256: .ssp path})
-    and instantiates their FMUs, while this process checks the spec against them; the local
-    workers keep their files in a folder in ``scratch``."""
-    pool.ready(scenario, scratch, systems)
-
-
-def run_tasks(tasks, scenario, client=None, ssps=None, scratch=None, pool=None):
+def run_tasks(tasks, scenario, spec, workers=None, client=None, ssps=None, scratch=None, pool=None):
     """Rows as the runs finish, from this process (no ``pool``), the ``pool`` of
-    :func:`local_workers`, made ready by :func:`warm_workers`, or a Dask cluster
-    (``client``; ``ssps`` {use key: .ssp path} are sent to it as bytes); in this process
-    the Runner keeps its files in a folder in ``scratch`` (None: the system's temporary
-    folder)."""
+    :func:`local_workers` or a Dask cluster (``client``; ``ssps`` {use key: .ssp path}
+    are sent to it as bytes); local workers keep their files in a folder in ``scratch``
+    (None: the system's temporary folder)."""
     if not tasks:
         return
     if client is not None:
-        yield from _run_on_dask(tasks, scenario, client, ssps)
+        yield from _run_on_dask(tasks, scenario, spec, client, ssps)
         return
     if pool is None:
-        runner = Runner(scenario, scratch)
+        runner = Runner(scenario, spec, scratch)
         try:
             for task in tasks:
                 yield runner.run(task, task["ssp"])
         finally:
             runner.close()
         return
+    pool.ready(scenario, spec, scratch, {task["digest"]: task["ssp"] for task in tasks})
     with closing(pool.results(_pool_task, tasks)) as finished:
         for _, row in finished:
             yield row
@@ -159,9 +151,9 @@ def run_tasks(tasks, scenario, client=None, ssps=None, scratch=None, pool=None):
 _worker = threading.local()  # one Runner per worker thread (Dask workers may run several threads)
 
 
-def _start_runner(scenario, scratch, systems):
+def _start_runner(scenario, spec, scratch, systems):
     """A worker's warm-up: its Runner, every system loaded and instantiated."""
-    _worker.runner = Runner(scenario, scratch)
+    _worker.runner = Runner(scenario, spec, scratch)
     # every temporary file of this worker process (a run's rows) goes into its folder in the
     # sweep's temporary folder, which the sweep removes even when it had to kill the worker
     tempfile.tempdir = str(_worker.runner.folder)
@@ -205,7 +197,7 @@ class ClusterLost(Exception):
     """The Dask scheduler went away mid-sweep (the message names its address)."""
 
 
-def _run_on_dask(tasks, scenario, client, ssps):
+def _run_on_dask(tasks, scenario, spec, client, ssps):
     """Rows as the runs finish on the cluster. A lost worker's runs are retried on the
     others by the scheduler; a run that took several workers down with it is a failed
     row; a lost scheduler is :class:`ClusterLost`."""
@@ -216,7 +208,7 @@ def _run_on_dask(tasks, scenario, client, ssps):
     try:
         # the .ssp travels as bytes: the workers need not share a file system with us
         data = {key: client.scatter(Path(path).read_bytes(), broadcast=True) for key, path in ssps.items()}
-        futures = {client.submit(_dask_task, task, scenario, data[task["run"].use], pure=False): task
+        futures = {client.submit(_dask_task, task, scenario, spec, data[task["run"].use], pure=False): task
                    for task in tasks}
     except OSError as error:
         raise ClusterLost(f"the Dask scheduler {address}: lost before the runs started ({error})") from None
@@ -237,11 +229,11 @@ def _run_on_dask(tasks, scenario, client, ssps):
             pass  # nothing to cancel on a scheduler that is gone
 
 
-def _dask_task(task, scenario, ssp_bytes):
+def _dask_task(task, scenario, spec, ssp_bytes):
     """One run on a Dask worker, by that worker thread's Runner of this sweep (keyed by the spec's text)."""
     if not hasattr(_worker, "runners"):
         _worker.runners = {}
-    runner = _worker.runners.get(task["spec"].text)
+    runner = _worker.runners.get(task["sweep"])
     if runner is None:
-        runner = _worker.runners[task["spec"].text] = Runner(scenario)
+        runner = _worker.runners[task["sweep"]] = Runner(scenario, spec)
     return runner.run(task, ssp_bytes)

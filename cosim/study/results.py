@@ -14,7 +14,6 @@ from pathlib import Path
 from typing import Dict, List, Optional
 
 from ..errors import SweepError
-from ..files import file_digest
 from ..runner.outputs import now
 from ..version import package_version
 from .files import RowAppender, csv_text, write_text
@@ -162,12 +161,6 @@ def write_trace(out_dir, run_id, trace):
     folder.mkdir(exist_ok=True)
     names = list(trace)
     write_text(folder / f"run_{run_id:04d}.csv", csv_text(names, zip(*(trace[n].tolist() for n in names))))
-
-
-def ssp_digest(build):
-    """A built .ssp's SHA-256: which built system a task runs (a worker loads it by it,
-    without hashing the file again)."""
-    return build.ssp_sha256 or file_digest(build.ssp)
 
 
 def _fmu_checksums(system):

@@ -32,7 +32,6 @@ from .results import (
     SweepResult,
     finish,
     previous_rows,
-    ssp_digest,
     sweep_columns,
     write_manifest,
     write_trace,
@@ -126,7 +125,7 @@ def _run_all(spec, scenario, builds, systems, pool, client, out_dir, done_rows, 
     runs = expand(spec)
     metric_names = [m["name"] for m in scenario.metrics if spec.metrics is None or m["name"] in spec.metrics]
     result = SweepResult(spec, sweep_columns(spec, metric_names), list(done_rows), len(runs), out_dir)
-    digests = {key: ssp_digest(build) for key, build in builds.items()}
+    digests = {key: build.ssp_sha256 for key, build in builds.items()}  # a worker loads its system by it
     writer = None
     if out_dir is not None:
         units = dict(spec.units, **{m["name"]: m.get("unit", "") for m in scenario.metrics

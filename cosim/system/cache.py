@@ -38,7 +38,7 @@ from typing import Optional
 from .. import catalog
 from ..catalog import PARAMETER_SETS, parse_fmi, parse_use
 from ..errors import BuildCacheWarning
-from ..files import CACHE_VARIABLE, cache_folder, files_in_place, prune_entries, set_aside
+from ..files import CACHE_VARIABLE, cache_folder, file_digest, files_in_place, prune_entries, set_aside
 from ..fmu import sources
 from ..fmu.portable import c_compiler, shared_libpython
 from ..version import installed_version
@@ -58,7 +58,7 @@ BUILD_PACKAGES = ("pythonfmu", "pythonfmu3", "lxml")
 @dataclass(frozen=True)
 class Build:
     """A built system: its .ssp, the cache key, whether the cache gave it, the entry, and
-    the .ssp's SHA-256 (None: built without the cache)."""
+    the .ssp's SHA-256."""
     ssp: Path
     key: str
     from_cache: bool
@@ -92,7 +92,7 @@ def cached_build(out_dir, use=None, fmi=None, rebuild=False, fmus=False):
             warnings.warn(f"build cache {builds} ({CACHE_VARIABLE}): cannot store the build "
                           f"({error.strerror or error}); built without the cache", BuildCacheWarning, stacklevel=2)
             ssp = packaging.build(out_dir, use=use, fmi=fmi)
-            return Build(ssp, key, False)
+            return Build(ssp, key, False, ssp_sha256=file_digest(ssp))
     files, digests = found
     _write_out(out_dir, {name: files[name] for name in wanted})
     return Build(out_dir / SSP_NAME, key, from_cache, entry, digests[SSP_NAME])

@@ -57,15 +57,29 @@ def prune_entries(folder, record, kept, remove=set_aside):
         remove(path)
 
 
+class Kept(dict):
+    """What this process keeps of what it computed, at most ``size`` values (when full, all
+    are forgotten: a process uses a few files and FMUs). Values are shared: never changed."""
+
+    def __init__(self, size):
+        super().__init__()
+        self.size = size
+
+    def keep(self, key, value):
+        if len(self) >= self.size:
+            self.clear()
+        self[key] = value
+
+
 class FileMemo:
     """What this process computed from a file's bytes, kept while it is the same file
     unchanged: the same device, inode, size and modification time, a time at least
     :data:`SETTLED_NS` before it was computed (as git's index trusts a file's stat: a file
     written again within the clock's tick may keep its time, so a file that new is read
-    every time). At most ``kept`` files; values are shared, so they must not be changed."""
+    every time). At most ``kept`` files (:class:`Kept`)."""
 
     def __init__(self, compute, kept):
-        self.compute, self.kept, self._values = compute, kept, {}
+        self.compute, self._values = compute, Kept(kept)
 
     def __call__(self, path):
         status = os.stat(path)
@@ -74,9 +88,7 @@ class FileMemo:
             return self._values[key]
         value = self.compute(path)
         if time.time_ns() - status.st_mtime_ns > SETTLED_NS:
-            if len(self._values) >= self.kept:
-                self._values.clear()
-            self._values[key] = value
+            self._values.keep(key, value)
         return value
 
 

@@ -8,11 +8,11 @@ for a build (:func:`check_choice`) both come down to :func:`connector_mismatches
 from pathlib import Path
 
 from ..errors import VariantError
+from ..files import Kept
 
 # FMI 3.0 variable types under the SSP 1.0 connector type they carry (FMI 2.0 uses these names)
 SSP_TYPES = {"Float64": "Real", "Int32": "Integer"}
-DESCRIPTIONS_KEPT = 64
-_descriptions = {}  # SHA-256 of an FMU -> its model description, as read_description returned it
+_descriptions = Kept(64)  # SHA-256 of an FMU -> its model description, as read_description returned it
 
 
 def read_description(fmu, digest=None):
@@ -32,9 +32,7 @@ def read_description(fmu, digest=None):
         for variable in md.modelVariables:
             variable.type = SSP_TYPES.get(variable.type, variable.type)
     if digest is not None:
-        if len(_descriptions) >= DESCRIPTIONS_KEPT:
-            _descriptions.clear()
-        _descriptions[digest] = md
+        _descriptions.keep(digest, md)
     return md
 
 

@@ -38,13 +38,12 @@ import zipfile
 from pathlib import Path
 
 from ..errors import BuildCacheWarning
-from ..files import cache_folder, file_digest, prune_entries, set_aside
+from ..files import Kept, cache_folder, file_digest, prune_entries, set_aside
 
 RECORD = "unpacked.json"
 KEPT_ENTRIES = {"systems": 4, "fmus": 32}  # about 24 MB a system, 1 MB an FMU
 KEY_LENGTH = 32
-NAMES_KEPT = 64
-_kept_names = {}  # (SHA-256 of an FMU, include) -> the names of its members that include keeps
+_kept_names = Kept(64)  # (SHA-256 of an FMU, include) -> the names of its members that include keeps
 
 
 class Unpacked:
@@ -80,9 +79,7 @@ def unpacked_fmu(path, digest=None, include=None):
     if names is None:  # the same bytes keep the same names: listed once per process
         with zipfile.ZipFile(path) as archive:
             names = [name for name in archive.namelist() if include is None or include(name)]
-        if len(_kept_names) >= NAMES_KEPT:
-            _kept_names.clear()
-        _kept_names[digest, include] = names
+        _kept_names.keep((digest, include), names)
     # the names kept are part of the key: another rule of what to keep is another entry
     key = hashlib.sha256("\n".join([digest, *names]).encode()).hexdigest()
 

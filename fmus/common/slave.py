@@ -336,16 +336,14 @@ class BlockSlave:
     def do_step(self, current_time, step_size):
         if self.failure is not None:
             return self.fail(f"{self.instance_name} cannot step: {self.failure}")
-        # the sums' test first (as in _finite), without a call: this runs at every step
-        inputs = self.input_values
-        if not math.isfinite(sum(inputs.values())) and not self._finite(inputs, "input", current_time):
+        if not self._finite(self.input_values, "input", current_time):
             return False
         try:
             self.advance(current_time, step_size)
         except ValueError as error:
             return self.fail(f"{self.instance_name}: step from t = {current_time:g} s failed: {error}")
         outputs = self.evaluate(initializing=False)
-        if not math.isfinite(sum(outputs.values())) and not self._finite(outputs, "output", current_time + step_size):
+        if not self._finite(outputs, "output", current_time + step_size):
             return False
         self.output_values.update(outputs)
         self._stale = False

@@ -95,17 +95,16 @@ def cases(ssp):
 
 
 def timed_rounds(cases, repeat):
-    """{case letter: (the fastest of its ``repeat`` runs, its result)}: the cases run in turn,
-    round after round, so a change in the machine's speed reaches every case alike."""
-    best = {}
+    """({case letter: [its wall time in each of ``repeat`` rounds]}, {case letter: its result}):
+    the cases run in turn, round after round, so a change in the machine's speed reaches
+    every case alike."""
+    times, results = {label[0]: [] for label, _, _ in cases}, {}
     for _ in range(repeat):
         for label, function, arguments in cases:
             start = time.perf_counter()
-            value = function(*arguments)
-            seconds = time.perf_counter() - start
-            if label[0] not in best or seconds < best[label[0]][0]:
-                best[label[0]] = (seconds, value)
-    return best
+            results[label[0]] = function(*arguments)
+            times[label[0]].append(time.perf_counter() - start)
+    return times, results
 
 
 def main():
@@ -115,13 +114,12 @@ def main():
     args = parser.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
         ssp = cosim.build(Path(tmp))
-        measured = timed_rounds(cases(ssp), args.repeat)
-        times = {}
+        rounds, depths = timed_rounds(cases(ssp), args.repeat)
+        times = {key: min(seconds) for key, seconds in rounds.items()}
         for label, _, _ in cases(ssp):
-            seconds, depth = measured[label[0]]
-            times[label[0]] = seconds
+            seconds = times[label[0]]
             print(f"{label:40s} {seconds:7.2f} s wall, real-time factor {STOP_TIME / seconds:6.1f}, "
-                  f"final depth {depth:.4f} m")
+                  f"final depth {depths[label[0]]:.4f} m")
     print(f"a/b = {times['a'] / times['b']:.2f}   (target <= 0.4)")
     print(f"a/k = {times['a'] / times['k']:.2f}   (the step kernel's part)")
     print(f"a/c = {times['a'] / times['c']:.2f}   (target <= 1.6)")

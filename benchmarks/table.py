@@ -148,12 +148,7 @@ def loop_rows(children, repeat, ssp):
     cases = closed_loop_dive.cases(ssp)
     for _, function, arguments in cases:  # warm-up: the FMUs' modules and the loader, once
         function(*arguments)
-    times = {label[0]: [] for label, _, _ in cases}
-    for _ in range(repeat):
-        for label, function, arguments in cases:
-            started = time.perf_counter()
-            function(*arguments)
-            times[label[0]].append(time.perf_counter() - started)
+    times, _ = closed_loop_dive.timed_rounds(cases, repeat)
     a, k, b, c, p = (statistics.median(times[key]) for key in "akbcp")
     stop = closed_loop_dive.STOP_TIME
     return [_ratio_row("`benchmarks/closed_loop_dive.py`: our master / libcosim in one process (a/b)", a, b,
